@@ -1,0 +1,172 @@
+"""The scripted play operator: a curious teleoperator stringing random feasible sub-skills together.
+
+It records only what a teleoperation log holds (images, segmentation, proprioception, actions and
+the simulator state), plus the ground truth that evaluation needs (object states, running sub-skill).
+An episode in which something goes wrong (an object knocked over or off the table, a sub-skill that
+missed its predicate, an object moved that should not have been) raises :class:`EpisodeFailed`;
+the caller discards it and draws another.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim import predicates
+from sim.kitchen import TASK_OBJECTS, KitchenEnv
+from sim.skills import SKILLS, feasible_skills, run_skill, skill_effect
+
+_OPEN = 1.0
+
+
+@dataclass
+class OperatorConfig:
+    """How the play operator behaves (defaults follow the paper's play data)."""
+
+    min_skills: int = 5
+    max_skills: int = 15
+    min_pause_s: float = 0.5
+    max_pause_s: float = 3.0
+    hover_prob: float = 0.35  # chance that a pause is spent hovering idly instead of holding still
+    settle_steps: int = 3  # steps after a sub-skill before its predicate is checked
+
+
+class EpisodeFailed(RuntimeError):
+    """The episode went wrong and must not be written."""
+
+    def __init__(self, reason: str, skill: str | None = None):
+        super().__init__(reason)
+        self.reason = reason
+        self.skill = skill
+
+
+@dataclass
+class Episode:
+    """One recorded demonstration, arrays indexed by frame."""
+
+    seed: int
+    actions: list = field(default_factory=list)
+    images: list = field(default_factory=list)
+    segmentation: list = field(default_factory=list)
+    eef_pos: list = field(default_factory=list)
+    eef_quat: list = field(default_factory=list)
+    gripper_qpos: list = field(default_factory=list)
+    states: list = field(default_factory=list)
+    object_states: list = field(default_factory=list)
+    skill: list = field(default_factory=list)
+    skills_run: list = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "actions": np.asarray(self.actions, np.float32),
+            "agentview_image": np.asarray(self.images, np.uint8),
+            "agentview_segmentation": np.asarray(self.segmentation, np.int16),
+            "robot0_eef_pos": np.asarray(self.eef_pos, np.float32),
+            "robot0_eef_quat": np.asarray(self.eef_quat, np.float32),
+            "robot0_gripper_qpos": np.asarray(self.gripper_qpos, np.float32),
+            "states": np.asarray(self.states, np.float64),
+            "object_states": np.asarray(self.object_states, np.int16),
+            "skill": np.asarray(self.skill, np.int16),
+        }
+
+
+def _state_codes(states: dict[str, str | None], last: list[int]) -> list[int]:
+    """Integer codes of the objects' states; an object resting nowhere keeps its last state."""
+    out = []
+    for k, obj in enumerate(TASK_OBJECTS):
+        s = states[obj]
+        out.append(predicates.OBJECT_STATES[obj].index(s) if s is not None else last[k])
+    return out
+
+
+class PlayOperator:
+    """Drives a :class:`KitchenEnv` like a teleoperator and records the episode."""
+
+    def __init__(self, env: KitchenEnv, config: OperatorConfig | None = None):
+        self.env = env
+        self.config = config or OperatorConfig()
+
+    # ------------------------------------------------------------------------------ recording
+    def _record_and_step(self, ep: Episode, obs, action: np.ndarray, skill_id: int):
+        env = self.env
+        states = env.object_states()
+        codes = _state_codes(states, ep.object_states[-1] if ep.object_states else [0, 0, 0])
+        ep.actions.append(np.asarray(action, np.float32))
+        ep.images.append(obs.agentview_image)
+        ep.segmentation.append(obs.agentview_segmentation)
+        ep.eef_pos.append(obs.robot0_eef_pos)
+        ep.eef_quat.append(obs.robot0_eef_quat)
+        ep.gripper_qpos.append(obs.robot0_gripper_qpos)
+        ep.states.append(env.get_state())
+        ep.object_states.append(codes)
+        ep.skill.append(skill_id)
+        obs, *_ = env.step(action)
+        fallen = predicates.off_table(env)
+        if fallen:
+            raise EpisodeFailed(f"the {fallen} fell over or off the table",
+                                SKILLS[skill_id] if skill_id >= 0 else None)
+        return obs
+
+    def pause(self, ep: Episode, obs, rng: np.random.Generator):
+        """A random pause (skill -1): holding still, or hovering idly in free space."""
+        cfg = self.config
+        steps = int(round(rng.uniform(cfg.min_pause_s, cfg.max_pause_s) * 10))
+        grip = _OPEN if rng.random() < 0.7 else -1.0
+        if rng.random() < cfg.hover_prob:
+            # idle hovering: a slow drift to a nearby point in free space, then holding there
+            target = self.env.commanded_pos() + rng.uniform([-0.08, -0.06, -0.02], [0.08, 0.06, 0.05])
+            target[2] = np.clip(target[2], 0.2, 0.38)
+            speed = rng.uniform(0.004, 0.01)
+            for _ in range(steps):
+                delta = target - self.env.commanded_pos()
+                n = np.linalg.norm(delta)
+                a = np.zeros(7)
+                a[:3] = delta if n < speed else delta * speed / n
+                a[6] = grip
+                obs = self._record_and_step(ep, obs, a, -1)
+        else:
+            for _ in range(steps):
+                a = np.zeros(7)
+                a[6] = grip
+                obs = self._record_and_step(ep, obs, a, -1)
+        return obs
+
+    # ------------------------------------------------------------------------------ episodes
+    def run_skill(self, ep: Episode, obs, name: str, rng: np.random.Generator):
+        """Execute one sub-skill, recording it, and check that it achieved its predicate."""
+        env = self.env
+        sid = SKILLS.index(name)
+        before = env.object_states()
+        for a in run_skill(name, env, rng):
+            obs = self._record_and_step(ep, obs, a, sid)
+        for _ in range(self.config.settle_steps):
+            a = np.zeros(7)
+            a[6] = _OPEN if skill_effect(name)[0] != "stove" else -1.0
+            obs = self._record_and_step(ep, obs, a, sid)
+        after = env.object_states()
+        obj, target = skill_effect(name)
+        if after[obj] != target:
+            raise EpisodeFailed(f"{name} left the {obj} {after[obj] or 'nowhere'}", name)
+        for other in TASK_OBJECTS:
+            if other != obj and after[other] != before[other]:
+                raise EpisodeFailed(f"{name} moved the {other} ({before[other]} -> {after[other]})", name)
+        ep.skills_run.append(name)
+        return obs
+
+    def episode(self, seed: int) -> Episode:
+        """Record one episode of 5 to 15 random feasible sub-skills with pauses in between."""
+        rng = np.random.default_rng(seed)
+        env, cfg = self.env, self.config
+        obs = env.reset(seed=int(rng.integers(2**31)))
+        ep = Episode(seed=seed)
+        n_skills = int(rng.integers(cfg.min_skills, cfg.max_skills + 1))
+        for _ in range(n_skills):
+            obs = self.pause(ep, obs, rng)
+            options = feasible_skills(env.object_states())
+            obs = self.run_skill(ep, obs, options[int(rng.integers(len(options)))], rng)
+        self.pause(ep, obs, rng)
+        return ep

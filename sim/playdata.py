@@ -1,0 +1,284 @@
+"""The ``play.h5`` layout (robomimic / LIBERO style): the one module that spells its keys.
+
+::
+
+    data/                       attrs: env_name, env_args (JSON), total, segmentation_ids (JSON),
+                                       gt_object_states (JSON), gt_skills (JSON)
+      demo_<i>/                 attrs: num_samples, seed
+        actions      (T, 7) float32
+        obs/agentview_image         (T, H, W, 3) uint8
+        obs/agentview_segmentation  (T, H, W) int16
+        obs/robot0_eef_pos          (T, 3) float32
+        obs/robot0_eef_quat         (T, 4) float32   (an addition to the DESIGN layout)
+        obs/robot0_gripper_qpos     (T, 2) float32
+        states       (T, S) float64
+        gt/object_states  (T, K) int16    evaluation only
+        gt/skill          (T,) int16      evaluation only
+
+Writing goes to a temporary file that is renamed into place when complete, so an interrupted run
+never leaves a half-written dataset.  Reading validates the layout and reports what is missing in
+one line.  Ground truth is reachable only through :meth:`PlayData.ground_truth`, so code that must
+not see it (the symbolizer) simply never calls it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+IMAGE = "obs/agentview_image"
+SEGMENTATION = "obs/agentview_segmentation"
+EEF_POS = "obs/robot0_eef_pos"
+EEF_QUAT = "obs/robot0_eef_quat"
+GRIPPER = "obs/robot0_gripper_qpos"
+ACTIONS = "actions"
+STATES = "states"
+GT_GROUP = "gt"
+GT_OBJECT_STATES = "gt/object_states"
+GT_SKILL = "gt/skill"
+REQUIRED = (IMAGE, SEGMENTATION, ACTIONS)
+
+_DEMO = re.compile(r"^demo_(\d+)$")
+
+
+class PlayDataError(ValueError):
+    """A dataset that cannot be read as ``play.h5``; the message names the file and what is wrong."""
+
+
+def check_writable(path: str | os.PathLike) -> Path:
+    """Fail early, in one line, when ``path`` cannot be created."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise PlayDataError(f"cannot write {path}: it is a directory")
+    if not parent.is_dir():
+        raise PlayDataError(f"cannot write {path}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise PlayDataError(f"cannot write {path}: directory {parent} is not writable")
+    return path
+
+
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+@dataclass
+class GroundTruth:
+    """Evaluation-only labels of one episode."""
+
+    object_states: np.ndarray  # (T, K) int16
+    skill: np.ndarray  # (T,) int16
+    objects: dict[str, list[str]]  # object -> state names, in the column order of object_states
+    skills: list[str]
+
+    def state_names(self, t: int) -> dict[str, str]:
+        return {obj: names[self.object_states[t, k]] for k, (obj, names) in enumerate(self.objects.items())}
+
+
+# ------------------------------------------------------------------------------------- writing
+class PlayWriter:
+    """Stream episodes into a new ``play.h5``; the file appears only when :meth:`close` succeeds.
+
+    Use as a context manager; an exception inside the block removes the temporary file.
+    """
+
+    def __init__(self, path: str | os.PathLike, env_name: str, env_args: dict,
+                 segmentation_ids: dict[str, int], gt_object_states: dict[str, list[str]],
+                 gt_skills: list[str], compression: str | None = "gzip"):
+        self.path = check_writable(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        os.close(fd)
+        self._tmp = Path(tmp)
+        self._f = h5py.File(self._tmp, "w")
+        self._data = self._f.create_group("data")
+        self._data.attrs["env_name"] = env_name
+        self._data.attrs["env_args"] = json.dumps(env_args, sort_keys=True)
+        self._data.attrs["segmentation_ids"] = json.dumps(segmentation_ids)
+        self._data.attrs["gt_object_states"] = json.dumps(gt_object_states)
+        self._data.attrs["gt_skills"] = json.dumps(list(gt_skills))
+        self._compression = compression
+        self._total = 0
+        self._count = 0
+
+    def add_episode(self, arrays: dict[str, np.ndarray], seed: int) -> str:
+        """Write one episode (the keys of :meth:`sim.operator.Episode.arrays`); returns its name."""
+        name = f"demo_{self._count}"
+        g = self._data.create_group(name)
+        T = len(arrays["actions"])
+        g.attrs["num_samples"] = T
+        g.attrs["seed"] = int(seed)
+        comp = dict(compression=self._compression, compression_opts=1) if self._compression == "gzip" else (
+            dict(compression=self._compression) if self._compression else {})
+        img = arrays["agentview_image"]
+        chunk = (min(T, 32),) + img.shape[1:]
+        g.create_dataset(ACTIONS, data=arrays["actions"].astype(np.float32))
+        g.create_dataset(IMAGE, data=img, chunks=chunk, **comp)
+        g.create_dataset(SEGMENTATION, data=arrays["agentview_segmentation"].astype(np.int16),
+                         chunks=chunk[:3], **comp)
+        g.create_dataset(EEF_POS, data=arrays["robot0_eef_pos"].astype(np.float32))
+        g.create_dataset(EEF_QUAT, data=arrays["robot0_eef_quat"].astype(np.float32))
+        g.create_dataset(GRIPPER, data=arrays["robot0_gripper_qpos"].astype(np.float32))
+        g.create_dataset(STATES, data=arrays["states"].astype(np.float64))
+        g.create_dataset(GT_OBJECT_STATES, data=arrays["object_states"].astype(np.int16))
+        g.create_dataset(GT_SKILL, data=arrays["skill"].astype(np.int16))
+        self._count += 1
+        self._total += T
+        return name
+
+    def close(self) -> Path:
+        """Finish the file and move it into place."""
+        self._data.attrs["total"] = self._total
+        self._f.close()
+        os.chmod(self._tmp, _umask_mode())  # mkstemp makes 0600; a dataset is meant to be shared
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        try:
+            self._f.close()
+        finally:
+            self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> "PlayWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+# ------------------------------------------------------------------------------------- reading
+class PlayData:
+    """Read-only access to a ``play.h5`` (or any robomimic/LIBERO file with the same keys).
+
+    ``image_key`` and ``segmentation_key`` name other camera streams of a foreign dataset.
+    """
+
+    def __init__(self, path: str | os.PathLike, image_key: str = IMAGE, segmentation_key: str = SEGMENTATION):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise PlayDataError(f"{self.path}: no such file")
+        try:
+            self._f = h5py.File(self.path, "r")
+        except OSError as e:
+            raise PlayDataError(f"{self.path}: not a readable HDF5 file ({e})") from None
+        if "data" not in self._f:
+            self._f.close()
+            raise PlayDataError(f"{self.path}: no 'data' group (expected the robomimic layout data/demo_<i>/...)")
+        self._data = self._f["data"]
+        self.image_key = image_key
+        self.segmentation_key = segmentation_key
+        names = [k for k in self._data.keys() if _DEMO.match(k)]
+        if not names:
+            self._f.close()
+            raise PlayDataError(f"{self.path}: 'data' holds no demo_<i> groups")
+        self.episodes: list[str] = sorted(names, key=lambda k: int(_DEMO.match(k).group(1)))
+        for ep in self.episodes:
+            for key in (image_key, ACTIONS):
+                if key not in self._data[ep]:
+                    self._f.close()
+                    raise PlayDataError(f"{self.path}: {ep} has no '{key}' dataset")
+
+    # -- attributes
+    @property
+    def attrs(self) -> dict:
+        return dict(self._data.attrs)
+
+    @property
+    def env_name(self) -> str:
+        return str(self._data.attrs.get("env_name", ""))
+
+    @property
+    def env_args(self) -> dict:
+        raw = self._data.attrs.get("env_args")
+        return json.loads(raw) if raw is not None else {}
+
+    @property
+    def segmentation_ids(self) -> dict[str, int]:
+        raw = self._data.attrs.get("segmentation_ids")
+        if raw is None:
+            raise PlayDataError(f"{self.path}: data.attrs has no 'segmentation_ids' (JSON {{object: id}})")
+        return {str(k): int(v) for k, v in json.loads(raw).items()}
+
+    def __len__(self) -> int:
+        return len(self.episodes)
+
+    def num_samples(self, ep: str) -> int:
+        return int(self._group(ep)[ACTIONS].shape[0])
+
+    @property
+    def total(self) -> int:
+        return sum(self.num_samples(ep) for ep in self.episodes)
+
+    def seed(self, ep: str) -> int | None:
+        s = self._group(ep).attrs.get("seed")
+        return None if s is None else int(s)
+
+    # -- per-episode arrays (numpy, loaded whole)
+    def _group(self, ep: str):
+        if ep not in self._data or not _DEMO.match(ep):
+            raise PlayDataError(f"{self.path}: no episode {ep!r}; episodes are demo_0 .. demo_{len(self) - 1}")
+        return self._data[ep]
+
+    def _read(self, ep: str, key: str, sl=slice(None)) -> np.ndarray:
+        g = self._group(ep)
+        if key not in g:
+            raise PlayDataError(f"{self.path}: {ep} has no '{key}' dataset")
+        return g[key][sl]
+
+    def images(self, ep: str, sl=slice(None)) -> np.ndarray:
+        return self._read(ep, self.image_key, sl)
+
+    def image(self, ep: str, t: int) -> np.ndarray:
+        T = self.num_samples(ep)
+        if not 0 <= t < T:
+            raise PlayDataError(f"{self.path}: {ep} has frames 0..{T - 1}, not {t}")
+        return self._read(ep, self.image_key, t)
+
+    def segmentation(self, ep: str, sl=slice(None)) -> np.ndarray:
+        return self._read(ep, self.segmentation_key, sl)
+
+    def actions(self, ep: str) -> np.ndarray:
+        return self._read(ep, ACTIONS)
+
+    def states(self, ep: str, sl=slice(None)) -> np.ndarray:
+        return self._read(ep, STATES, sl)
+
+    def eef_pos(self, ep: str) -> np.ndarray:
+        return self._read(ep, EEF_POS)
+
+    def gripper_qpos(self, ep: str) -> np.ndarray:
+        return self._read(ep, GRIPPER)
+
+    def has(self, ep: str, key: str) -> bool:
+        return key in self._group(ep)
+
+    # -- ground truth: evaluation only
+    def ground_truth(self, ep: str) -> GroundTruth:
+        """The simulator's labels for ``ep``.  For evaluation; the symbolizer never calls this."""
+        g = self._group(ep)
+        if GT_GROUP not in g:
+            raise PlayDataError(f"{self.path}: {ep} has no '{GT_GROUP}/' group (ground truth is only in generated data)")
+        objects = json.loads(self._data.attrs.get("gt_object_states", "{}"))
+        skills = json.loads(self._data.attrs.get("gt_skills", "[]"))
+        return GroundTruth(np.asarray(g[GT_OBJECT_STATES][:]), np.asarray(g[GT_SKILL][:]), objects, skills)
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> "PlayData":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

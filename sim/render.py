@@ -1,0 +1,97 @@
+"""Offscreen rendering of one camera as RGB plus instance segmentation, kept lean for the CPU.
+
+``mujoco.Renderer`` allocates, flips and remaps on every call; at 128x128 that overhead is as large
+as the rasterization itself.  This renderer updates the scene once per frame, renders it twice
+(shaded, then with segmentation id colors) into preallocated buffers and maps scene-geom indices
+to instance ids with one lookup.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+# llvmpipe's worker threads cost more than they save on a 128x128 frame (measured 1.9 vs 2.9 ms)
+os.environ.setdefault("LP_NUM_THREADS", "0")
+import importlib  # noqa: E402
+
+import mujoco  # noqa: E402
+
+
+def _gl_context_class():
+    """The offscreen GL context class named by MUJOCO_GL (egl unless set), even if mujoco's own
+    backend was chosen earlier, e.g. because mujoco was imported before MUJOCO_GL was set."""
+    backend = os.environ.get("MUJOCO_GL", "egl").lower()
+    if backend not in ("egl", "osmesa", "glfw"):
+        raise RuntimeError(f"MUJOCO_GL={backend!r}: use egl (headless, default), osmesa or glfw")
+    return importlib.import_module(f"mujoco.{backend}").GLContext
+
+_current = None  # the GL context made current last; switching contexts costs ~0.05 ms
+
+
+class CameraRenderer:
+    """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
+
+    def __init__(self, model: mujoco.MjModel, camera: str, size: int, geom_instance: np.ndarray):
+        if size > model.vis.global_.offwidth or size > model.vis.global_.offheight:
+            raise ValueError(f"image size {size} exceeds the model's offscreen buffer "
+                             f"({model.vis.global_.offwidth}x{model.vis.global_.offheight})")
+        self.model = model
+        self.size = size
+        self._gl = _gl_context_class()(size, size)
+        self._make_current()
+        self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
+        self._scene = mujoco.MjvScene(model, maxgeom=4 * model.ngeom + 50)
+        self._opt = mujoco.MjvOption()
+        self._cam = mujoco.MjvCamera()
+        self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._cam.fixedcamid = model.camera(camera).id
+        self._rect = mujoco.MjrRect(0, 0, size, size)
+        self._rgb = np.empty((size, size, 3), np.uint8)
+        self._ids = np.empty((size, size, 3), np.uint8)
+        self._geom_instance = geom_instance  # geom id -> instance id
+        self._scene_lut = np.zeros(self._scene.maxgeom + 1, np.int16)
+
+    def _make_current(self) -> None:
+        global _current
+        if _current is not self._gl:
+            self._gl.make_current()
+            _current = self._gl
+
+    def render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """``(rgb (H, W, 3) uint8, segmentation (H, W) int16)`` of the current ``data``."""
+        self._make_current()
+        scn = self._scene
+        mujoco.mjv_updateScene(self.model, data, self._opt, None, self._cam,
+                               mujoco.mjtCatBit.mjCAT_ALL, scn)
+        mujoco.mjr_render(self._rect, scn, self._ctx)
+        mujoco.mjr_readPixels(self._rgb, None, self._rect, self._ctx)
+        scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+        scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+        mujoco.mjr_render(self._rect, scn, self._ctx)
+        mujoco.mjr_readPixels(self._ids, None, self._rect, self._ctx)
+        scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
+        scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
+        # id color = scene geom index + 1 (0 = background); fewer than 255 geoms fit in the red byte
+        lut = self._scene_lut
+        for i in range(scn.ngeom):
+            g = scn.geoms[i]
+            lut[i + 1] = self._geom_instance[g.objid] if g.objtype == mujoco.mjtObj.mjOBJ_GEOM else 0
+        ids = self._ids[::-1]
+        if scn.ngeom < 255:
+            seg = lut[ids[:, :, 0]]
+        else:
+            seg = lut[ids[:, :, 0].astype(np.int32) | (ids[:, :, 1].astype(np.int32) << 8)]
+        return self._rgb[::-1].copy(), seg
+
+    def close(self) -> None:
+        global _current
+        if self._gl is not None:
+            if _current is self._gl:
+                _current = None
+            self._ctx.free()
+            self._gl.free()
+            self._gl = None

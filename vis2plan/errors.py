@@ -1,0 +1,6 @@
+"""The user-facing errors of every stage, which the command line reports in one line."""
+
+from sim.playdata import PlayDataError
+
+#: Exceptions that mean "the input is wrong", not "the toolkit is broken".
+USER_ERRORS: tuple[type[BaseException], ...] = (PlayDataError, FileNotFoundError, PermissionError)

@@ -28,9 +28,6 @@ def _gl_context_class():
         raise RuntimeError(f"MUJOCO_GL={backend!r}: use egl (headless, default), osmesa or glfw")
     return importlib.import_module(f"mujoco.{backend}").GLContext
 
-_current = None  # the GL context made current last; switching contexts costs ~0.05 ms
-
-
 class CameraRenderer:
     """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
 
@@ -56,10 +53,8 @@ class CameraRenderer:
         self._scene_lut = np.zeros(self._scene.maxgeom + 1, np.int16)
 
     def _make_current(self) -> None:
-        global _current
-        if _current is not self._gl:
-            self._gl.make_current()
-            _current = self._gl
+        # Always: another renderer being freed may have released this context.
+        self._gl.make_current()
 
     def render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """``(rgb (H, W, 3) uint8, segmentation (H, W) int16)`` of the current ``data``."""
@@ -88,10 +83,16 @@ class CameraRenderer:
         return self._rgb[::-1].copy(), seg
 
     def close(self) -> None:
-        global _current
-        if self._gl is not None:
-            if _current is self._gl:
-                _current = None
+        """Free the GL resources, with this renderer's own context current: freeing them under
+        another live context would delete that context's framebuffer instead."""
+        if getattr(self, "_gl", None) is not None:
+            self._gl.make_current()
             self._ctx.free()
             self._gl.free()
             self._gl = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: GL may already be gone
+            pass

@@ -1,0 +1,113 @@
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from sim import PlayConfig, PlayData, PlayDataError, PlayWriter, generate_play
+from sim.operator import EpisodeFailed, PlayOperator, OperatorConfig
+
+
+def test_layout_matches_design(tiny_play):
+    with h5py.File(tiny_play, "r") as f:
+        data = f["data"]
+        assert set(data.attrs) >= {"env_name", "env_args", "total", "segmentation_ids", "gt_object_states"}
+        json.loads(data.attrs["env_args"])
+        seg_ids = json.loads(data.attrs["segmentation_ids"])
+        assert {"bowl", "pan", "stove", "shelf"} <= set(seg_ids)
+        gt_names = json.loads(data.attrs["gt_object_states"])
+        assert list(gt_names) == ["bowl", "pan", "stove"]
+        assert sorted(data.keys()) == ["demo_0", "demo_1"]
+        total = 0
+        for name in ("demo_0", "demo_1"):
+            d = data[name]
+            T = int(d.attrs["num_samples"])
+            total += T
+            assert "seed" in d.attrs
+            spec = {
+                "actions": ((T, 7), np.float32),
+                "obs/agentview_image": ((T, 128, 128, 3), np.uint8),
+                "obs/agentview_segmentation": ((T, 128, 128), np.int16),
+                "obs/robot0_eef_pos": ((T, 3), np.float32),
+                "obs/robot0_gripper_qpos": ((T, 2), np.float32),
+                "gt/object_states": ((T, 3), np.int16),
+                "gt/skill": ((T,), np.int16),
+            }
+            for key, (shape, dtype) in spec.items():
+                assert d[key].shape == shape and d[key].dtype == dtype, key
+            assert d["states"].dtype == np.float64 and d["states"].shape[0] == T
+            skill = d["gt/skill"][:]
+            assert (skill == -1).any() and (skill >= 0).any()
+            assert np.all(np.abs(d["actions"][:, :3]) <= 0.04 + 1e-6)
+        assert int(data.attrs["total"]) == total
+
+
+def test_reader_gives_arrays_and_ground_truth(tiny_play):
+    with PlayData(tiny_play) as play:
+        assert play.episodes == ["demo_0", "demo_1"]
+        ep = play.episodes[0]
+        T = play.num_samples(ep)
+        assert play.images(ep).shape == (T, 128, 128, 3)
+        assert play.image(ep, T - 1).shape == (128, 128, 3)
+        gt = play.ground_truth(ep)
+        assert gt.state_names(0) == {"bowl": "on_table", "pan": "on_table", "stove": "off"}
+        with pytest.raises(PlayDataError, match="frames 0"):
+            play.image(ep, T)
+        with pytest.raises(PlayDataError, match="no episode"):
+            play.images("demo_9")
+
+
+def test_reader_errors_are_one_line(tmp_path):
+    with pytest.raises(PlayDataError, match="no such file"):
+        PlayData(tmp_path / "missing.h5")
+    bad = tmp_path / "bad.h5"
+    bad.write_text("not hdf5")
+    with pytest.raises(PlayDataError, match="not a readable HDF5"):
+        PlayData(bad)
+    nodata = tmp_path / "nodata.h5"
+    with h5py.File(nodata, "w") as f:
+        f.create_group("stuff")
+    with pytest.raises(PlayDataError, match="no 'data' group"):
+        PlayData(nodata)
+    noimg = tmp_path / "noimg.h5"
+    with h5py.File(noimg, "w") as f:
+        f.create_dataset("data/demo_0/actions", data=np.zeros((3, 7)))
+    with pytest.raises(PlayDataError, match="demo_0 has no 'obs/agentview_image'") as e:
+        PlayData(noimg)
+    assert "\n" not in str(e.value)
+
+
+def test_interrupted_write_leaves_nothing(tmp_path):
+    out = tmp_path / "play.h5"
+    with pytest.raises(KeyboardInterrupt):
+        with PlayWriter(out, "x", {}, {}, {}, []):
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_episodes_are_discarded(tmp_path, monkeypatch):
+    calls = {"n": 0}
+    real = PlayOperator.episode
+
+    def flaky(self, seed):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise EpisodeFailed("the bowl fell over or off the table")
+        return real(self, seed)
+
+    monkeypatch.setattr(PlayOperator, "episode", flaky)
+    cfg = PlayConfig(episodes=1, seed=3, operator=OperatorConfig(min_skills=1, max_skills=1))
+    summary = generate_play(cfg, tmp_path / "p.h5")
+    assert summary["discarded"] == 1 and summary["discard_reasons"] == ["the bowl fell over or off the table"]
+    with PlayData(tmp_path / "p.h5") as play:
+        assert len(play) == 1
+
+
+def test_generation_does_not_depend_on_workers(tmp_path):
+    cfg = dict(episodes=2, seed=5, operator=OperatorConfig(min_skills=1, max_skills=1))
+    generate_play(PlayConfig(workers=1, **cfg), tmp_path / "a.h5")
+    generate_play(PlayConfig(workers=2, **cfg), tmp_path / "b.h5")
+    with PlayData(tmp_path / "a.h5") as a, PlayData(tmp_path / "b.h5") as b:
+        for ep in a.episodes:
+            assert np.array_equal(a.actions(ep), b.actions(ep))
+            assert np.array_equal(a.images(ep), b.images(ep))

@@ -42,6 +42,8 @@ _BURNER_OFF = np.array([0.25, 0.25, 0.26, 1.0])
 _BURNER_ON = np.array([0.98, 0.36, 0.08, 1.0])
 _GRATE_OFF = np.array([0.17, 0.17, 0.18, 1.0])
 _GRATE_ON = np.array([0.85, 0.18, 0.05, 1.0])
+_LAMP_OFF = np.array([0.30, 0.12, 0.12, 1.0])
+_LAMP_ON = np.array([1.0, 0.12, 0.08, 1.0])
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
@@ -106,6 +108,7 @@ class KitchenEnv:
         self._fingers = [m.joint("finger_left_joint").qposadr[0], m.joint("finger_right_joint").qposadr[0]]
         self._burner = m.geom("stove_burner").id
         self._grate = m.geom("stove_grate").id
+        self._lamp = m.geom("stove_lamp").id
         self._geom_instance = self._instance_lookup()
         self._render = render
         self._renderer = CameraRenderer(m, "agentview", image_size, self._geom_instance) if render else None
@@ -188,6 +191,7 @@ class KitchenEnv:
         on = predicates.stove_on(self)
         self.model.geom_rgba[self._burner] = _BURNER_ON if on else _BURNER_OFF
         self.model.geom_rgba[self._grate] = _GRATE_ON if on else _GRATE_OFF
+        self.model.geom_rgba[self._lamp] = _LAMP_ON if on else _LAMP_OFF
 
     # ----------------------------------------------------------------------------- observing
     def observe(self) -> Observation:

@@ -52,8 +52,10 @@
     <!-- flat stove on the right: base, burner (glows when the knob is on), knob on a hinge -->
     <body name="stove" pos="0.27 0.02 0">
       <geom name="stove_base" type="box" size="0.105 0.105 0.01" pos="0 0 0.01" rgba="0.12 0.12 0.13 1"/>
-      <geom name="stove_burner" class="visual" type="cylinder" size="0.066 0.0015" pos="0 0 0.0205" rgba="0.25 0.25 0.26 1"/>
-      <geom name="stove_grate" class="visual" type="cylinder" size="0.03 0.0018" pos="0 0 0.0206" rgba="0.17 0.17 0.18 1"/>
+      <geom name="stove_burner" class="visual" type="cylinder" size="0.084 0.0015" pos="0 0 0.0205" rgba="0.25 0.25 0.26 1"/>
+      <geom name="stove_grate" class="visual" type="cylinder" size="0.035 0.0018" pos="0 0 0.0206" rgba="0.17 0.17 0.18 1"/>
+      <!-- power lamp: lit while the stove is on, visible even when a pan covers the burner -->
+      <geom name="stove_lamp" class="visual" type="box" size="0.016 0.007 0.0015" pos="-0.07 -0.091 0.0205" rgba="0.30 0.12 0.12 1"/>
       <geom name="knob_base" class="visual" type="cylinder" size="0.013 0.004" pos="0.085 -0.09 0.024" rgba="0.7 0.7 0.72 1"/>
       <body name="knob" pos="0.085 -0.09 0.02">
         <!-- angle 0 = off (lever points to the front); turning it counter-clockwise seen from above turns it on -->

@@ -173,7 +173,12 @@ class KitchenEnv:
 
     def apply_action(self, action) -> None:
         """Advance the physics by one control step without rendering."""
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(7), ACTION_LOW, ACTION_HIGH)
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (7,):
+            raise ValueError(f"action must have 7 values [dx, dy, dz, droll, dpitch, dyaw, gripper], got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action has a non-finite value: {a}")
+        a = np.clip(a, ACTION_LOW, ACTION_HIGH)
         m, d = self.model, self.data
         pos = np.clip(d.mocap_pos[self._mocap] + a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
         d.mocap_pos[self._mocap] = pos

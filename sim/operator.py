@@ -29,6 +29,7 @@ class OperatorConfig:
     min_pause_s: float = 0.5
     max_pause_s: float = 3.0
     hover_prob: float = 0.35  # chance that a pause is spent hovering idly instead of holding still
+    rest_jitter: float = 0.0003  # std (m) of the hand's tremor while pausing
     settle_steps: int = 3  # steps after a sub-skill before its predicate is checked
 
 
@@ -117,22 +118,19 @@ class PlayOperator:
         steps = int(round(rng.uniform(cfg.min_pause_s, cfg.max_pause_s) * 10))
         grip = _OPEN if rng.random() < 0.7 else -1.0
         if rng.random() < cfg.hover_prob:
-            # idle hovering: a slow drift to a nearby point in free space, then holding there
-            target = self.env.commanded_pos() + rng.uniform([-0.08, -0.06, -0.02], [0.08, 0.06, 0.05])
-            target[2] = np.clip(target[2], 0.2, 0.38)
-            speed = rng.uniform(0.004, 0.01)
-            for _ in range(steps):
-                delta = target - self.env.commanded_pos()
-                n = np.linalg.norm(delta)
-                a = np.zeros(7)
-                a[:3] = delta if n < speed else delta * speed / n
-                a[6] = grip
-                obs = self._record_and_step(ep, obs, a, -1)
+            # idle hovering: a slow drift to a nearby point in the air, then hanging there
+            target = self.env.commanded_pos() + rng.uniform([-0.04, -0.04, -0.01], [0.04, 0.04, 0.03])
+            target[2] = max(target[2], 0.15)
+            speed = rng.uniform(0.002, 0.005)
         else:
-            for _ in range(steps):
-                a = np.zeros(7)
-                a[6] = grip
-                obs = self._record_and_step(ep, obs, a, -1)
+            target, speed = self.env.commanded_pos(), 0.0
+        for _ in range(steps):
+            delta = target - self.env.commanded_pos()
+            n = np.linalg.norm(delta)
+            a = np.zeros(7)
+            a[:3] = (delta if n <= speed else delta * (speed / n)) + rng.normal(0.0, cfg.rest_jitter, 3)
+            a[6] = grip
+            obs = self._record_and_step(ep, obs, a, -1)
         return obs
 
     # ------------------------------------------------------------------------------ episodes

@@ -260,8 +260,17 @@ class PlayData:
     def eef_pos(self, ep: str) -> np.ndarray:
         return self._read(ep, EEF_POS)
 
+    def eef_quat(self, ep: str) -> np.ndarray:
+        return self._read(ep, EEF_QUAT)
+
     def gripper_qpos(self, ep: str) -> np.ndarray:
         return self._read(ep, GRIPPER)
+
+    def proprio(self, ep: str) -> dict[str, np.ndarray]:
+        """Whichever of eef position, eef orientation and gripper opening the episode has."""
+        g = self._group(ep)
+        keys = {"eef_pos": EEF_POS, "eef_quat": EEF_QUAT, "gripper_qpos": GRIPPER}
+        return {name: g[key][:] for name, key in keys.items() if key in g}
 
     def has(self, ep: str, key: str) -> bool:
         return key in self._group(ep)

@@ -113,6 +113,133 @@ def cmd_play(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------------- symbolize
+def _add_symbolize(sub) -> None:
+    from symbolize.config import SymbolizeConfig
+
+    d = SymbolizeConfig()
+    p = sub.add_parser(
+        "symbolize", help="find stable states, object states and the symbolic transition graph",
+        description="Stage 1 of Vis2Plan on unlabeled play data: object-centric features per frame, "
+                    "temporal similarity S_t with Gaussian smoothing and peak picking (keyframes = stable "
+                    "states), agglomerative clustering of each object's keyframe features (k by silhouette), "
+                    "KNN labels for every frame, and the graph of observed transitions. Writes RUN/config.toml "
+                    "and RUN/symbols/ (graph.json, frames.npz, labeler.npz, pictures). Never reads gt/.")
+    p.add_argument("play", metavar="PLAY.h5", help="play data in the robomimic/LIBERO layout")
+    p.add_argument("--objects", required=True, type=_name_list,
+                   help="comma-separated task objects, named as in the dataset's segmentation_ids")
+    p.add_argument("--out", required=True, metavar="RUN", help="run directory (created if missing)")
+    p.add_argument("--features", default=d.features,
+                   help="feature extractor: embedded (default, offline) or siglip2:PATH (local checkpoint)")
+    p.add_argument("--workers", type=_positive_int, default=2, help="feature-extraction processes (default 2)")
+    p.add_argument("--seed", type=_nonneg_int, default=d.seed, help="random seed recorded with the run")
+    g = p.add_argument_group("stable states")
+    g.add_argument("--sigma", type=float, default=d.sigma, help=f"Gaussian smoothing of S_t, frames (default {d.sigma})")
+    g.add_argument("--nms-window", type=_positive_int, default=d.nms_window,
+                   help=f"minimum frames between keyframes (default {d.nms_window})")
+    g.add_argument("--min-prominence", type=float, default=d.min_prominence,
+                   help=f"minimum peak prominence of smoothed S_t (default {d.min_prominence})")
+    g.add_argument("--min-width", type=float, default=d.min_width,
+                   help=f"minimum peak width in frames (default {d.min_width})")
+    g.add_argument("--robot-weight", type=float, default=d.robot_weight,
+                   help=f"weight of the robot's stillness in S_t; 0 = objects only as in the paper (default {d.robot_weight})")
+    g.add_argument("--robot-speed", type=float, default=d.robot_speed,
+                   help=f"robot motion (m/frame) at which its stillness falls to 1/e (default {d.robot_speed})")
+    g = p.add_argument_group("object states")
+    g.add_argument("--max-states", type=_positive_int, default=d.max_states,
+                   help=f"largest number of states tried per object (default {d.max_states})")
+    g.add_argument("--min-silhouette", type=float, default=d.min_silhouette,
+                   help=f"below this an object has a single state (default {d.min_silhouette})")
+    g.add_argument("--knn-k", type=_positive_int, default=d.knn_k, help=f"KNN neighbours (default {d.knn_k})")
+    p.add_argument("--plot-episodes", type=_nonneg_int, default=d.plot_episodes,
+                   help=f"episodes whose similarity curves are drawn (default {d.plot_episodes})")
+    p.add_argument("--no-cache", action="store_true", help="recompute features even if RUN/cache has them")
+    p.set_defaults(func=cmd_symbolize)
+
+
+def _name_list(text: str) -> list[str]:
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("expected comma-separated names, e.g. bowl,pan,stove")
+    return names
+
+
+def cmd_symbolize(args) -> int:
+    from tqdm import tqdm
+
+    from sim import PlayData
+    from symbolize import SymbolizeConfig, symbol_pictures, symbolize
+    from vis2plan.rundir import RunDir
+
+    cfg = SymbolizeConfig(objects=args.objects, features=args.features, sigma=args.sigma,
+                          nms_window=args.nms_window, min_prominence=args.min_prominence,
+                          min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
+                          max_states=args.max_states, min_silhouette=args.min_silhouette, knn_k=args.knn_k,
+                          seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes)
+    with PlayData(args.play) as play:
+        run_path = args.out
+        bar = tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr)
+
+        def progress(stage: str, done: int, total: int) -> None:
+            bar.set_description(stage)
+            bar.update(1)
+
+        try:
+            from symbolize.pipeline import _check
+            _check(play, cfg)  # fail before creating anything
+            run = RunDir(run_path, create=True)
+            symbols = symbolize(play, cfg, None if args.no_cache else run.cache / "features", progress)
+        finally:
+            bar.close()
+        aliases = run.aliases()
+        pictures = symbol_pictures(symbols, play, aliases)
+        run.save_symbols(symbols, pictures, args.play)
+    g = symbols.graph
+    t = symbols.timings
+    print(f"{run.path}: {len(g.keyframes)} keyframes, {len(g.nodes)} nodes, {len(g.edges)} edges "
+          f"from {t['frames']} frames ({t['frames'] / max(t['features_s'], 1e-9):.0f} frames/s features)")
+    for o, info in g.objects.items():
+        sil = "single state" if info.silhouette is None else f"silhouette {info.silhouette:.2f}"
+        print(f"  {o}: {len(info.states)} states ({sil})")
+    print(f"  wrote {run.symbols}/ graph.json frames.npz labeler.npz and {len(pictures)} pictures")
+    return 0
+
+
+def _add_graph(sub) -> None:
+    p = sub.add_parser("graph", help="print a run's symbolic graph (nodes and edges)",
+                       description="Print the nodes and edges of RUN/symbols/graph.json, with the human "
+                                   "names of RUN/symbols/aliases.toml where given (bowl.s2 = \"on_stove\").")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--json", action="store_true", help="print graph.json itself")
+    p.set_defaults(func=cmd_graph)
+
+
+def cmd_graph(args) -> int:
+    from vis2plan.rundir import RunDir
+
+    run = RunDir(args.run)
+    g = run.graph()
+    if args.json:
+        print(g.to_json(), end="")
+        return 0
+    aliases = run.aliases()
+
+    def name(o, s):
+        a = aliases.get(o, {}).get(s)
+        return f"{s} ({a})" if a else s
+
+    print(f"objects: " + ", ".join(f"{o} [{' '.join(name(o, s) for s in i.states)}]" for o, i in g.objects.items()))
+    print(f"{len(g.nodes)} nodes:")
+    for n in g.nodes:
+        print(f"  {n.id:>4}  x{n.count:<4} " + "  ".join(f"{o}={name(o, s)}" for o, s in n.state.items()))
+    print(f"{len(g.edges)} edges:")
+    for e in g.edges:
+        src, dst = g.node(e.src).state, g.node(e.dst).state
+        change = ", ".join(f"{o}: {name(o, src[o])} -> {name(o, dst[o])}" for o in src if src[o] != dst[o])
+        print(f"  {e.src:>4} -> {e.dst:<4} x{e.count:<3} in {e.episodes} episodes   {change}")
+    return 0
+
+
 # ----------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
@@ -121,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "play -> symbolize -> export/solve/compare -> train -> plan -> eval, or all of it with demo.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_play(sub)
+    _add_symbolize(sub)
+    _add_graph(sub)
     return parser
 
 

@@ -58,6 +58,10 @@ def test_actions_are_clipped(env):
     assert np.allclose(np.abs(moved), ACTION_HIGH[:3])
     env.step(np.array([0, 0, 0, 0, 0, 0, 7.0]))
     assert env.data.ctrl[0] == pytest.approx(FINGER_MAX)
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.array([np.nan, 0, 0, 0, 0, 0, 1.0]))
+    with pytest.raises(ValueError, match="7 values"):
+        env.step(np.zeros(6))
 
 
 def test_segmentation_names_every_object(env):

@@ -1,0 +1,105 @@
+"""Per-episode feature extraction: chunked, cached on disk, optionally in parallel processes."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from sim.playdata import PlayData
+from symbolize.features import get_extractor
+from symbolize.features.embedded import EmbeddedFeatures, _codes, palette
+from symbolize.tracks import SegmentationTracks
+
+CHUNK = 128  # frames processed at once: big arrays spend their time in page faults
+
+
+def dataset_identity(play: PlayData) -> dict:
+    st = os.stat(play.path)
+    return {"path": str(Path(play.path).resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns}
+
+
+def cache_key(play: PlayData, objects: list[str], fingerprint: str) -> str:
+    blob = json.dumps({"data": dataset_identity(play), "objects": objects, "features": fingerprint},
+                      sort_keys=True)
+    return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+def extract_episode(play: PlayData, tracks: SegmentationTracks, extractor, episode: str) -> dict[str, np.ndarray]:
+    """Raw features ``{object: (T, D) float32}`` of one episode (NaN rows: object not visible)."""
+    T = play.num_samples(episode)
+    parts: dict[str, list[np.ndarray]] = {o: [] for o in tracks.objects}
+    for s in range(0, T, CHUNK):
+        sl = slice(s, min(T, s + CHUNK))
+        images = play.images(episode, sl)
+        seg = play.segmentation(episode, sl)
+        masks = tracks.masks(episode, seg)
+        robot = tracks.robot_mask(episode, seg)
+        codes = _codes(palette(images)) if isinstance(extractor, EmbeddedFeatures) else None
+        for o in tracks.objects:
+            others = [masks[q] for q in tracks.objects if q != o]
+            if codes is not None:
+                parts[o].append(extractor.extract(images, masks[o], robot, others, codes))
+            else:
+                parts[o].append(extractor.extract(images, masks[o], robot))
+    return {o: np.concatenate(v) for o, v in parts.items()}
+
+
+# ------------------------------------------------------------------------- worker processes
+_W: dict = {}
+
+
+def _init(path: str, objects: list[str], spec: str, image_key: str, seg_key: str) -> None:
+    play = PlayData(path, image_key=image_key, segmentation_key=seg_key)
+    _W.update(play=play, tracks=SegmentationTracks(play, objects), extractor=get_extractor(spec))
+
+
+def _work(episode: str) -> tuple[str, dict[str, np.ndarray]]:
+    return episode, extract_episode(_W["play"], _W["tracks"], _W["extractor"], episode)
+
+
+def extract_all(play: PlayData, objects: list[str], spec: str, cache_dir: Path | None, workers: int = 1,
+                progress: Callable[[str, bool], None] | None = None) -> dict[str, dict[str, np.ndarray]]:
+    """Raw features of every episode, ``{episode: {object: (T, D)}}``, from the cache where it has them."""
+    extractor = get_extractor(spec)
+    tracks = SegmentationTracks(play, objects)
+    folder = None
+    if cache_dir is not None:
+        folder = Path(cache_dir) / cache_key(play, objects, extractor.fingerprint())
+        folder.mkdir(parents=True, exist_ok=True)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    todo = []
+    for ep in play.episodes:
+        f = folder / f"{ep}.npz" if folder else None
+        if f is not None and f.exists():
+            with np.load(f) as z:
+                out[ep] = {o: z[o] for o in objects}
+            if progress:
+                progress(ep, True)
+        else:
+            todo.append(ep)
+
+    def store(ep: str, feats: dict[str, np.ndarray]) -> None:
+        out[ep] = feats
+        if folder is not None:
+            tmp = folder / f".{ep}.tmp.npz"
+            np.savez(tmp, **feats)
+            os.replace(tmp, folder / f"{ep}.npz")
+        if progress:
+            progress(ep, False)
+
+    if workers <= 1 or len(todo) <= 1:
+        for ep in todo:
+            store(ep, extract_episode(play, tracks, extractor, ep))
+    else:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(min(workers, len(todo)), initializer=_init,
+                      initargs=(str(play.path), objects, spec, play.image_key, play.segmentation_key)) as pool:
+            for ep, feats in pool.imap(_work, todo):
+                store(ep, feats)
+    return {ep: out[ep] for ep in play.episodes}

@@ -1,0 +1,164 @@
+"""``embedded``: a fast, offline object-centric descriptor built with OpenCV and numpy.
+
+Per object and frame it describes
+
+* ``geometry``: where the object is and how big (centre and size of its bounding box, sqrt of
+  the area of its convex hull): what the object rests on largely decides where it is;
+* ``color``: a 16-bin palette histogram of the object's own pixels (a glowing burner is part of
+  the stove);
+* ``context``: the same histogram over a ring of pixels around the mask: the surface the object
+  rests on and its neighbours;
+* ``thumb``: an 8x8 color thumbnail of a square crop around the object, 1.5x its size, which
+  changes as soon as a hand comes near.
+
+The robot is never part of an object's surroundings, and neither is an object's *load*: another
+tracked object lying mostly inside this object's convex hull (a pan on the stove).  Without that
+rule the stove's appearance would say what stands on it, not whether it is on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+
+from symbolize.features.base import Block, bboxes, square_crop
+
+N_BINS = 16
+
+
+# Palette: 4 gray levels (by value) for unsaturated colors, then 6 hues x 2 brightness levels for
+# saturated ones.  Computed as HSV -> per-channel lookup -> sum -> final lookup, all in OpenCV on
+# uint8 (numpy temporaries made this the slowest step of feature extraction).
+_V_EDGES = (50, 64, 128, 190, 192)  # value classes: <50, <64, <128, <190, <192, rest
+
+
+def _channel_luts() -> np.ndarray:
+    x = np.arange(256)
+    hue = np.minimum(x // 30, 5) * 12  # hue bin, spaced by 12
+    sat = (x >= 90).astype(int) * 6  # saturated flag, spaced by 6
+    vcls = np.searchsorted(_V_EDGES, x, side="right")  # 0..5
+    return np.stack([hue, sat, vcls], 1).astype(np.uint8).reshape(256, 1, 3)
+
+
+def _final_lut() -> np.ndarray:
+    lut = np.zeros(256, np.uint8)
+    for h in range(6):
+        for sbit in range(2):
+            for vc in range(6):
+                gray = {0: 0, 1: 0, 2: 1, 3: 2, 4: 2, 5: 3}[vc]
+                bright = vc >= 4  # v >= 190
+                saturated = sbit == 1 and vc >= 1  # and v >= 50
+                lut[h * 12 + sbit * 6 + vc] = 4 + 2 * h + bright if saturated else gray
+    return lut
+
+
+_CH_LUT = _channel_luts()
+_FINAL_LUT = _final_lut()
+
+
+def palette(images: np.ndarray) -> np.ndarray:
+    """``(T, H, W) uint8`` palette index (0..15) of every pixel of ``images`` (T, H, W, 3) RGB."""
+    T, H, W, _ = images.shape
+    hsv = cv2.cvtColor(np.ascontiguousarray(images).reshape(T * H, W, 3), cv2.COLOR_RGB2HSV)
+    ch = cv2.LUT(hsv, _CH_LUT)
+    code = cv2.add(cv2.add(ch[..., 0], ch[..., 1]), ch[..., 2])
+    return cv2.LUT(code, _FINAL_LUT).reshape(T, H, W)
+
+
+def _codes(pal: np.ndarray) -> np.ndarray:
+    """Palette index offset by frame, so that one bincount gives every frame's histogram."""
+    T = pal.shape[0]
+    return pal.astype(np.int32) + (np.arange(T, dtype=np.int32) * N_BINS)[:, None, None]
+
+
+def _histograms(codes: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """Normalized palette histograms of ``region`` (T, H, W) bool, per frame."""
+    T = codes.shape[0]
+    counts = np.bincount(codes[region], minlength=T * N_BINS).reshape(T, N_BINS)
+    total = counts.sum(1, keepdims=True)
+    return (counts / np.maximum(total, 1)).astype(np.float32)
+
+
+def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    """Dilate every frame at once: frames stacked with a blank band between them."""
+    T, H, W = mask.shape
+    padded = np.zeros((T, H + 2 * radius, W), np.uint8)
+    padded[:, radius:radius + H] = mask
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    out = cv2.dilate(padded.reshape(T * (H + 2 * radius), W), k).reshape(T, H + 2 * radius, W)
+    return out[:, radius:radius + H].astype(bool)
+
+
+@dataclass(frozen=True)
+class EmbeddedFeatures:
+    """Settings of the ``embedded`` descriptor (block weights, ring width, crop size)."""
+
+    ring: float = 0.05  # ring width around the mask, as a fraction of the image width
+    crop_scale: float = 1.5
+    thumb: int = 8
+    w_geometry: float = 1.0
+    w_color: float = 1.0
+    w_context: float = 1.0
+    w_thumb: float = 1.0
+    name: str = "embedded"
+
+    def fingerprint(self) -> str:
+        return "embedded-v1:" + ",".join(f"{k}={v}" for k, v in sorted(asdict(self).items()))
+
+    def blocks(self) -> list[Block]:
+        g, c, x = 5, N_BINS, N_BINS
+        t = self.thumb * self.thumb * 3
+        return [Block("geometry", 0, g, self.w_geometry), Block("color", g, g + c, self.w_color),
+                Block("context", g + c, g + c + x, self.w_context),
+                Block("thumb", g + c + x, g + c + x + t, self.w_thumb)]
+
+    @property
+    def dim(self) -> int:
+        return self.blocks()[-1].stop
+
+    def extract(self, images: np.ndarray, mask: np.ndarray, robot: np.ndarray | None,
+                others: list[np.ndarray] | None = None, codes: np.ndarray | None = None) -> np.ndarray:
+        """See :class:`~symbolize.features.base.FeatureExtractor`; ``others`` are the masks of the
+        other tracked objects (to find this object's load), ``codes`` the episode's precomputed
+        :func:`_codes` of its :func:`palette` (shared by all objects)."""
+        T, H, W, _ = images.shape
+        out = np.full((T, self.dim), np.nan, np.float32)
+        box, visible = bboxes(mask)
+        if not visible.any():
+            return out
+        codes = _codes(palette(images)) if codes is None else codes
+        hull = np.zeros_like(mask)
+        for t in np.nonzero(visible)[0]:
+            hull[t] = _convex_hull(mask[t])
+        excluded = np.zeros_like(mask) if robot is None else robot.copy()
+        for other in others or []:
+            inside = (other & hull).sum((1, 2))
+            load = inside > 0.5 * np.maximum(other.sum((1, 2)), 1)
+            excluded[load] |= other[load]
+        hull_area = hull.sum((1, 2)).astype(np.float32)
+        geometry = np.stack([(box[:, 0] + box[:, 2]) / (2 * W), (box[:, 1] + box[:, 3]) / (2 * H),
+                             np.sqrt(hull_area) / W, (box[:, 2] - box[:, 0]) / W, (box[:, 3] - box[:, 1]) / H], 1)
+        color = _histograms(codes, mask)
+        ring = _dilate(mask, max(2, int(round(self.ring * W)))) & ~mask & ~excluded
+        context = _histograms(codes, ring)
+        thumbs = np.zeros((T, self.thumb * self.thumb * 3), np.float32)
+        for t in np.nonzero(visible)[0]:
+            img = images[t]
+            load_px = excluded[t] & hull[t]
+            if load_px.any():  # paint the load over with the object's own mean color
+                img = img.copy()
+                img[load_px] = img[mask[t]].mean(0).astype(np.uint8)
+            thumbs[t] = square_crop(img, box[t], self.crop_scale, self.thumb).reshape(-1) / 255.0
+        feats = np.concatenate([geometry, color, context, thumbs], 1)
+        out[visible] = feats[visible]
+        return out
+
+
+def _convex_hull(mask: np.ndarray) -> np.ndarray:
+    pts = cv2.findNonZero(mask.view(np.uint8))
+    out = np.zeros(mask.shape, np.uint8)
+    if pts is not None:
+        cv2.fillConvexPoly(out, cv2.convexHull(pts), 1)
+    return out.astype(bool)

@@ -1,0 +1,125 @@
+"""Stage 1's public entry point: :func:`symbolize` turns play data into a :class:`Symbols`."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from sim.playdata import PlayData
+from symbolize.config import SymbolizeConfig
+from symbolize.extract import extract_all
+from symbolize.features import get_extractor
+from symbolize.graph import ObjectInfo, SymbolicGraph, build_graph
+from symbolize.labeler import Labeler
+from symbolize.normalize import BlockNormalizer
+from symbolize.stable import Curves, similarity_curves
+from symbolize.states import ObjectClusters, cluster_object
+from symbolize.tracks import SegmentationTracks, SymbolizeError
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class Symbols:
+    """Everything the symbolize stage found."""
+
+    config: SymbolizeConfig
+    graph: SymbolicGraph
+    frame_labels: dict[str, np.ndarray]  # episode -> (T, K) int16 state indices, -1 = not visible
+    labeler: Labeler
+    curves: dict[str, Curves]
+    clusters: dict[str, ObjectClusters]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def objects(self) -> list[str]:
+        return list(self.config.objects)
+
+
+def _check(play: PlayData, cfg: SymbolizeConfig) -> SegmentationTracks:
+    tracks = SegmentationTracks(play, list(cfg.objects))  # names, duplicates, segmentation present
+    need = cfg.smoothing_window()
+    for ep in play.episodes:
+        T = play.num_samples(ep)
+        if T < need:
+            raise SymbolizeError(f"{play.path}: {ep} has {T} frames, fewer than the smoothing window "
+                                 f"({need} frames for sigma={cfg.sigma}); drop it or lower --sigma")
+    return tracks
+
+
+def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None = None,
+              progress: Progress | None = None) -> Symbols:
+    """Stable states, object states and the transition graph of ``play``.
+
+    Reads images, segmentation and proprioception only, never the dataset's ``gt/`` group.
+    ``cache_dir`` keeps per-episode features between runs; ``progress(stage, done, total)``
+    reports on the feature extraction.
+    """
+    if not cfg.objects:
+        raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
+    get_extractor(cfg.features)  # a bad --features fails before any work
+    _check(play, cfg)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    n_ep = len(play.episodes)
+    done = [0]
+
+    def tick(ep: str, cached: bool) -> None:
+        done[0] += 1
+        if progress:
+            progress("features (cached)" if cached else "features", done[0], n_ep)
+
+    raw = extract_all(play, list(cfg.objects), cfg.features, Path(cache_dir) if cache_dir else None,
+                      cfg.workers, tick)
+    timings["features_s"] = time.perf_counter() - t0
+    frames = sum(play.num_samples(ep) for ep in play.episodes)
+    timings["frames"] = frames
+
+    t1 = time.perf_counter()
+    extractor = get_extractor(cfg.features)
+    normalizers: dict[str, BlockNormalizer] = {}
+    for o in cfg.objects:
+        X = np.concatenate([raw[ep][o] for ep in play.episodes])
+        if np.isnan(X).any(1).all():
+            raise SymbolizeError(f"object {o!r} is absent from every frame of {play.path}")
+        normalizers[o] = BlockNormalizer.fit(X, extractor.blocks())
+    feats = {ep: {o: normalizers[o](raw[ep][o]) for o in cfg.objects} for ep in play.episodes}
+
+    curves: dict[str, Curves] = {}
+    keyframes: list[tuple[str, int]] = []
+    for ep in play.episodes:
+        proprio = play.proprio(ep) if cfg.robot_weight > 0 else None
+        c = similarity_curves(feats[ep], proprio, cfg)
+        # a keyframe must show every object
+        visible = np.all([~np.isnan(feats[ep][o][c.keyframes]).any(1) for o in cfg.objects], axis=0)
+        c.keyframes = c.keyframes[visible]
+        curves[ep] = c
+        keyframes += [(ep, int(t)) for t in c.keyframes]
+    if not keyframes:
+        raise SymbolizeError("no stable states found in any episode; try a lower --min-prominence")
+    timings["stable_states_s"] = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    clusters: dict[str, ObjectClusters] = {}
+    train = {}
+    for o in cfg.objects:
+        X = np.stack([feats[ep][o][t] for ep, t in keyframes])
+        clusters[o] = cluster_object(X, cfg)
+        train[o] = (X, clusters[o].labels)
+    states = {o: clusters[o].states for o in cfg.objects}
+    labeler = Labeler(list(cfg.objects), states, cfg.features, normalizers, train, cfg.knn_k)
+    frame_labels: dict[str, np.ndarray] = {}
+    for ep in play.episodes:
+        frame_labels[ep] = labeler.predict_normalized(feats[ep])
+    for i, (ep, t) in enumerate(keyframes):  # keyframes keep their cluster labels
+        frame_labels[ep][t] = [clusters[o].labels[i] for o in cfg.objects]
+    objects = {o: ObjectInfo(states[o], clusters[o].silhouette) for o in cfg.objects}
+    graph = build_graph(objects, [(ep, t, {o: states[o][clusters[o].labels[i]] for o in cfg.objects})
+                                  for i, (ep, t) in enumerate(keyframes)])
+    timings["states_graph_s"] = time.perf_counter() - t2
+    timings["total_s"] = time.perf_counter() - t0
+    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings)

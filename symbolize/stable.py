@@ -1,0 +1,79 @@
+"""Stable states: peaks of the temporal similarity S_t are the keyframes of an episode.
+
+S_t = sum over objects of cos(f_t, f_t+1) (the paper), plus an optional term for the robot's own
+stillness, ``robot_weight * exp(-|eef_t+1 - eef_t| / robot_speed)``: with objects alone, the
+stretch after a placement, the pause and the next approach look equally still, and the chosen
+peak may land in the approach; the robot term puts it in the pause.  S_t is smoothed with a
+Gaussian and its peaks are found by non-maximum suppression within a window, keeping peaks that
+stand out (prominence) and last (width).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d, grey_opening
+from scipy.signal import find_peaks
+
+from symbolize.config import SymbolizeConfig
+from symbolize.normalize import cosine_consecutive
+
+
+@dataclass
+class Curves:
+    """Similarity curves of one episode; index t compares frames t and t+1."""
+
+    objects: dict[str, np.ndarray]  # per-object cos(f_t, f_t+1), (T-1,)
+    robot: np.ndarray | None  # robot stillness term, (T-1,)
+    total: np.ndarray  # S_t, (T-1,)
+    smooth: np.ndarray  # Gaussian-smoothed S_t, (T-1,)
+    keyframes: np.ndarray  # chosen frame indices, ascending
+
+
+def robot_motion(proprio: dict[str, np.ndarray], rot_scale: float = 0.05) -> np.ndarray | None:
+    """How much the robot moves between consecutive frames, in meters: end-effector translation,
+    plus ``rot_scale`` m per radian of rotation, plus the change of the finger opening."""
+    parts = []
+    if "eef_pos" in proprio:
+        parts.append(np.linalg.norm(np.diff(np.asarray(proprio["eef_pos"], np.float64), axis=0), axis=1))
+    if "eef_quat" in proprio:
+        q = np.asarray(proprio["eef_quat"], np.float64)
+        q = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-12)
+        dot = np.clip(np.abs((q[1:] * q[:-1]).sum(1)), 0.0, 1.0)
+        parts.append(rot_scale * 2.0 * np.arccos(dot))
+    if "gripper_qpos" in proprio:
+        parts.append(np.abs(np.diff(np.asarray(proprio["gripper_qpos"], np.float64), axis=0)).sum(1))
+    return np.sum(parts, axis=0) if parts else None
+
+
+def robot_term(motion: np.ndarray, speed: float, min_still: int) -> np.ndarray:
+    """exp(-motion / speed), opened (min then max filter) over ``min_still`` frames so that the
+    brief stops inside a skill do not count as stillness."""
+    r = np.exp(-np.asarray(motion, np.float64) / speed)
+    return grey_opening(r, size=max(1, min_still), mode="nearest") if min_still > 1 else r
+
+
+def find_keyframes(smooth: np.ndarray, cfg: SymbolizeConfig) -> np.ndarray:
+    """Peaks of the smoothed S_t.  The signal is padded with its minimum so that a stable state
+    at the very start or end of an episode is found too."""
+    low = float(smooth.min())
+    padded = np.concatenate([[low], smooth, [low]])
+    peaks, _ = find_peaks(padded, distance=max(1, cfg.nms_window), prominence=cfg.min_prominence,
+                          width=cfg.min_width)
+    return (peaks - 1).astype(np.int64)
+
+
+def similarity_curves(features: dict[str, np.ndarray], proprio: dict[str, np.ndarray] | None,
+                      cfg: SymbolizeConfig) -> Curves:
+    """Curves and keyframes of one episode from normalized per-object features (T, D) and the
+    robot's proprioception (see :func:`robot_motion`; ``None`` or empty for objects only)."""
+    per_obj = {o: cosine_consecutive(f) for o, f in features.items()}
+    total = np.sum(list(per_obj.values()), axis=0)
+    robot = None
+    motion = robot_motion(proprio) if proprio and cfg.robot_weight > 0 else None
+    if motion is not None:
+        robot = robot_term(motion, cfg.robot_speed, cfg.robot_min_still)
+        total = total + cfg.robot_weight * robot
+    smooth = gaussian_filter1d(total, cfg.sigma, mode="nearest")
+    return Curves(per_obj, robot, total, smooth, find_keyframes(smooth, cfg))

@@ -1,0 +1,75 @@
+"""Object states: agglomerative clustering of each object's keyframe features, the number of
+clusters chosen by silhouette score, and a KNN classifier that labels every frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from sklearn.cluster import AgglomerativeClustering
+from sklearn.metrics import silhouette_score
+from sklearn.neighbors import KNeighborsClassifier
+
+from symbolize.config import SymbolizeConfig
+
+
+@dataclass
+class ObjectClusters:
+    """The discovered states of one object."""
+
+    states: list[str]  # "s0", "s1", ... in order of first appearance
+    labels: np.ndarray  # (N,) state index of each keyframe
+    silhouette: float | None  # of the chosen clustering (None for a single state)
+    scores: dict[int, float] = field(default_factory=dict)  # silhouette for every k tried
+
+
+def cluster_object(X: np.ndarray, cfg: SymbolizeConfig) -> ObjectClusters:
+    """Cluster keyframe features ``X`` (N, D), rows in keyframe order (episode, time)."""
+    n = len(X)
+    scores: dict[int, float] = {}
+    best_k, best_labels, best_score = 1, np.zeros(n, np.int64), None
+    if n >= 3 and np.ptp(X, axis=0).max() > 1e-9:
+        for k in range(2, min(cfg.max_states, n - 1) + 1):
+            labels = AgglomerativeClustering(n_clusters=k, metric="cosine", linkage=cfg.linkage).fit_predict(X)
+            if len(np.unique(labels)) < 2:
+                continue
+            s = float(silhouette_score(X, labels, metric="cosine"))
+            scores[k] = s
+            if best_score is None or s > best_score + 1e-12:
+                best_k, best_labels, best_score = k, labels, s
+        if best_score is None or best_score < cfg.min_silhouette:
+            best_k, best_labels, best_score = 1, np.zeros(n, np.int64), None
+    # name states by first appearance, so that s0 is the state the data starts in
+    order = list(dict.fromkeys(best_labels.tolist()))
+    remap = {old: new for new, old in enumerate(order)}
+    labels = np.array([remap[v] for v in best_labels.tolist()], np.int64)
+    return ObjectClusters([f"s{i}" for i in range(best_k)], labels,
+                          None if best_score is None else round(best_score, 4), scores)
+
+
+class StateLabeler:
+    """Labels frames with object states: per object, KNN over the normalized keyframe features."""
+
+    def __init__(self, train: dict[str, tuple[np.ndarray, np.ndarray]], k: int):
+        self.k = k
+        self.train = train
+        self._knn = {}
+        for obj, (X, y) in train.items():
+            knn = KNeighborsClassifier(n_neighbors=min(k, len(X)), metric="cosine")
+            knn.fit(X, y)
+            self._knn[obj] = knn
+
+    @property
+    def objects(self) -> list[str]:
+        return list(self.train)
+
+    def predict(self, obj: str, X: np.ndarray) -> np.ndarray:
+        """State index per row of normalized features; -1 where the object is not visible."""
+        out = np.full(len(X), -1, np.int16)
+        ok = ~np.isnan(X).any(1)
+        if ok.any():
+            out[ok] = self._knn[obj].predict(X[ok])
+        return out
+
+    def predict_proba(self, obj: str, X: np.ndarray) -> np.ndarray:
+        return self._knn[obj].predict_proba(X)

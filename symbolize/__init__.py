@@ -13,10 +13,10 @@ Public API::
 from symbolize.config import SymbolizeConfig
 from symbolize.graph import Edge, Keyframe, Node, ObjectInfo, SymbolicGraph, build_graph
 from symbolize.labeler import Labeler
-from symbolize.pipeline import Symbols, symbolize
+from symbolize.pipeline import Symbols, check_inputs, symbolize
 from symbolize.plots import symbol_pictures
 from symbolize.tracks import SegmentationTracks, SymbolizeError, TrackSource
 
 __all__ = ["Edge", "Keyframe", "Labeler", "Node", "ObjectInfo", "SegmentationTracks", "SymbolicGraph",
-           "SymbolizeConfig", "SymbolizeError", "Symbols", "TrackSource", "build_graph", "symbol_pictures",
-           "symbolize"]
+           "SymbolizeConfig", "SymbolizeError", "Symbols", "TrackSource", "build_graph", "check_inputs",
+           "symbol_pictures", "symbolize"]

@@ -34,8 +34,13 @@ class SymbolizeConfig:
     # --- object states
     #: largest number of states tried per object (silhouette chooses among 2..max_states)
     max_states: int = 8
+    #: the fewest states whose silhouette is within this of the best are chosen
+    silhouette_tolerance: float = 0.03
     #: below this best silhouette an object is taken to have one state only
     min_silhouette: float = 0.25
+    #: two states' mean features must be at least this far apart (Euclidean, in normalized units:
+    #: every feature block has unit variance over the dataset); closer clusters are one state
+    min_separation: float = 1.0
     #: agglomerative-clustering linkage (cosine distance)
     linkage: str = "average"
     #: neighbours of the KNN classifier that labels every frame

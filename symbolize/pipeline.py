@@ -40,7 +40,11 @@ class Symbols:
         return list(self.config.objects)
 
 
-def _check(play: PlayData, cfg: SymbolizeConfig) -> SegmentationTracks:
+def check_inputs(play: PlayData, cfg: SymbolizeConfig) -> SegmentationTracks:
+    """Fail fast, in one line, on inputs the stage cannot use (before any work is done)."""
+    if not cfg.objects:
+        raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
+    get_extractor(cfg.features)
     tracks = SegmentationTracks(play, list(cfg.objects))  # names, duplicates, segmentation present
     need = cfg.smoothing_window()
     for ep in play.episodes:
@@ -59,10 +63,7 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     ``cache_dir`` keeps per-episode features between runs; ``progress(stage, done, total)``
     reports on the feature extraction.
     """
-    if not cfg.objects:
-        raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
-    get_extractor(cfg.features)  # a bad --features fails before any work
-    _check(play, cfg)
+    check_inputs(play, cfg)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     n_ep = len(play.episodes)

@@ -29,22 +29,31 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig) -> ObjectClusters:
     scores: dict[int, float] = {}
     best_k, best_labels, best_score = 1, np.zeros(n, np.int64), None
     if n >= 3 and np.ptp(X, axis=0).max() > 1e-9:
+        found: dict[int, np.ndarray] = {}
         for k in range(2, min(cfg.max_states, n - 1) + 1):
             labels = AgglomerativeClustering(n_clusters=k, metric="cosine", linkage=cfg.linkage).fit_predict(X)
-            if len(np.unique(labels)) < 2:
-                continue
-            s = float(silhouette_score(X, labels, metric="cosine"))
-            scores[k] = s
-            if best_score is None or s > best_score + 1e-12:
-                best_k, best_labels, best_score = k, labels, s
-        if best_score is None or best_score < cfg.min_silhouette:
-            best_k, best_labels, best_score = 1, np.zeros(n, np.int64), None
+            if len(np.unique(labels)) < 2 or _min_separation(X, labels) < cfg.min_separation:
+                continue  # clusters this close are one state seen with noise, not two states
+            scores[k] = float(silhouette_score(X, labels, metric="cosine"))
+            found[k] = labels
+        if scores and max(scores.values()) >= cfg.min_silhouette:
+            # the fewest states whose silhouette is within tolerance of the best (Occam's razor)
+            top = max(scores.values())
+            best_k = min(k for k, v in scores.items() if v >= top - cfg.silhouette_tolerance)
+            best_labels, best_score = found[best_k], scores[best_k]
     # name states by first appearance, so that s0 is the state the data starts in
     order = list(dict.fromkeys(best_labels.tolist()))
     remap = {old: new for new, old in enumerate(order)}
     labels = np.array([remap[v] for v in best_labels.tolist()], np.int64)
     return ObjectClusters([f"s{i}" for i in range(best_k)], labels,
                           None if best_score is None else round(best_score, 4), scores)
+
+
+def _min_separation(X: np.ndarray, labels: np.ndarray) -> float:
+    """Smallest Euclidean distance between two cluster centroids."""
+    C = np.stack([X[labels == k].mean(0) for k in np.unique(labels)])
+    d = np.linalg.norm(C[:, None] - C[None], axis=-1)
+    return float(d[np.triu_indices(len(C), 1)].min())
 
 
 class StateLabeler:

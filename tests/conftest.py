@@ -17,3 +17,23 @@ def tiny_play(tmp_path_factory):
     path = tmp_path_factory.mktemp("play") / "tiny.h5"
     generate_play(PlayConfig(episodes=2, seed=11, operator=OperatorConfig(min_skills=2, max_skills=2)), path)
     return path
+
+
+@pytest.fixture(scope="session")
+def small_play(tmp_path_factory):
+    """Five episodes of five sub-skills: enough for a real symbolic graph."""
+    path = tmp_path_factory.mktemp("play") / "small.h5"
+    generate_play(PlayConfig(episodes=5, seed=21, workers=2, operator=OperatorConfig(min_skills=5, max_skills=5)),
+                  path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def small_symbols(small_play, tmp_path_factory):
+    """``vis2plan symbolize`` of ``small_play`` into a run directory, through the CLI's code path."""
+    from vis2plan.cli import main
+
+    run = tmp_path_factory.mktemp("runs") / "small"
+    assert main(["symbolize", str(small_play), "--objects", "bowl,pan,stove", "--out", str(run),
+                 "--workers", "1", "--plot-episodes", "1"]) == 0
+    return run

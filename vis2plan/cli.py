@@ -150,6 +150,10 @@ def _add_symbolize(sub) -> None:
                    help=f"largest number of states tried per object (default {d.max_states})")
     g.add_argument("--min-silhouette", type=float, default=d.min_silhouette,
                    help=f"below this an object has a single state (default {d.min_silhouette})")
+    g.add_argument("--silhouette-tolerance", type=float, default=d.silhouette_tolerance,
+                   help=f"take the fewest states scoring within this of the best silhouette (default {d.silhouette_tolerance})")
+    g.add_argument("--min-separation", type=float, default=d.min_separation,
+                   help=f"least distance between two states' mean features, normalized units (default {d.min_separation})")
     g.add_argument("--knn-k", type=_positive_int, default=d.knn_k, help=f"KNN neighbours (default {d.knn_k})")
     p.add_argument("--plot-episodes", type=_nonneg_int, default=d.plot_episodes,
                    help=f"episodes whose similarity curves are drawn (default {d.plot_episodes})")
@@ -168,29 +172,26 @@ def cmd_symbolize(args) -> int:
     from tqdm import tqdm
 
     from sim import PlayData
-    from symbolize import SymbolizeConfig, symbol_pictures, symbolize
+    from symbolize import SymbolizeConfig, check_inputs, symbol_pictures, symbolize
     from vis2plan.rundir import RunDir
 
     cfg = SymbolizeConfig(objects=args.objects, features=args.features, sigma=args.sigma,
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
-                          max_states=args.max_states, min_silhouette=args.min_silhouette, knn_k=args.knn_k,
+                          max_states=args.max_states, min_silhouette=args.min_silhouette,
+                          min_separation=args.min_separation,
+                          silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,
                           seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes)
     with PlayData(args.play) as play:
-        run_path = args.out
-        bar = tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr)
+        check_inputs(play, cfg)  # before anything is created or drawn
+        run = RunDir(args.out, create=True)
+        with tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
 
-        def progress(stage: str, done: int, total: int) -> None:
-            bar.set_description(stage)
-            bar.update(1)
+            def progress(stage: str, done: int, total: int) -> None:
+                bar.set_description(stage)
+                bar.update(1)
 
-        try:
-            from symbolize.pipeline import _check
-            _check(play, cfg)  # fail before creating anything
-            run = RunDir(run_path, create=True)
             symbols = symbolize(play, cfg, None if args.no_cache else run.cache / "features", progress)
-        finally:
-            bar.close()
         aliases = run.aliases()
         pictures = symbol_pictures(symbols, play, aliases)
         run.save_symbols(symbols, pictures, args.play)
@@ -255,7 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, or a bad argument (already reported in one line)
+        return int(e.code or 0)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -13,19 +13,25 @@ Per object and frame it describes
 
 The robot is never part of an object's surroundings, and neither is an object's *load*: another
 tracked object lying mostly inside this object's convex hull (a pan on the stove).  Without that
-rule the stove's appearance would say what stands on it, not whether it is on.
+rule the stove's appearance would say what stands on it, not whether it is on.  In the thumbnail,
+robot and load pixels are painted over with the object's own mean color (inside its hull) or its
+surroundings' mean color (outside), so that a gripper hovering in front of an object at rest does
+not make it look like another state.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
 
-from symbolize.features.base import Block, bboxes, square_crop
+from symbolize.features.base import Block, bboxes
 
 N_BINS = 16
+_SOURCE_HASH = hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:10]
 
 
 # Palette: 4 gray levels (by value) for unsaturated colors, then 6 hues x 2 brightness levels for
@@ -105,7 +111,8 @@ class EmbeddedFeatures:
     name: str = "embedded"
 
     def fingerprint(self) -> str:
-        return "embedded-v1:" + ",".join(f"{k}={v}" for k, v in sorted(asdict(self).items()))
+        # the module's own source is part of the key: changing the algorithm invalidates caches
+        return f"embedded-{_SOURCE_HASH}:" + ",".join(f"{k}={v}" for k, v in sorted(asdict(self).items()))
 
     def blocks(self) -> list[Block]:
         g, c, x = 5, N_BINS, N_BINS
@@ -129,9 +136,11 @@ class EmbeddedFeatures:
         if not visible.any():
             return out
         codes = _codes(palette(images)) if codes is None else codes
+        frames = np.nonzero(visible)[0]
         hull = np.zeros_like(mask)
-        for t in np.nonzero(visible)[0]:
-            hull[t] = _convex_hull(mask[t])
+        for t in frames:
+            x0, y0, x1, y1 = box[t]
+            hull[t, y0:y1, x0:x1] = _convex_hull(mask[t, y0:y1, x0:x1])
         excluded = np.zeros_like(mask) if robot is None else robot.copy()
         for other in others or []:
             inside = (other & hull).sum((1, 2))
@@ -143,17 +152,47 @@ class EmbeddedFeatures:
         color = _histograms(codes, mask)
         ring = _dilate(mask, max(2, int(round(self.ring * W)))) & ~mask & ~excluded
         context = _histograms(codes, ring)
+        # what is painted over in the thumbnail: robot and load inside the hull, robot outside it
+        paint_in = excluded & hull
+        paint_out = (robot & ~hull) if robot is not None else np.zeros_like(mask)
+        needs = paint_in.any((1, 2)) | paint_out.any((1, 2))
         thumbs = np.zeros((T, self.thumb * self.thumb * 3), np.float32)
-        for t in np.nonzero(visible)[0]:
-            img = images[t]
-            load_px = excluded[t] & hull[t]
-            if load_px.any():  # paint the load over with the object's own mean color
-                img = img.copy()
-                img[load_px] = img[mask[t]].mean(0).astype(np.uint8)
-            thumbs[t] = square_crop(img, box[t], self.crop_scale, self.thumb).reshape(-1) / 255.0
+        for t in frames:
+            thumbs[t] = self._thumbnail(images[t], box[t], mask[t], ring[t], paint_in[t] if needs[t] else None,
+                                        paint_out[t] if needs[t] else None).reshape(-1) / 255.0
         feats = np.concatenate([geometry, color, context, thumbs], 1)
         out[visible] = feats[visible]
         return out
+
+    def _thumbnail(self, img, box, mask, ring, paint_in, paint_out) -> np.ndarray:
+        """Square crop around the object (``crop_scale`` x its size), with what is not the object
+        painted over (inside its hull with its own mean color, outside with its surroundings'),
+        resized to ``thumb`` x ``thumb``; cut out of the small window only, for speed."""
+        a0, b0, side = _crop_window(box, self.crop_scale)
+        H, W = mask.shape
+        ca0, cb0, ca1, cb1 = max(a0, 0), max(b0, 0), min(a0 + side, W), min(b0 + side, H)
+        win = img[cb0:cb1, ca0:ca1]
+        if paint_in is not None:
+            win = win.copy()
+            m = mask[cb0:cb1, ca0:ca1]
+            pin = paint_in[cb0:cb1, ca0:ca1]
+            if pin.any() and m.any():
+                win[pin] = win[m].mean(0)
+            pout = paint_out[cb0:cb1, ca0:ca1]
+            r = ring[cb0:cb1, ca0:ca1]
+            if pout.any() and r.any():
+                win[pout] = win[r].mean(0)
+        pads = (cb0 - b0, b0 + side - cb1, ca0 - a0, a0 + side - ca1)
+        if any(pads):
+            win = cv2.copyMakeBorder(np.ascontiguousarray(win), *pads, cv2.BORDER_REPLICATE)
+        interp = cv2.INTER_AREA if side > self.thumb else cv2.INTER_LINEAR
+        return cv2.resize(win, (self.thumb, self.thumb), interpolation=interp)
+
+
+def _crop_window(box, scale: float, min_side: int = 8) -> tuple[int, int, int]:
+    x0, y0, x1, y1 = (int(v) for v in box)
+    side = max(min_side, int(round(max(x1 - x0, y1 - y0) * scale)))
+    return int(round((x0 + x1) / 2 - side / 2)), int(round((y0 + y1) / 2 - side / 2)), side
 
 
 def _convex_hull(mask: np.ndarray) -> np.ndarray:

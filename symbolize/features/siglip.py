@@ -1,8 +1,10 @@
-"""``siglip2``: the paper's vision foundation model (SigLIP / SigLIP 2 vision tower) on object crops.
+"""``siglip2``: the paper's vision foundation model (SigLIP / SigLIP 2) on object crops.
 
 Loaded through ``transformers`` from a local checkpoint directory (``--features siglip2:PATH``);
 nothing is downloaded at run time.  Each object is cropped square around its mask (with context,
-as for ``embedded``) and embedded with the tower's pooled output.
+as for ``embedded``) and embedded with the model's pooled image features.  A checkpoint with a
+``preprocessor_config.json`` is preprocessed by its own image processor (SigLIP 2's NaFlex
+patching included); one without is resized and normalized with SigLIP's mean = std = 0.5.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from symbolize.tracks import SymbolizeError
 
 
 class SiglipFeatures:
-    """SigLIP-family vision tower from ``path`` (a directory with ``config.json`` and weights)."""
+    """A SigLIP-family model from ``path`` (a directory with ``config.json`` and weights)."""
 
     name = "siglip2"
 
@@ -28,31 +30,43 @@ class SiglipFeatures:
                                  "transformers checkpoint directory; nothing is downloaded)")
         try:
             import torch
-            from transformers import AutoConfig, AutoModel
+            import transformers
         except ImportError:
             raise SymbolizeError("--features siglip2 needs the transformers package: "
                                  "pip install 'vis2plan[siglip]'") from None
-        config = AutoConfig.from_pretrained(self.path, local_files_only=True)
-        model = AutoModel.from_pretrained(self.path, local_files_only=True)
-        # a full SigLIP model has text and vision towers; only the vision tower is used
-        self.model = getattr(model, "vision_model", model).eval().to(device)
-        vision_cfg = getattr(config, "vision_config", config)
-        self.image_size = int(vision_cfg.image_size)
-        self.dim_ = int(vision_cfg.hidden_size)
+        transformers.logging.set_verbosity_error()
+        self._torch = torch
+        try:
+            self.model = transformers.AutoModel.from_pretrained(self.path, local_files_only=True).eval().to(device)
+        except (OSError, ValueError) as e:
+            raise SymbolizeError(f"siglip2 checkpoint {self.path}: cannot load ({str(e).splitlines()[0]})") from None
+        self.processor = None
+        if (self.path / "preprocessor_config.json").is_file():
+            self.processor = transformers.AutoImageProcessor.from_pretrained(self.path, local_files_only=True)
+        cfg = self.model.config
+        vision_cfg = getattr(cfg, "vision_config", cfg)
+        self.image_size = int(getattr(vision_cfg, "image_size", 224) or 224)
         self.crop_scale = crop_scale
         self.batch_size = batch_size
         self.device = device
-        self._torch = torch
-        # SigLIP's processors normalize with mean = std = 0.5 unless the checkpoint says otherwise
-        pre = self.path / "preprocessor_config.json"
-        mean, std = [0.5] * 3, [0.5] * 3
-        if pre.is_file():
-            import json
+        self.dim_ = int(self._embed(np.zeros((1, self.image_size, self.image_size, 3), np.uint8)).shape[1])
 
-            meta = json.loads(pre.read_text())
-            mean, std = meta.get("image_mean", mean), meta.get("image_std", std)
-        self.mean = np.asarray(mean, np.float32).reshape(1, 3, 1, 1)
-        self.std = np.asarray(std, np.float32).reshape(1, 3, 1, 1)
+    def _embed(self, crops: np.ndarray) -> np.ndarray:
+        torch = self._torch
+        if self.processor is not None:
+            inputs = dict(self.processor(images=list(crops), return_tensors="pt"))
+        else:
+            x = crops.transpose(0, 3, 1, 2).astype(np.float32) / 255.0
+            inputs = {"pixel_values": torch.from_numpy((x - 0.5) / 0.5)}
+        inputs = {k: v.to(self.device) for k, v in inputs.items()}
+        with torch.no_grad():
+            if hasattr(self.model, "get_image_features"):  # a full image-text model
+                out = self.model.get_image_features(**inputs)
+            else:  # a vision tower alone
+                out = self.model(**inputs)
+        if not torch.is_tensor(out):
+            out = out.pooler_output if getattr(out, "pooler_output", None) is not None else out.last_hidden_state.mean(1)
+        return out.float().cpu().numpy()
 
     def fingerprint(self) -> str:
         h = hashlib.sha1()
@@ -70,19 +84,11 @@ class SiglipFeatures:
         return self.dim_
 
     def extract(self, images: np.ndarray, mask: np.ndarray, robot: np.ndarray | None) -> np.ndarray:
-        T = images.shape[0]
-        out = np.full((T, self.dim_), np.nan, np.float32)
+        out = np.full((images.shape[0], self.dim_), np.nan, np.float32)
         box, visible = bboxes(mask)
         idx = np.nonzero(visible)[0]
-        torch = self._torch
         for s in range(0, len(idx), self.batch_size):
             part = idx[s:s + self.batch_size]
             crops = np.stack([square_crop(images[t], box[t], self.crop_scale, self.image_size) for t in part])
-            x = (crops.transpose(0, 3, 1, 2).astype(np.float32) / 255.0 - self.mean) / self.std
-            with torch.no_grad():
-                res = self.model(pixel_values=torch.from_numpy(x).to(self.device))
-            pooled = getattr(res, "pooler_output", None)
-            if pooled is None:
-                pooled = res.last_hidden_state.mean(1)
-            out[part] = pooled.float().cpu().numpy()
+            out[part] = self._embed(crops)
         return out

@@ -1,0 +1,43 @@
+"""Feature-extraction throughput of ``embedded`` (target >= 2000 frames/s on 2 cores).
+
+Extracts the features of every episode of a play set (no cache) with 1 and with 2 worker
+processes, HDF5 reading and decompression included, and prints frames/s; the SigLIP-style
+baseline is not run (no weights here).
+
+    python benchmarks/symbolize_speed.py [--episodes 12] [--seed 9101] [--play PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+from sim import PlayConfig, PlayData, generate_play
+from symbolize.extract import extract_all
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=12)
+    ap.add_argument("--seed", type=int, default=9101)
+    ap.add_argument("--play")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = args.play or os.path.join(tmp, "play.h5")
+        if not args.play:
+            generate_play(PlayConfig(episodes=args.episodes, seed=args.seed, workers=2), path)
+        with PlayData(path) as play:
+            frames = play.total
+            for workers in (1, 2):
+                t0 = time.perf_counter()
+                extract_all(play, ["bowl", "pan", "stove"], "embedded", None, workers)
+                dt = time.perf_counter() - t0
+                print(f"embedded features, {workers} worker(s): {frames / dt:7.0f} frames/s "
+                      f"({frames} frames, 3 objects, {dt:.1f} s incl. process start)"
+                      + ("   target >= 2000 on 2 cores" if workers == 2 else ""))
+
+
+if __name__ == "__main__":
+    main()

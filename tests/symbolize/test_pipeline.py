@@ -1,0 +1,133 @@
+"""The symbolize stage end to end on a small generated dataset."""
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+from sim import PlayData
+from symbolize import SymbolizeConfig, SymbolizeError, symbolize
+from vis2plan.cli import main
+from vis2plan.rundir import RunDir
+
+
+def test_outputs_and_their_agreement_with_ground_truth(small_symbols, small_play):
+    run = RunDir(small_symbols)
+    g = run.graph()
+    names = {p.name for p in run.symbols.iterdir()}
+    assert {"graph.json", "frames.npz", "labeler.npz", "graph.png", "clusters_bowl.png", "clusters_pan.png",
+            "clusters_stove.png", "similarity_demo_0.png"} <= names
+    assert run.config()["symbolize"]["objects"] == ["bowl", "pan", "stove"]
+    assert "seed" in run.config()["symbolize"]
+    assert len(g.nodes) >= 4 and len(g.edges) >= 4
+    objects, labels = run.frame_labels()
+    with PlayData(small_play) as play:
+        # every keyframe's node agrees with the frame labels; states map 1:1 onto ground truth
+        for obj_i, obj in enumerate(objects):
+            pairs = {}
+            for k in g.keyframes:
+                assert g.objects[obj].states[labels[k.episode][k.t, obj_i]] == g.node(k.node).state[obj]
+                gt = play.ground_truth(k.episode).state_names(k.t)[obj]
+                pairs.setdefault(g.node(k.node).state[obj], []).append(gt)
+            purity = np.mean([max(v.count(x) for x in set(v)) / len(v) for v in pairs.values()])
+            assert purity > 0.9, (obj, pairs)
+        for ep in play.episodes:
+            assert labels[ep].shape == (play.num_samples(ep), 3)
+
+
+def _symbolize_to(play_path, run_path):
+    assert main(["symbolize", str(play_path), "--objects", "bowl,pan,stove", "--out", str(run_path),
+                 "--workers", "1", "--plot-episodes", "1", "--no-cache"]) == 0
+    return {p.name: p.read_bytes() for p in (run_path / "symbols").iterdir()}
+
+
+def test_same_input_gives_byte_identical_outputs_and_gt_is_never_read(small_play, small_symbols, tmp_path):
+    first = {p.name: p.read_bytes() for p in (small_symbols / "symbols").iterdir()}
+    again = _symbolize_to(small_play, tmp_path / "again")
+    assert again == first
+    blind = tmp_path / "no_gt.h5"
+    shutil.copy(small_play, blind)
+    with h5py.File(blind, "a") as f:
+        for ep in f["data"]:
+            del f["data"][ep]["gt"]
+        for key in ("gt_object_states", "gt_skills"):
+            del f["data"].attrs[key]
+    without_gt = _symbolize_to(blind, tmp_path / "blind")
+    assert without_gt["graph.json"] == first["graph.json"]
+    assert without_gt["frames.npz"] == first["frames.npz"]
+
+
+def test_cache_is_used_and_keyed(small_play, small_symbols):
+    cache = RunDir(small_symbols).cache / "features"
+    files = list(cache.rglob("*.npz"))
+    assert len(files) == 5
+
+
+def _bad_copy(src, tmp_path, edit):
+    dst = tmp_path / "bad.h5"
+    shutil.copy(src, dst)
+    with h5py.File(dst, "a") as f:
+        edit(f)
+    return dst
+
+
+def test_bad_inputs_are_one_line_errors_and_write_nothing(small_play, tiny_play, tmp_path, capsys):
+    def run(play, objects="bowl,pan,stove", *extra):
+        out = tmp_path / "run"
+        rc = main(["symbolize", str(play), "--objects", objects, "--out", str(out), *extra])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1, err
+        assert not out.exists()
+        return err[0]
+
+    assert "no such file" in run(tmp_path / "missing.h5")
+    noseg = _bad_copy(tiny_play, tmp_path, lambda f: f["data/demo_1/obs"].__delitem__("agentview_segmentation"))
+    assert "demo_1 has no 'obs/agentview_segmentation'" in run(noseg)
+    noids = _bad_copy(tiny_play, tmp_path, lambda f: f["data"].attrs.__delitem__("segmentation_ids"))
+    assert "segmentation_ids" in run(noids)
+    assert "unknown object 'cup'" in run(tiny_play, "bowl,cup") and "stove" in run(tiny_play, "cup")
+    assert "expected comma-separated names" in run(tiny_play, ",")
+    msg = run(tiny_play, "bowl", "--sigma", "2000")
+    assert "fewer than the smoothing window" in msg and "demo_0" in msg
+
+
+def test_object_absent_from_every_frame(tiny_play, tmp_path):
+    import json
+
+    def add_ghost(f):
+        ids = json.loads(f["data"].attrs["segmentation_ids"])
+        ids["ghost"] = 99
+        f["data"].attrs["segmentation_ids"] = json.dumps(ids)
+
+    ghost = _bad_copy(tiny_play, tmp_path, add_ghost)
+    with PlayData(ghost) as play:
+        with pytest.raises(SymbolizeError, match="'ghost' is absent from every frame"):
+            symbolize(play, SymbolizeConfig(objects=["bowl", "ghost"]))
+
+
+def test_graph_command_prints_nodes_edges_and_aliases(small_symbols, capsys, tmp_path):
+    run = RunDir(small_symbols)
+    aliases = run.symbols / "aliases.toml"
+    aliases.write_text('bowl.s0 = "on_table"\nstove.s1 = "on"\n')
+    try:
+        assert main(["graph", str(small_symbols)]) == 0
+        out = capsys.readouterr().out
+        assert "nodes:" in out and "edges:" in out and "s0 (on_table)" in out
+        assert main(["graph", str(small_symbols), "--json"]) == 0
+        assert '"nodes"' in capsys.readouterr().out
+    finally:
+        aliases.unlink()
+    assert main(["graph", str(tmp_path)]) == 2
+    assert "has no symbols" in capsys.readouterr().err
+
+
+def test_siglip2_features_run_the_whole_stage(small_play, tmp_path):
+    transformers = pytest.importorskip("transformers")
+    ckpt = tmp_path / "siglip"
+    cfg = transformers.SiglipVisionConfig(hidden_size=32, intermediate_size=64, num_hidden_layers=1,
+                                          num_attention_heads=2, image_size=32, patch_size=8)
+    transformers.SiglipVisionModel(cfg).save_pretrained(ckpt)
+    with PlayData(small_play) as play:
+        s = symbolize(play, SymbolizeConfig(objects=["bowl", "stove"], features=f"siglip2:{ckpt}"))
+    assert s.graph.nodes and s.labeler.features.startswith("siglip2:")

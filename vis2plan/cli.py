@@ -13,6 +13,7 @@ import sys
 import time
 
 from vis2plan.errors import USER_ERRORS
+from vis2plan.rundir import RunError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -241,6 +242,94 @@ def cmd_graph(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------------- export
+def _add_state_args(p, goal_required: bool = True) -> None:
+    g = p.add_mutually_exclusive_group(required=goal_required)
+    g.add_argument("--goal", help='goal expression, e.g. "bowl=s2 & stove=s1" or "bowl is on_stove and stove is on"')
+    g.add_argument("--goal-image", metavar="PNG",
+                   help="goal as an image of the scene; its states are predicted with the run's labeler "
+                        "(masks from X.seg.png beside it, else learned from the play data)")
+    p.add_argument("--init", help="initial state: a node (n3), a dataset frame (demo_0:118), an image (PNG) "
+                                  "or a full assignment; default: where the data starts")
+
+
+def _add_export(sub) -> None:
+    p = sub.add_parser(
+        "export", help="write the symbolic model as PDDL (domain.pddl, problem.pddl)",
+        description="Compile RUN/symbols/graph.json into a PDDL domain and problem that any classical "
+                    "planner reads. --encoding graph: one action per observed edge (plans are paths in the "
+                    "graph). --encoding factored: one action per observed kind of change, with preconditions "
+                    "intersected from the contexts it was seen in; it can reach state combinations the data "
+                    "never showed.")
+    p.add_argument("run", metavar="RUN")
+    _add_state_args(p)
+    p.add_argument("--encoding", choices=["graph", "factored"], default="graph", help="default graph")
+    p.add_argument("--out", metavar="DIR", help="output directory (default RUN/pddl)")
+    p.add_argument("--explain", action="store_true", help="print the actions with their evidence")
+    p.set_defaults(func=cmd_export)
+
+
+def _load_resolver(run):
+    from pddl_out import StateResolver
+    from sim import PlayData
+
+    graph = run.graph()
+    play = None
+    try:
+        path = run.play_path()
+        if path.exists():
+            play = PlayData(path)
+    except Exception:  # the play data is only needed for images; say so when it is
+        play = None
+    return StateResolver(graph, run.aliases(), run.labeler(), run.frame_labels(), play)
+
+
+def _print_table(rows: list[dict], columns: list[str]) -> None:
+    widths = {c: max(len(c), *(len(str(r[c])) for r in rows)) if rows else len(c) for c in columns}
+    print("  ".join(c.ljust(widths[c]) for c in columns))
+    for r in rows:
+        print("  ".join(str(r[c]).ljust(widths[c]) for c in columns))
+
+
+def cmd_export(args) -> int:
+    from pathlib import Path
+
+    from pddl_out import encode, explain_rows
+    from vis2plan.rundir import RunDir, atomic_write
+
+    run = RunDir(args.run)
+    res = _load_resolver(run)
+    goal = res.goal(args.goal, args.goal_image)
+    init = res.init(args.init)
+    enc = encode(res.graph, args.encoding, init, goal, res.aliases)
+    files = {"domain.pddl": enc.domain_text(), "problem.pddl": enc.problem_text()}
+    if args.out:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise RunError(f"--out {out} is a file, not a directory")
+        for name, text in files.items():
+            atomic_write(out / name, text)
+    else:
+        out = run.replace_folder("pddl", files)
+    run.update_config("export", {"encoding": args.encoding, "goal": res.describe(goal), "init": res.describe(init)})
+    print(f"wrote {out}/domain.pddl and problem.pddl ({args.encoding} encoding: {len(enc.problem.actions)} actions, "
+          f"{len(enc.problem.fluents)} fluents)")
+    print(f"  init: {res.describe(init)}")
+    print(f"  goal: {res.describe(goal)}")
+    if args.encoding == "factored":
+        new = enc.model.unobserved_reachable()
+        print(f"  the factored operators reach {len(new)} state combination(s) the data never showed"
+              + (":" if new else ""))
+        for s in new[:20]:
+            print(f"    {res.describe(s)}")
+        if len(new) > 20:
+            print(f"    ... and {len(new) - 20} more")
+    if args.explain:
+        print()
+        _print_table(explain_rows(enc), ["action", "change", "requires", "transitions", "episodes"])
+    return 0
+
+
 # ----------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
@@ -251,6 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_play(sub)
     _add_symbolize(sub)
     _add_graph(sub)
+    _add_export(sub)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Grounding: predictor, reachability, visual plans, policy, closed loop, baselines."""

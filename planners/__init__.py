@@ -1,0 +1,1 @@
+"""Planners: A* over the symbolic graph, PDDL planners, plan validation and comparison."""

@@ -8,7 +8,11 @@
     preconditions are compiled into complementary ``not_...`` fluents with unified-planning's
     negative-conditions remover, so that STRIPS-only planners such as pyperplan read the files.
 
-Names are readable: fluents are ``<object>_<state or alias>``; graph actions name their change and
+Both encodings state facts as ``(state <object> <value>)`` over typed constants (objects of type
+``thing``, their states or aliases of type ``value``) and the graph encoding says where the world
+is with ``(in <node>)``: with two lifted predicates Fast Downward finds its invariants in
+milliseconds, where dozens of 0-ary predicates took it most of a second.  Names are readable:
+values are state ids or aliases, nodes are named by their states, graph actions by their change and
 the context it happened in.  :meth:`Encoded.step` maps a planner's action name back to the graph.
 """
 
@@ -20,7 +24,8 @@ from dataclasses import dataclass, field
 import unified_planning as up
 from unified_planning.engines import CompilationKind
 from unified_planning.io import PDDLWriter
-from unified_planning.shortcuts import BoolType, Compiler, Fluent, InstantaneousAction, Not, Problem
+from unified_planning.shortcuts import (BoolType, Compiler, Fluent, InstantaneousAction, Not, Object, Problem,
+                                       UserType)
 
 from pddl_out.factored import Change, FactoredModel, Operator, factored_model
 from pddl_out.goal import GoalError, describe
@@ -49,28 +54,39 @@ class Names:
     def label(self, obj: str, state: str) -> str:
         return self.aliases.get(obj, {}).get(state, state)
 
+    def value(self, obj: str, state: str) -> str:
+        """The PDDL constant of a state: its alias, or its id."""
+        return _ident(self.label(obj, state))
+
     def fluent(self, obj: str, state: str) -> str:
         return _ident(f"{obj}_{self.label(obj, state)}")
 
-    def assignment(self, state: dict[str, str]) -> str:
-        return "_".join(self.fluent(o, s) for o, s in state.items())
+    def assignment(self, state: dict[str, str], sep: str = "_") -> str:
+        return sep.join(self.fluent(o, s) for o, s in state.items())
 
-    def node_fluent(self, node_id: str) -> str:
-        return _ident("in_" + self.assignment(self.graph.node(node_id).state))
+    def node(self, node_id: str) -> str:
+        return _ident(self.assignment(self.graph.node(node_id).state, "__"))
 
     def change(self, changes: tuple[Change, ...]) -> str:
         return "_and_".join(_ident(f"{c.obj}_{self.label(c.obj, c.src)}_to_{self.label(c.obj, c.dst)}")
                             for c in changes)
 
     def check_unique(self) -> None:
-        seen: dict[str, tuple[str, str]] = {}
+        things = set()
         for o, info in self.graph.objects.items():
+            if _ident(o) in things:
+                raise EncodeError(f"object name {o!r} clashes with another object in PDDL")
+            things.add(_ident(o))
+            seen: dict[str, str] = {}
             for s in info.states:
-                name = self.fluent(o, s)
-                if name in seen:
-                    raise EncodeError(f"states {seen[name]} and {(o, s)} both get the PDDL name {name!r}; "
+                v = self.value(o, s)
+                if v in seen:
+                    raise EncodeError(f"states {seen[v]} and {s} of {o} both get the PDDL name {v!r}; "
                                       "give one of them another alias in symbols/aliases.toml")
-                seen[name] = (o, s)
+                seen[v] = s
+            if any(v in things for v in seen):
+                raise EncodeError(f"a state of {o} is named like an object ({sorted(set(seen) & things)}); "
+                                  "rename it in symbols/aliases.toml")
 
 
 @dataclass
@@ -103,16 +119,16 @@ class Encoded:
         return self._writer
 
     def domain_text(self) -> str:
-        return self.writer.get_domain()
+        return _sorted_constants(self.writer.get_domain())
 
     def problem_text(self) -> str:
-        return self.writer.get_problem()
+        return _sorted_constants(self.writer.get_problem())
 
     def step(self, pddl_name: str) -> Step:
         """The step behind an action name in the written PDDL (as a planner returns it)."""
         try:
             item = self.writer.get_item_named(pddl_name.lower() if pddl_name not in self.steps else pddl_name)
-        except (KeyError, up.exceptions.UPValueError):
+        except (KeyError, up.exceptions.UPException):
             item = None
         if item is None or not isinstance(item, InstantaneousAction):
             raise EncodeError(f"the plan names an action {pddl_name!r} that this {self.encoding} encoding does not have")
@@ -128,14 +144,41 @@ class Encoded:
         return self.steps[name]
 
 
-def _state_fluents(names: Names, problem: Problem) -> dict[tuple[str, str], Fluent]:
-    out = {}
+_TYPED_NAMES = re.compile(r"^(\s+)([^()\s;][^()]*?) - (\S+)\s*$")
+
+
+def _sorted_constants(text: str) -> str:
+    """unified-planning lists :constants / :objects in set order; sort them so files are reproducible."""
+    out, inside = [], False
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("(:constants") or stripped.startswith("(:objects"):
+            inside = True
+        elif inside and stripped.startswith(")"):
+            inside = False
+        m = _TYPED_NAMES.match(line) if inside else None
+        if m:
+            line = f"{m.group(1)}{' '.join(sorted(m.group(2).split()))} - {m.group(3)}"
+        out.append(line)
+    return "\n".join(out) + ("\n" if text.endswith("\n") else "")
+
+
+def _state_fluents(names: Names, problem: Problem) -> dict[tuple[str, str], object]:
+    """``(state ?x - thing ?v - value)`` and its ground atoms, one per object state."""
+    thing, value = UserType("thing"), UserType("value")
+    state = Fluent("state", BoolType(), x=thing, v=value)
+    problem.add_fluent(state, default_initial_value=False)
+    things = {o: Object(_ident(o), thing) for o in names.graph.objects}
+    values: dict[str, Object] = {}
     for o, info in names.graph.objects.items():
         for s in info.states:
-            f = Fluent(names.fluent(o, s), BoolType())
-            problem.add_fluent(f, default_initial_value=False)
-            out[(o, s)] = f
-    return out
+            v = names.value(o, s)
+            values.setdefault(v, Object(v, value))
+    if set(values) & {t.name for t in things.values()}:
+        raise EncodeError("a state value is named like an object; rename it in symbols/aliases.toml")
+    problem.add_objects(list(things.values()) + list(values.values()))
+    return {(o, s): state(things[o], values[names.value(o, s)])
+            for o, info in names.graph.objects.items() for s in info.states}
 
 
 def _set_init_goal(problem: Problem, fl: dict, init: dict[str, str], goal: dict[str, str]) -> None:
@@ -165,11 +208,12 @@ def encode(graph: SymbolicGraph, encoding: str, init: dict[str, str], goal: dict
         if node is None:
             raise EncodeError(f"initial state {describe(init, aliases)} is not a node of the observed graph; "
                               "use --encoding factored, or an observed state as --init")
-        at = {}
-        for n in graph.nodes:
-            f = Fluent(names.node_fluent(n.id), BoolType())
-            problem.add_fluent(f, default_initial_value=False)
-            at[n.id] = f
+        node_t = UserType("node")
+        inside = Fluent("in", BoolType(), n=node_t)
+        problem.add_fluent(inside, default_initial_value=False)
+        node_objs = {n.id: Object(names.node(n.id), node_t) for n in graph.nodes}
+        problem.add_objects(list(node_objs.values()))
+        at = {nid: inside(obj) for nid, obj in node_objs.items()}
         from pddl_out.factored import change_of
 
         for e in graph.edges:

@@ -330,6 +330,138 @@ def cmd_export(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------------- solve / compare
+def _planner_help() -> str:
+    return ('astar (in-process), fast-downward (LAMA-first), fast-downward-opt (A*, LM-cut), pyperplan, '
+            'or cmd:"TEMPLATE" with {domain} {problem} {plan} placeholders')
+
+
+def _add_solve(sub) -> None:
+    p = sub.add_parser("solve", help="plan to a goal with A* or a PDDL planner, and validate the plan",
+                       description="Solve RUN's symbolic model from an initial state to a goal with one planner; "
+                                   "the plan is replayed on the graph (or factored model) and checked by "
+                                   "unified-planning's plan validator. Exit status 1 if there is no plan.")
+    p.add_argument("run", metavar="RUN")
+    _add_state_args(p)
+    p.add_argument("--planner", default="astar", help=f"default astar; one of {_planner_help()}")
+    p.add_argument("--encoding", choices=["graph", "factored"], default="graph", help="default graph")
+    p.add_argument("--timeout", type=float, default=60.0, help="seconds before a planner is stopped (default 60)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=cmd_solve)
+
+
+def _safe(name: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name.split(":")[0])
+
+
+def cmd_solve(args) -> int:
+    import json as _json
+
+    from planners import check_planner, solve
+    from vis2plan.rundir import RunDir, atomic_write
+
+    check_planner(args.planner)
+    run = RunDir(args.run)
+    res = _load_resolver(run)
+    goal = res.goal(args.goal, args.goal_image)
+    init = res.init(args.init)
+    r = solve(res.graph, args.encoding, init, goal, args.planner, res.aliases, args.timeout)
+    if args.json:
+        print(r.to_json())
+    else:
+        print(f"{r.planner} ({r.encoding} encoding): {r.status}"
+              + (f", {r.length} steps in {r.time_s * 1e3:.2f} ms" if r.solved else f" after {r.time_s:.2f} s"))
+        print(f"  init: {res.describe(init)}")
+        for k, step in enumerate(r.plan, 1):
+            mark = "" if step.observed else "   [unobserved]"
+            print(f"  {k:>2}. {step.action}  ->  {res.describe(step.state)}{mark}")
+        if r.solved:
+            print(f"  valid: {r.valid} ({', '.join(r.validated_by)})")
+        if r.message and r.solved:
+            print(f"  note: {r.message}")
+    if not r.solved:
+        print(f"vis2plan solve: error: {r.status}: {r.message}", file=sys.stderr)
+        return 1
+    atomic_write(run.plans / f"solve_{_safe(args.planner)}_{args.encoding}.json", _json.dumps(r.to_dict(), indent=1))
+    return 0
+
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser("compare", help="compare planners (and encodings) with A* on many queries",
+                       description="Run every planner on every query and compare plan length, time and validity "
+                                   "with A*. Queries: each --goal from --init (default: where the data starts); "
+                                   "--all-pairs: from every node to every other node; with neither, every node as "
+                                   "a goal from the initial state. Writes RUN/plans/compare.json and compare.png.")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--goal", action="append", default=[], help="goal expression (repeatable)")
+    p.add_argument("--init", help="initial state for --goal queries (as for solve)")
+    p.add_argument("--all-pairs", action="store_true", help="every ordered pair of distinct nodes")
+    p.add_argument("--planners", type=_name_list, default=["astar", "fast-downward", "fast-downward-opt", "pyperplan"],
+                   help="comma-separated planners (default astar,fast-downward,fast-downward-opt,pyperplan)")
+    p.add_argument("--encodings", type=_name_list, default=["graph", "factored"],
+                   help="comma-separated encodings (default graph,factored)")
+    p.add_argument("--timeout", type=float, default=60.0, help="seconds per planner call (default 60)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=cmd_compare)
+
+
+def cmd_compare(args) -> int:
+    import json as _json
+
+    from tqdm import tqdm
+
+    from pddl_out import ENCODINGS
+    from planners import check_planner, compare, timing_png
+    from vis2plan.rundir import RunDir, atomic_write
+
+    for p in args.planners:
+        check_planner(p)
+    for e in args.encodings:
+        if e not in ENCODINGS:
+            raise RunError(f"unknown encoding {e!r}; use {' or '.join(ENCODINGS)}")
+    run = RunDir(args.run)
+    res = _load_resolver(run)
+    g = res.graph
+    if args.all_pairs:
+        queries = [(a.state, b.state) for a in g.nodes for b in g.nodes if a.id != b.id]
+    elif args.goal:
+        init = res.init(args.init)
+        queries = [(init, res.from_text(t)) for t in args.goal]
+    else:
+        init = res.init(args.init)
+        queries = [(init, n.state) for n in g.nodes if n.state != init]
+    total = len(queries) * len(args.planners) * len(args.encodings)
+    with tqdm(total=total, desc="compare", unit="run", file=sys.stderr) as bar:
+        rows = compare(g, queries, args.planners, args.encodings, res.aliases, args.timeout, progress=lambda: bar.update(1))
+    atomic_write(run.plans / "compare.json", _json.dumps({"rows": rows}, indent=1))
+    atomic_write(run.plans / "compare.png", timing_png(rows))
+    if args.json:
+        print(_json.dumps({"rows": rows}, indent=1))
+        return 0
+    short = [dict(r, goal=r["goal"][:40], init=r["init"][:28], time_ms=f"{r['time_s'] * 1e3:.2f}") for r in rows]
+    if len(rows) <= 60:
+        _print_table(short, ["planner", "encoding", "init", "goal", "status", "length", "time_ms", "valid", "same_as_astar"])
+    import statistics
+
+    print("\nsummary (median time per query):")
+    summary = []
+    for p in args.planners:
+        for e in args.encodings:
+            sel = [r for r in rows if r["planner"] == p and r["encoding"] == e]
+            if not sel:
+                continue
+            summary.append({"planner": p, "encoding": e, "queries": len(sel),
+                            "solved": sum(r["status"] == "solved" for r in sel),
+                            "valid": sum(bool(r["valid"]) for r in sel),
+                            "same_as_astar": sum(r["same_as_astar"] for r in sel),
+                            "median_ms": f"{statistics.median(r['time_s'] for r in sel) * 1e3:.3f}"})
+    _print_table(summary, ["planner", "encoding", "queries", "solved", "valid", "same_as_astar", "median_ms"])
+    print(f"wrote {run.plans}/compare.json and compare.png")
+    return 0
+
+
 # ----------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
@@ -341,6 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_symbolize(sub)
     _add_graph(sub)
     _add_export(sub)
+    _add_solve(sub)
+    _add_compare(sub)
     return parser
 
 

@@ -2,10 +2,11 @@
 
 from pddl_out.encode import EncodeError
 from pddl_out.goal import GoalError
+from planners.solver import PlannerError
 from sim.playdata import PlayDataError
 from symbolize.tracks import SymbolizeError
 from vis2plan.rundir import RunError
 
 #: Exceptions that mean "the input is wrong", not "the toolkit is broken".
 USER_ERRORS: tuple[type[BaseException], ...] = (PlayDataError, SymbolizeError, RunError, GoalError,
-                                                EncodeError, FileNotFoundError, PermissionError)
+                                                EncodeError, PlannerError, FileNotFoundError, PermissionError)

@@ -50,8 +50,8 @@ def test_negative_preconditions_from_states_never_seen():
     assert not a_to_b.applicable({"bowl": "a", "pan": "z"}) and a_to_b.applicable({"bowl": "a", "pan": "x"})
     enc = encode(g, "factored", {"bowl": "a", "pan": "x"}, {"bowl": "b"})
     pre = enc.domain_text().split(":precondition")[1].split(":effect")[0]
-    assert "(not_pan_z)" in pre  # compiled into a positive fluent for STRIPS planners
-    assert "not_pan_z" in str(enc.problem.initial_values)
+    assert "(not_state pan z)" in pre  # compiled into a positive fluent for STRIPS planners
+    assert "not_state(pan, z)" in str(enc.problem.initial_values)
 
 
 def test_factored_reaches_unseen_combinations_and_the_graph_does_not():

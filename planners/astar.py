@@ -30,7 +30,10 @@ class SearchResult:
 class GraphIndex:
     """The graph as integer adjacency lists, for fast repeated queries."""
 
-    def __init__(self, graph: SymbolicGraph):
+    def __init__(self, graph: SymbolicGraph, multi_change_penalty: float | None = None):
+        """``multi_change_penalty``: with a value, edges cost the number of objects they change plus
+        that much for every object beyond the first (so that plans prefer one change per step);
+        without, every edge costs 1 (plan length, as the PDDL planners count it)."""
         self.graph = graph
         self.objects = list(graph.objects)
         self.ids = [n.id for n in graph.nodes]
@@ -38,13 +41,17 @@ class GraphIndex:
         self.states: list[tuple[str, ...]] = [tuple(n.state[o] for o in self.objects) for n in graph.nodes]
         self.by_state = {s: i for i, s in enumerate(self.states)}
         self.succ: list[list[int]] = [[] for _ in self.ids]
+        self.cost: list[list[float]] = [[] for _ in self.ids]
         most = 1
         for e in graph.edges:
             a, b = self.index[e.src], self.index[e.dst]
+            k = sum(x != y for x, y in zip(self.states[a], self.states[b]))
             if b not in self.succ[a]:
                 self.succ[a].append(b)
-            most = max(most, sum(x != y for x, y in zip(self.states[a], self.states[b])))
+                self.cost[a].append(1.0 if multi_change_penalty is None else k + multi_change_penalty * (k - 1))
+            most = max(most, k)
         self.max_change = most
+        self.weighted = multi_change_penalty is not None
 
     def node_of(self, state: dict[str, str]) -> int | None:
         return self.by_state.get(tuple(state[o] for o in self.objects))
@@ -63,7 +70,9 @@ class GraphIndex:
     def astar(self, start: int, goal: dict[str, str]) -> SearchResult:
         """Shortest path (fewest edges) from node ``start`` to any node satisfying ``goal``."""
         terms = self.goal_terms(goal)
-        states, succ, mc = self.states, self.succ, float(self.max_change)
+        states, succ, costs = self.states, self.succ, self.cost
+        # unit costs: an edge fixes at most max_change objects; weighted: each fixed object costs >= 1
+        mc = 1.0 if self.weighted else float(self.max_change)
 
         def h(i: int) -> float:
             s = states[i]
@@ -87,13 +96,13 @@ class GraphIndex:
                 return SearchResult(path[::-1], expanded)
             closed.add(i)
             expanded += 1
-            gi = g[i] + 1
-            for j in succ[i]:
-                if j not in closed and gi < g.get(j, 1 << 30):
-                    g[j] = gi
+            for j, c in zip(succ[i], costs[i]):
+                gj = g[i] + c
+                if j not in closed and gj < g.get(j, 1 << 30):
+                    g[j] = gj
                     parent[j] = i
                     # ties on f go to the deeper node: it is closer to the goal
-                    heapq.heappush(heap, (gi + h(j), -gi, next(tie), j))
+                    heapq.heappush(heap, (gj + h(j), -gj, next(tie), j))
         return SearchResult(None, expanded)
 
     def reachable(self, start: int) -> set[int]:

@@ -462,6 +462,345 @@ def cmd_compare(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------------- train / plan
+MODULES = ("predictor", "reachability", "policy")
+
+
+def _add_train(sub) -> None:
+    from grounding import TrainConfig
+
+    d = TrainConfig()
+    p = sub.add_parser("train", help="train the next-state predictor and the reachability network",
+                       description="Stage 2: train C(O_t), the next-symbolic-state predictor (cross-entropy on the "
+                                   "frames of observed transitions), R(s, g) = phi(s)^T psi(g) (contrastive RL, "
+                                   "NCE-binary) and the goal-conditioned policy (hindsight goals, 16-action chunks, "
+                                   "flow matching) on RUN's play data and symbols. Reports held-out metrics; writes "
+                                   "RUN/models/*.pt, metrics.json and loss_curves.png.")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--what", type=_name_list, default=list(MODULES),
+                   help=f"comma-separated modules to train (default {','.join(MODULES)})")
+    from grounding.policy import PolicyConfig
+
+    dp = PolicyConfig()
+    p.add_argument("--steps", type=_positive_int,
+                   help=f"training steps of each module (default predictor {d.predictor_steps}, "
+                        f"reachability {d.reach_steps}, policy {dp.steps})")
+    p.add_argument("--head", choices=["flow", "regression"], default=dp.head,
+                   help=f"the policy's action head (default {dp.head})")
+    p.add_argument("--batch", type=_positive_int, default=d.batch, help=f"batch size (default {d.batch})")
+    p.add_argument("--seed", type=_nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
+    p.add_argument("--threads", type=_positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
+    p.set_defaults(func=cmd_train)
+
+
+def _frame_store(run, play, quiet: bool = False):
+    from tqdm import tqdm
+
+    from grounding import FrameStore
+
+    size = 48
+    with tqdm(total=len(play.episodes), desc="frames", unit="ep", file=sys.stderr, disable=quiet) as bar:
+        return FrameStore.load(play, size, run.cache, progress=lambda k, n: bar.update(1))
+
+
+def _open_play(run):
+    from sim import PlayData
+
+    path = run.play_path()
+    if not path.exists():
+        raise RunError(f"the run's play data {path} is missing (moved or deleted?)")
+    return PlayData(path)
+
+
+def _grounder(graph, store, models, play):
+    from grounding import Grounder
+    from grounding.data import keyframe_occlusion
+
+    return Grounder(graph, store, models, occlusion=keyframe_occlusion(play, graph))
+
+
+def cmd_train(args) -> int:
+    import json as _json
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from grounding import TrainConfig, loss_curves_png, save_bytes, train_predictor, train_reachability
+    from vis2plan.rundir import RunDir, atomic_write
+
+    unknown = [w for w in args.what if w not in MODULES]
+    if unknown:
+        raise RunError(f"unknown module {unknown[0]!r} for --what; modules are {', '.join(MODULES)}")
+    run = RunDir(args.run)
+    graph = run.graph()
+    play = _open_play(run)
+    cfg = TrainConfig(batch=args.batch, seed=args.seed, threads=args.threads)
+    if args.steps:
+        cfg = replace(cfg, predictor_steps=args.steps, reach_steps=args.steps)
+    store = _frame_store(run, play)
+    metrics_path = run.models / "metrics.json"
+    metrics = _json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
+    curves = {}
+    from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_policy
+
+    pcfg = PolicyConfig(batch=128, seed=args.seed, threads=args.threads, head=args.head,
+                        objects=list(graph.objects), image_size=store.size)
+    if args.steps:
+        pcfg = replace(pcfg, steps=args.steps)
+    for what in args.what:
+        total = {"predictor": cfg.predictor_steps, "reachability": cfg.reach_steps, "policy": pcfg.steps}[what]
+        with tqdm(total=total, desc=what, unit="step", file=sys.stderr) as bar:
+            def progress(name, step, n, loss):
+                bar.update(step - bar.n)
+                bar.set_postfix(loss=f"{loss:.4f}")
+
+            if what == "predictor":
+                tr = train_predictor(store, graph, cfg, progress)
+                blob = save_bytes("predictor", tr, cfg, {"node_ids": [n.id for n in graph.nodes]})
+            elif what == "reachability":
+                tr = train_reachability(store, cfg, progress)
+                blob = save_bytes("reachability", tr, cfg)
+            else:
+                tr = train_policy(PolicyData.load(play, store, pcfg.objects), pcfg, progress)
+                blob = policy_bytes(tr)
+        atomic_write(run.model_path(what), blob)
+        metrics[what] = tr.metrics
+        curves[what] = tr.losses
+        m = tr.metrics
+        if what == "policy":
+            print(f"policy ({pcfg.head} head): held-out mean absolute error of the executed actions "
+                  f"{m.get('val_mae', float('nan')):.3f} (normalized units) ({m['train_s']:.0f} s)")
+        elif what == "predictor":
+            print(f"predictor: held-out top-1 {m.get('top1', float('nan')):.3f}, top-3 {m.get('top3', float('nan')):.3f} "
+                  f"on {m.get('val_frames', 0)} frames of {len(m.get('val_episodes', []))} episodes "
+                  f"({m['train_s']:.0f} s)")
+        else:
+            print(f"reachability: held-out ROC AUC {m.get('val_auc', float('nan')):.3f}; delta = min R over positives "
+                  f"{m['delta']:.3f}, {m['delta_q']:.0%} quantile {m['delta_quantile']:.3f} ({m['train_s']:.0f} s)")
+    atomic_write(metrics_path, _json.dumps(metrics, indent=1))
+    old = {}
+    for name in MODULES:
+        if name not in curves and run.model_path(name).exists():
+            old[name] = run.load_checkpoint(name).get("losses", [])
+    atomic_write(run.models / "loss_curves.png", loss_curves_png({**old, **curves}))
+    run.update_config("train", cfg)
+    if "policy" in args.what:
+        run.update_config("train_policy", pcfg)
+    print(f"wrote {run.models}/ " + " ".join(f"{w}.pt" for w in args.what) + " metrics.json loss_curves.png")
+    return 0
+
+
+def _add_plan(sub) -> None:
+    p = sub.add_parser("plan", help="make a visual plan: dataset images as subgoals from an image to a goal",
+                       description="Stage 3: from the current image (a dataset frame EPISODE:T or a PNG) to a goal, "
+                                   "plan symbolically from C(O_t)'s candidates and ground every step in a dataset "
+                                   "image chosen by beam search on R >= delta (method vis2plan), or with the paper's "
+                                   "baselines gsr and uvd. Writes the JSON and a PNG strip to --out (default RUN/plans).")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--from", dest="start", required=True, metavar="EPISODE:T|IMAGE",
+                   help="current image: a dataset frame (demo_3:118) or an RGB PNG of the scene")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--goal", help="goal expression, as for solve")
+    g.add_argument("--goal-image", metavar="PNG", help="goal image")
+    p.add_argument("--planner", default="astar", help=f"symbolic planner (default astar): {_planner_help()}")
+    p.add_argument("--method", choices=["vis2plan", "gsr", "uvd"], default="vis2plan", help="default vis2plan")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    p.add_argument("--out", metavar="DIR", help="where plan_<method>.json / .png go (default RUN/plans)")
+    p.set_defaults(func=cmd_plan)
+
+
+def cmd_plan(args) -> int:
+    import json as _json
+    import re
+    from pathlib import Path
+
+    import numpy as np
+
+    from grounding import GroundingError, downsample, gsr_graph, strip_png, uvd_graph
+    from pddl_out import Names, read_image
+    from pddl_out.factored import change_of
+    from planners import check_planner, solve
+    from vis2plan.rundir import RunDir, atomic_write
+
+    check_planner(args.planner)
+    run = RunDir(args.run)
+    res = _load_resolver(run)
+    graph = res.graph
+    models = run.grounding_models()
+    play = res.play or _open_play(run)
+    m = re.fullmatch(r"(demo_\d+):(\d+)", args.start.strip())
+    if m:
+        ep, t = m.group(1), int(m.group(2))
+        state = res.from_frame(ep, t)
+        image = play.image(ep, t)
+    else:
+        shape = play.images(play.episodes[0], slice(0, 1)).shape[1:]
+        image = read_image(args.start, shape)
+        state = res.from_image(args.start, image)
+    current = graph.node_of(state)
+    goal = res.goal(args.goal, args.goal_image)
+    store = _frame_store(run, play, quiet=True)
+    names = Names(graph, res.aliases)
+    if args.method == "vis2plan":
+        grounder = _grounder(graph, store, models, play)
+        solve_path = None
+        if args.planner != "astar":
+            def solve_path(node_id, g):
+                r = solve(graph, "graph", graph.node(node_id).state, g, args.planner, res.aliases)
+                return [node_id] + [s.node for s in r.plan] if r.solved else None
+        vp = grounder.plan(image, goal, current.id if current else None, solve_path)
+        out = vp.to_dict(graph)
+        prev = current.id if current else None
+        for step in out["symbolic"]:
+            step["action"] = names.change(change_of(graph, prev, step["node"])) if prev else step["node"]
+            prev = step["node"]
+        subgoals = vp.subgoals
+        delta, time_s = vp.delta, vp.time_s
+    else:
+        if args.goal_image:
+            goal_img = read_image(args.goal_image)
+        else:
+            nodes = [n.id for n in graph.nodes if all(n.state[o] == s for o, s in goal.items())]
+            pool = [k for k in graph.keyframes if k.node in nodes]
+            if not pool:
+                raise GroundingError(f"no dataset frame shows {res.describe(goal)} to serve as the goal image")
+            grounder = _grounder(graph, store, models, play)
+            r = [grounder.reachability(image, play.image(k.episode, k.t)) for k in pool]
+            k = pool[int(np.argmax(r))]
+            goal_img = play.image(k.episode, k.t)
+        fg = gsr_graph(store, models) if args.method == "gsr" else uvd_graph(store, models)
+        fp = fg.plan(downsample(image, store.size), downsample(goal_img, store.size), max_subgoals=12)
+        if not fp.found:
+            print(f"vis2plan plan: error: {args.method} found no path to the goal image", file=sys.stderr)
+            return 1
+        subgoals, delta, time_s = fp.subgoals, models.delta, fp.time_s
+
+        def node_at(ep, t):
+            n = graph.node_of(res.from_frame(ep, t))
+            return n.id if n else None
+
+        out = {"symbolic": [], "subgoals": [{"node": node_at(s.episode, s.t), "episode": s.episode, "t": s.t,
+                                              "reachability": round(s.reachability, 4)} for s in subgoals],
+               "delta": round(delta, 4), "time_s": round(time_s, 6)}
+    out["method"] = args.method
+    out["from"] = args.start
+    out["goal"] = res.describe(goal)
+    dest = Path(args.out) if args.out else run.plans
+    frames = [play.image(s.episode, s.t) for s in subgoals]
+    caps = [f"{s.episode}:{s.t}\nR={s.reachability:.2f}" for s in subgoals]
+    atomic_write(dest / f"plan_{args.method}.png", strip_png(image, frames, caps, f"{args.method}: {res.describe(goal)}"))
+    atomic_write(dest / f"plan_{args.method}.json", _json.dumps(out, indent=1))
+    if args.json:
+        print(_json.dumps(out, indent=1))
+    else:
+        print(f"{args.method}: {len(subgoals)} subgoals in {time_s * 1e3:.2f} ms (delta {delta:.3f})")
+        for i, s in enumerate(subgoals, 1):
+            node = out["subgoals"][i - 1]["node"]
+            print(f"  {i:>2}. {s.episode}:{s.t}  node {node}  R={s.reachability:.3f}")
+        print(f"wrote {dest}/plan_{args.method}.json and .png")
+    return 0
+
+
+# ----------------------------------------------------------------------------------- eval
+def _add_eval(sub) -> None:
+    p = sub.add_parser("eval", help="closed-loop success rates on the paper's kitchen tasks",
+                       description="Run the paper's tasks (short: turn_on_stove, bowl_on_shelf, bowl_on_stove, "
+                                   "pan_on_stove; long: stove_pan_bowl, stove_bowl_pan, bowl_shelf_pan_shelf, "
+                                   "bowl_stove_pan_shelf, pan_stove_bowl_shelf) from the paper's initial state with "
+                                   "seeded perturbations, goals given as goal images. Success is judged by the "
+                                   "simulator's predicates within 400 (short) / 1400 (long) steps, subgoals in order. "
+                                   "--policy oracle is a privileged scripted controller, for diagnosis only.")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--tasks", default="short,long", help="short, long, all or task names, comma-separated")
+    p.add_argument("--trials", type=_positive_int, default=5, help="trials per task (default 5)")
+    p.add_argument("--planner", default="astar", help=f"symbolic planner (default astar): {_planner_help()}")
+    p.add_argument("--policy", choices=["learned", "oracle"], default="learned", help="controller (default learned)")
+    p.add_argument("--method", choices=["vis2plan", "gsr", "uvd", "direct"], default="vis2plan",
+                   help="default vis2plan; direct gives the policy only the final goal image")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the trials' perturbations (default 0)")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.set_defaults(func=cmd_eval)
+
+
+def build_loop(run, method: str, controller: str, planner: str, quiet: bool = True):
+    """A ClosedLoop for ``run`` (used by eval, demo and the success benchmark)."""
+    from grounding import gsr_graph, uvd_graph
+    from grounding.closed_loop import ClosedLoop
+    from grounding.policy import Policy
+    from planners import solve
+
+    res = _load_resolver(run)
+    graph = res.graph
+    play = res.play or _open_play(run)
+    models = run.grounding_models()
+    policy = Policy(run.load_checkpoint("policy")) if controller == "learned" else None
+    store = _frame_store(run, play, quiet=quiet)
+    grounder = _grounder(graph, store, models, play)
+    solve_path = None
+    if planner != "astar":
+        cache: dict = {}
+
+        def solve_path(node_id, goal):
+            key = (node_id, tuple(sorted(goal.items())))
+            if key not in cache:  # plans are cached: a PDDL planner is called once per query
+                r = solve(graph, "graph", graph.node(node_id).state, goal, planner, res.aliases, validate=False)
+                cache[key] = [node_id] + [s.node for s in r.plan] if r.solved else None
+            return cache[key]
+    fg = gsr_graph(store, models) if method == "gsr" else uvd_graph(store, models) if method == "uvd" else None
+    return ClosedLoop(graph, res.labeler, grounder, policy, store, play, play.segmentation_ids, method, controller,
+                      solve_path, fg)
+
+
+def cmd_eval(args) -> int:
+    import json as _json
+
+    from tqdm import tqdm
+
+    from grounding.closed_loop import evaluate
+    from planners import check_planner
+    from sim import contact_sheet, select_tasks
+    from vis2plan.rundir import RunDir, atomic_write
+
+    check_planner(args.planner)
+    try:
+        tasks = select_tasks(args.tasks)
+    except ValueError as e:
+        raise RunError(str(e)) from None
+    run = RunDir(args.run)
+    loop = build_loop(run, args.method, args.policy, args.planner, quiet=False)
+    with tqdm(total=len(tasks) * args.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
+        res = evaluate(loop, tasks, args.trials, args.seed, progress=lambda t, r: bar.update(1))
+    label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
+    out = {"planner": args.planner, "policy": label, "method": args.method, "seed": args.seed,
+           "tasks": res["tasks"]}
+    tag = f"{args.method}_{_safe(args.planner)}_{args.policy}"
+    atomic_write(run.eval / f"results_{tag}.json", _json.dumps(out, indent=1))
+    sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]
+    if sheets:
+        import numpy as np
+
+        tiles, caps = [], []
+        for name, frames in sheets:
+            pick = frames[:: max(1, len(frames) // 6)][:6]
+            tiles += pick + [np.full_like(frames[0], 255)] * (6 - len(pick))
+            caps += [f"{name} {i * 25 * max(1, len(frames) // 6)}" for i in range(len(pick))] + [""] * (6 - len(pick))
+        from sim.preview import write_png
+
+        write_png(run.eval / f"rollouts_{tag}.png", contact_sheet(tiles, caps, cols=6, scale=1))
+    if args.json:
+        print(_json.dumps(out, indent=1))
+        return 0
+    print(f"{args.method} with the {label} policy, planner {args.planner}, {args.trials} trials per task:")
+    rows = [dict(r, success=f"{r['success_rate']:.2f}", subgoals=f"{r['subgoal_rate']:.2f}") for r in res["tasks"]]
+    _print_table(rows, ["name", "horizon", "trials", "success", "subgoals"])
+    for h in ("short", "long"):
+        sel = [r["success_rate"] for r in res["tasks"] if r["horizon"] == h]
+        if sel:
+            print(f"  {h}-horizon average success: {sum(sel) / len(sel):.2f}")
+    print(f"wrote {run.eval}/results_{tag}.json" + (f" and rollouts_{tag}.png" if sheets else ""))
+    return 0
+
+
 # ----------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
@@ -475,6 +814,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_export(sub)
     _add_solve(sub)
     _add_compare(sub)
+    _add_train(sub)
+    _add_plan(sub)
+    _add_eval(sub)
     return parser
 
 

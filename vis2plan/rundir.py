@@ -186,6 +186,26 @@ class RunDir:
             raise RunError(f"{self.config_path} does not say which play.h5 was symbolized")
         return Path(p)
 
+    # ------------------------------------------------------------------ models
+    def model_path(self, name: str) -> Path:
+        return self.models / f"{name}.pt"
+
+    def load_checkpoint(self, name: str) -> dict:
+        import torch
+
+        p = self.model_path(name)
+        if not p.exists():
+            raise RunError(f"{self.path} has no trained {name} (models/{name}.pt); run vis2plan train {self.path} first")
+        try:
+            return torch.load(p, map_location="cpu", weights_only=True)
+        except Exception as e:  # a damaged or foreign file
+            raise RunError(f"{p}: cannot load ({str(e).splitlines()[0]})") from None
+
+    def grounding_models(self):
+        from grounding import Models
+
+        return Models.from_checkpoints(self.load_checkpoint("predictor"), self.load_checkpoint("reachability"))
+
     def aliases(self) -> dict[str, dict[str, str]]:
         """``symbols/aliases.toml``: ``bowl.s2 = "on_stove"`` -> ``{"bowl": {"s2": "on_stove"}}``."""
         f = self.symbols / "aliases.toml"

@@ -1,0 +1,71 @@
+"""Shared set-up of the grounding benchmarks: a trained run on a play set no test uses.
+
+``trained_run(path)`` reuses what ``path`` already holds (play data, symbols, models) and makes the
+rest with the toolkit's own commands, so a second benchmark run costs nothing extra.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from vis2plan.cli import main as vis2plan
+from vis2plan.rundir import RunDir
+
+DEFAULT_RUN = "runs/bench-grounding"
+
+
+def trained_run(path: str = DEFAULT_RUN, episodes: int = 40, seed: int = 9301) -> RunDir:
+    run = Path(path)
+    run.mkdir(parents=True, exist_ok=True)
+    play = run / "play.h5"
+    if not play.exists():
+        assert vis2plan(["play", "--episodes", str(episodes), "--seed", str(seed), "--workers", "2",
+                         "--out", str(play)]) == 0
+    if not (run / "symbols" / "graph.json").exists():
+        assert vis2plan(["symbolize", str(play), "--objects", "bowl,pan,stove", "--out", str(run)]) == 0
+    if not (run / "models" / "reachability.pt").exists() or not (run / "models" / "predictor.pt").exists():
+        assert vis2plan(["train", str(run)]) == 0
+    return RunDir(run)
+
+
+def node_ground_truth(graph, play) -> dict[str, tuple]:
+    """Each node's ground-truth state combination: the most common one at its keyframes."""
+    votes: dict[str, dict[tuple, int]] = {}
+    for k in graph.keyframes:
+        gt = tuple(play.ground_truth(k.episode).object_states[k.t])
+        votes.setdefault(k.node, {}).setdefault(gt, 0)
+        votes[k.node][gt] += 1
+    return {n: max(v, key=v.get) for n, v in votes.items()}
+
+
+def queries(graph, index, held_out: set[str], n: int, seed: int):
+    """(start keyframe, goal node, horizon) from held-out episodes: 'short' goals differ from the
+    start in one object, 'long' goals in two or more; every goal is reachable in the graph."""
+    rng = np.random.default_rng(seed)
+    starts = [k for k in graph.keyframes if k.episode in held_out]
+    rng.shuffle(starts)
+    out = {"short": [], "long": []}
+    for k in starts:
+        a = graph.node(k.node).state
+        reach = index.reachable(index.index[k.node])
+        for horizon in ("short", "long"):
+            if len(out[horizon]) >= n:
+                continue
+            opts = []
+            for j in reach:
+                b = graph.nodes[j].state
+                d = sum(a[o] != b[o] for o in a)
+                if (horizon == "short" and d == 1) or (horizon == "long" and d >= 2):
+                    opts.append(graph.nodes[j].id)
+            if opts:
+                out[horizon].append((k, opts[int(rng.integers(len(opts)))]))
+        if all(len(v) >= n for v in out.values()):
+            break
+    return out
+
+
+def environment_note() -> str:
+    return f"{os.cpu_count()} CPU cores visible"

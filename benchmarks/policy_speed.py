@@ -1,0 +1,55 @@
+"""Policy inference speed on the CPU (target >= 50 chunks/s), flow-matching and regression heads.
+
+    python benchmarks/policy_speed.py [--run runs/bench-grounding] [--chunks 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from grounding.policy import Policy, PolicyConfig, PolicyNet, policy_bytes, TrainedPolicy
+
+
+def chunks_per_second(policy: Policy, n: int) -> float:
+    rng = np.random.default_rng(0)
+    size = policy.cfg.image_size
+    obs = rng.integers(0, 255, (size, size, 3)).astype(np.uint8)
+    goal = rng.integers(0, 255, (size, size, 3)).astype(np.uint8)
+    prop = np.zeros(9, np.float32)
+    boxes = np.zeros(4 * len(policy.cfg.objects), np.float32)
+    for _ in range(10):
+        policy.act(obs, goal, prop, boxes, boxes)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        policy.act(obs, goal, prop, boxes, boxes)
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--run", help="use this run's trained policy (else untrained networks of the default size)")
+    ap.add_argument("--chunks", type=int, default=300)
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    if args.run:
+        from vis2plan.rundir import RunDir
+
+        p = Policy(RunDir(args.run).load_checkpoint("policy"))
+        print(f"trained policy ({p.cfg.head} head, {p.cfg.flow_steps} flow steps): "
+              f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
+    for head in ("flow", "regression"):
+        cfg = PolicyConfig(head=head)
+        net = PolicyNet(cfg, 4 * len(cfg.objects))
+        ckpt = torch.load(__import__("io").BytesIO(policy_bytes(TrainedPolicy(net, cfg, {}, []))), weights_only=True)
+        p = Policy(ckpt)
+        print(f"{head:10s} head, {args.threads} threads: {chunks_per_second(p, args.chunks):7.0f} chunks/s "
+              f"({cfg.chunk} actions predicted, {cfg.execute} executed)   (target >= 50)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,248 @@
+"""Closed-loop execution (the paper's Algorithm 1) and the success-rate evaluation.
+
+Every chunk: the labeler says which node the current image is in, C(O_t) gives candidates for the
+next node, the symbolic planner plans from them to the goal, grounding picks the visual plan and
+the policy acts toward its first subgoal for ``execute`` steps.  Goals are given as goal images,
+as in the paper; a long task is a sequence of goal images, pursued in order.  Success is judged by
+the simulator's own predicates only.
+
+Methods: ``vis2plan``, ``gsr`` and ``uvd`` (the graph baselines' first subgoals), ``direct`` (the
+policy sees only the final goal image).  Controllers: ``learned`` (the policy) or ``oracle``, a
+privileged scripted controller for diagnosis that reaches a subgoal frame by running the
+sub-skill that turns the current simulator state into that frame's stored state.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grounding.data import FrameStore, downsample
+from grounding.policy import Policy, boxes_from_segmentation
+from grounding.visual_plan import Grounder, GroundingError
+from sim.kitchen import KitchenEnv
+from sim.skills import SKILLS, run_skill, skill_effect
+from sim.tasks import Task, TaskProgress
+
+BUDGET = {"short": 400, "long": 1400}
+METHODS = ("vis2plan", "gsr", "uvd", "direct")
+CONTROLLERS = ("learned", "oracle")
+
+
+@dataclass
+class GoalImage:
+    rgb: np.ndarray  # (H, W, 3) at the dataset's resolution
+    segmentation: np.ndarray
+    sim_state: dict[str, str]  # what the simulator says it shows (for checks only)
+
+
+def make_goal_images(task: Task, seed: int, env: KitchenEnv | None = None) -> list[GoalImage]:
+    """Photos of the goal: from the trial's initial scene, the scripted operator achieves each
+    subgoal in turn and the camera takes a picture (as a person would, to show the robot the goal)."""
+    env = env or KitchenEnv()
+    env.reset(seed)
+    rng = np.random.default_rng(seed + 7919)
+    out = []
+    for k in range(len(task.subgoals)):
+        for obj, state in task.subgoal(k).items():
+            if env.object_states()[obj] == state:
+                continue
+            name = next(s for s in SKILLS if skill_effect(s) == (obj, state))
+            for a in run_skill(name, env, rng):
+                env.step(a)
+            for _ in range(5):
+                env.step(np.array([0, 0, 0, 0, 0, 0, 1.0]))
+        # the hand withdraws out of the way before the photo
+        for _ in range(40):
+            delta = np.array([0.0, -0.05, 0.32]) - env.commanded_pos()
+            n = np.linalg.norm(delta)
+            a = np.zeros(7)
+            a[:3] = delta if n < 0.03 else delta * 0.03 / n
+            a[6] = 1.0
+            env.step(a)
+        rgb, seg = env.render()
+        out.append(GoalImage(rgb, seg, env.object_states()))
+    return out
+
+
+@dataclass
+class TrialResult:
+    task: str
+    seed: int
+    success: bool
+    subgoal_rate: float
+    steps: int
+    plan_ms: list[float] = field(default_factory=list)
+    frames: list[np.ndarray] = field(default_factory=list)  # a few frames of the rollout
+    message: str = ""
+
+
+class ClosedLoop:
+    """Runs tasks in the kitchen with one method and controller."""
+
+    def __init__(self, graph, labeler, grounder: Grounder, policy: Policy | None, store_policy: FrameStore | None,
+                 play, segmentation_ids: dict[str, int], method: str = "vis2plan", controller: str = "learned",
+                 solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = 3):
+        if method not in METHODS:
+            raise GroundingError(f"unknown method {method!r}; methods are {', '.join(METHODS)}")
+        if controller not in CONTROLLERS:
+            raise GroundingError(f"unknown controller {controller!r}; use learned or oracle")
+        if controller == "learned" and policy is None:
+            raise GroundingError("the learned controller needs a trained policy (vis2plan train RUN --what policy)")
+        self.graph, self.labeler, self.grounder, self.policy = graph, labeler, grounder, policy
+        self.store_policy = store_policy
+        self.play = play
+        self.ids = segmentation_ids
+        self.method, self.controller = method, controller
+        self.solve_path = solve_path
+        self.frame_graph = frame_graph
+        self.record_every = record_every
+        self.lookahead = lookahead
+        self.env = KitchenEnv()
+        self._scratch = None
+        self._obj_ids = [self.ids[o] for o in (policy.cfg.objects if policy else labeler.objects)]
+        robots = [self.ids[r] for r in ("gripper", "robot") if r in self.ids]
+        self._robot_ids = robots
+
+    # ------------------------------------------------------------------ perception
+    def label(self, rgb: np.ndarray, seg: np.ndarray) -> dict[str, str | None]:
+        masks = {o: seg == self.ids[o] for o in self.labeler.objects}
+        robot = np.isin(seg, self._robot_ids) if self._robot_ids else None
+        return self.labeler.label_image(rgb, masks, robot)
+
+    def goal_state(self, g: GoalImage) -> dict[str, str]:
+        state = self.label(g.rgb, g.segmentation)
+        if any(v is None for v in state.values()) or self.graph.node_of(state) is None:
+            shown = ", ".join(f"{o}={s}" for o, s in state.items())
+            raise GroundingError(f"the goal image maps to no observed state ({shown})")
+        return state
+
+    # ------------------------------------------------------------------ subgoals
+    def _policy_goal(self, frame_index: int):
+        store = self.store_policy
+        return store.images[frame_index], self._boxes_of_frame(frame_index)
+
+    def _boxes_of_frame(self, frame_index: int) -> np.ndarray:
+        ep, t = self.store_policy.locate(frame_index)
+        seg = self.play.segmentation(ep, slice(t, t + 1))
+        return boxes_from_segmentation(seg, self._obj_ids)[0]
+
+    def next_subgoal(self, rgb, current_node, goal_state, goal_img: GoalImage) -> tuple[int | None, float]:
+        """Frame index of the subgoal to pursue now (None: the goal image itself), and planning ms."""
+        t0 = time.perf_counter()
+        if self.method == "direct":
+            return None, 0.0
+        if self.method == "vis2plan":
+            if current_node is not None and all(self.graph.node(current_node).state[o] == s for o, s in goal_state.items()):
+                return None, (time.perf_counter() - t0) * 1e3
+            vp = self.grounder.plan(rgb, goal_state, current_node, self.solve_path)
+            idx = vp.subgoals[0].index if vp.subgoals else None
+            return idx, (time.perf_counter() - t0) * 1e3
+        size = self.grounder.store.size
+        fp = self.frame_graph.plan(downsample(rgb, size), downsample(goal_img.rgb, size))
+        if not fp.found or not fp.subgoals:
+            return None, (time.perf_counter() - t0) * 1e3
+        k = min(len(fp.subgoals) - 1, self.lookahead if self.method == "gsr" else 1)
+        return fp.subgoals[k].index, (time.perf_counter() - t0) * 1e3
+
+    # ------------------------------------------------------------------ oracle
+    def _frame_states(self, frame_index: int) -> dict[str, str | None]:
+        if self._scratch is None:
+            self._scratch = KitchenEnv(render=False)
+        ep, t = self.grounder.store.locate(frame_index)
+        self._scratch.set_state(self.play.states(ep, slice(t, t + 1))[0])
+        return self._scratch.object_states()
+
+    def _oracle_actions(self, target: dict[str, str | None], rng):
+        """Scripted sub-skills that turn the simulator's current object states into ``target``."""
+        now = self.env.object_states()
+        for obj, state in target.items():
+            if state is None or now.get(obj) == state or now.get(obj) is None:
+                continue
+            name = next((s for s in SKILLS if skill_effect(s) == (obj, state)), None)
+            if name is None:
+                continue
+            yield from run_skill(name, self.env, rng)
+            return
+        for _ in range(3):
+            yield np.array([0, 0, 0, 0, 0, 0, 1.0])
+
+    # ------------------------------------------------------------------ trials
+    def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
+        goal_images = goal_images or make_goal_images(task, seed)
+        goals = [self.goal_state(g) for g in goal_images]
+        env = self.env
+        obs = env.reset(seed)
+        if self.policy is not None:
+            self.policy.reseed(seed)
+        rng = np.random.default_rng(seed)
+        progress = TaskProgress(task)
+        budget = BUDGET[task.horizon]
+        steps, k = 0, 0
+        plan_ms: list[float] = []
+        frames = []
+        done = progress.update(env)
+        while steps < budget and not done:
+            rgb, seg = obs.agentview_image, obs.agentview_segmentation
+            state = self.label(rgb, seg)
+            node = self.graph.node_of(state) if all(v is not None for v in state.values()) else None
+            # the task's goal images are pursued in order; the labeler says when one is reached
+            while k < len(goals) - 1 and node is not None and all(state[o] == s for o, s in goals[k].items()):
+                k += 1
+            try:
+                sub, ms = self.next_subgoal(rgb, node.id if node else None, goals[k], goal_images[k])
+            except GroundingError:
+                sub, ms = None, 0.0
+            plan_ms.append(ms)
+            if self.controller == "oracle":
+                target = self._frame_states(sub) if sub is not None else goal_images[k].sim_state
+                actions = list(self._oracle_actions(target, rng))
+            else:
+                if sub is not None:
+                    goal64, goal_boxes = self._policy_goal(sub)
+                else:
+                    goal64 = downsample(goal_images[k].rgb, self.store_policy.size)
+                    goal_boxes = boxes_from_segmentation(goal_images[k].segmentation[None], self._obj_ids)[0]
+                proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
+                boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
+                actions = self.policy.act(downsample(rgb, self.store_policy.size), goal64, proprio, boxes, goal_boxes)
+            for a in actions:
+                obs, *_ = env.step(a)
+                steps += 1
+                if self.record_every and steps % self.record_every == 0:
+                    frames.append(obs.agentview_image)
+                if progress.update(env) or steps >= budget:
+                    break
+            done = progress.done(env)
+        return TrialResult(task.name, seed, bool(done), progress.subgoal_rate, steps, plan_ms, frames)
+
+
+def trial_seed(base: int, task_index: int, trial: int) -> int:
+    return int(np.random.SeedSequence([base, task_index, trial]).generate_state(1)[0] % (2**31))
+
+
+def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, progress=None,
+             keep_rollout: bool = True) -> dict:
+    """Success and subgoal rates per task; the same seeds give the same results."""
+    rows, rollouts = [], {}
+    goal_env = KitchenEnv()
+    for ti, task in enumerate(tasks):
+        results = []
+        for k in range(trials):
+            s = trial_seed(seed, ti, k)
+            loop.record_every = 25 if (keep_rollout and k == 0) else 0
+            r = loop.run(task, s, make_goal_images(task, s, goal_env))
+            results.append(r)
+            if k == 0 and keep_rollout:
+                rollouts[task.name] = r.frames
+            if progress:
+                progress(task, r)
+        rows.append({"name": task.name, "horizon": task.horizon, "trials": trials,
+                     "success_rate": float(np.mean([r.success for r in results])),
+                     "subgoal_rate": float(np.mean([r.subgoal_rate for r in results])),
+                     "mean_steps": float(np.mean([r.steps for r in results])),
+                     "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in results]) if
+                                                       any(r.plan_ms for r in results) else [0.0]))})
+    return {"tasks": rows, "rollouts": rollouts}

@@ -1,0 +1,141 @@
+"""Frames for the learned modules: every dataset image, downsampled once and kept in memory.
+
+The networks see ``size`` x ``size`` RGB (48 by default): at that size a small CNN trains at
+thousands of images per second on two CPU cores, and the scene still reads (the stove's glow,
+where the bowl and pan are).  The downsampled frames are cached in the run directory.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sim.playdata import PlayData
+from symbolize.graph import SymbolicGraph
+
+
+def downsample(images: np.ndarray, size: int) -> np.ndarray:
+    """``(N, H, W, 3)`` or ``(H, W, 3)`` uint8 -> ``size`` x ``size`` with area averaging."""
+    if images.ndim == 3:
+        return cv2.resize(images, (size, size), interpolation=cv2.INTER_AREA)
+    return np.stack([cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA) for im in images])
+
+
+@dataclass
+class FrameStore:
+    """All frames of a dataset: ``images[offsets[e] + t]`` is frame t of episode e."""
+
+    episodes: list[str]
+    offsets: np.ndarray  # (E + 1,) start index of each episode, then the total
+    images: np.ndarray  # (N, S, S, 3) uint8
+    size: int
+
+    def index(self, episode: str, t: int) -> int:
+        e = self.episodes.index(episode)
+        n = self.offsets[e + 1] - self.offsets[e]
+        if not 0 <= t < n:
+            raise ValueError(f"{episode} has frames 0..{n - 1}, not {t}")
+        return int(self.offsets[e] + t)
+
+    def locate(self, i: int) -> tuple[str, int]:
+        e = int(np.searchsorted(self.offsets, i, side="right") - 1)
+        return self.episodes[e], int(i - self.offsets[e])
+
+    def episode_of(self) -> np.ndarray:
+        """(N,) episode index of every frame."""
+        return np.repeat(np.arange(len(self.episodes)), np.diff(self.offsets))
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+    @classmethod
+    def load(cls, play: PlayData, size: int, cache_dir: Path | None = None, progress=None) -> "FrameStore":
+        episodes = list(play.episodes)
+        lengths = [play.num_samples(ep) for ep in episodes]
+        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        key = hashlib.sha1(json.dumps({"path": str(Path(play.path).resolve()), "size": size,
+                                       "mtime": os.stat(play.path).st_mtime_ns, "n": int(offsets[-1])}).encode())
+        cache = Path(cache_dir) / f"frames_{size}_{key.hexdigest()[:12]}.npy" if cache_dir else None
+        if cache is not None and cache.exists():
+            images = np.load(cache, mmap_mode="r")
+            return cls(episodes, offsets, np.ascontiguousarray(images), size)
+        images = np.empty((int(offsets[-1]), size, size, 3), np.uint8)
+        for k, ep in enumerate(episodes):
+            T = lengths[k]
+            for s in range(0, T, 256):
+                images[offsets[k] + s: offsets[k] + min(T, s + 256)] = downsample(play.images(ep, slice(s, s + 256)), size)
+            if progress:
+                progress(k + 1, len(episodes))
+        if cache is not None:
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            tmp = cache.with_suffix(".tmp.npy")
+            np.save(tmp, images)
+            os.replace(tmp, cache)
+        return cls(episodes, offsets, images, size)
+
+
+def node_targets(store: FrameStore, graph: SymbolicGraph, rest_window: int = 3) -> np.ndarray:
+    """Target of the next-symbolic-state predictor for every frame (-1: none).
+
+    Between consecutive keyframes of an episode, frames within ``rest_window`` of a keyframe are
+    at rest in its node; the frames in between are an observed transition, labeled with the node
+    it leads to (z_after).  Frames before the first and after the last keyframe keep that node.
+    """
+    node_index = {n.id: i for i, n in enumerate(graph.nodes)}
+    out = np.full(int(store.offsets[-1]), -1, np.int64)
+    by_ep: dict[str, list[tuple[int, int]]] = {}
+    for k in graph.keyframes:
+        by_ep.setdefault(k.episode, []).append((k.t, node_index[k.node]))
+    for e, ep in enumerate(store.episodes):
+        kfs = sorted(by_ep.get(ep, []))
+        if not kfs:
+            continue
+        base, T = int(store.offsets[e]), int(store.lengths[e])
+        lab = np.full(T, -1, np.int64)
+        lab[: kfs[0][0] + 1] = kfs[0][1]
+        for (t0, a), (t1, b) in zip(kfs, kfs[1:]):
+            lab[t0:t1 + 1] = b
+            lab[t0:min(t1, t0 + rest_window + 1)] = a
+            lab[max(t0, t1 - rest_window):t1 + 1] = b
+        lab[kfs[-1][0]:] = kfs[-1][1]
+        out[base:base + T] = lab
+    return out
+
+
+def split_episodes(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Deterministic train / held-out split of episode indices."""
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(n)
+    n_val = max(1, int(round(n * val_fraction))) if n > 1 else 0
+    return np.sort(perm[n_val:]), np.sort(perm[:n_val])
+
+
+def keyframe_occlusion(play: PlayData, graph: SymbolicGraph, robot: tuple[str, ...] = ("gripper", "robot")) -> dict:
+    """For every keyframe, the largest fraction of an object's bounding box covered by the robot.
+
+    A subgoal image is best taken with nothing in front of the objects: the policy must see the
+    state it is asked to reach, and such frames are also the ones the labeler gets right."""
+    ids = play.segmentation_ids
+    obj_ids = [ids[o] for o in graph.objects if o in ids]
+    robot_ids = [ids[r] for r in robot if r in ids]
+    out = {}
+    for k in graph.keyframes:
+        seg = play.segmentation(k.episode, slice(k.t, k.t + 1))[0]
+        rob = np.isin(seg, robot_ids)
+        worst = 0.0
+        for i in obj_ids:
+            ys, xs = np.nonzero(seg == i)
+            if len(ys) == 0:
+                worst = 1.0
+                continue
+            box = rob[ys.min():ys.max() + 1, xs.min():xs.max() + 1]
+            worst = max(worst, float(box.mean()))
+        out[(k.episode, k.t)] = worst
+    return out

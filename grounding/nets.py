@@ -1,0 +1,95 @@
+"""Small torch networks: a conv encoder, the next-state predictor C and the reachability R."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+def to_tensor(images: np.ndarray) -> torch.Tensor:
+    """uint8 (N, H, W, 3) -> float (N, 3, H, W) in [-0.5, 0.5]."""
+    arr = np.ascontiguousarray(images)
+    if not arr.flags.writeable:  # a memory-mapped cache: torch wants writable memory
+        arr = arr.copy()
+    x = torch.from_numpy(arr).permute(0, 3, 1, 2).float()
+    return x.div_(255.0).sub_(0.5)
+
+
+def random_shift(x: torch.Tensor, pad: int, generator: torch.Generator) -> torch.Tensor:
+    """DrQ-style augmentation: pad by replication and crop back at a random offset per image."""
+    if pad <= 0:
+        return x
+    n, c, h, w = x.shape
+    padded = F.pad(x, (pad, pad, pad, pad), mode="replicate")
+    dx = torch.randint(0, 2 * pad + 1, (n,), generator=generator)
+    dy = torch.randint(0, 2 * pad + 1, (n,), generator=generator)
+    rows = (torch.arange(h)[None, :] + dy[:, None])  # (n, h)
+    cols = (torch.arange(w)[None, :] + dx[:, None])  # (n, w)
+    idx_n = torch.arange(n)[:, None, None]
+    return padded.permute(0, 2, 3, 1)[idx_n, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
+
+
+class ConvEncoder(nn.Module):
+    """Four strided convolutions and a linear layer: (N, 3, S, S) -> (N, dim)."""
+
+    def __init__(self, size: int = 48, width: int = 16, dim: int = 128):
+        super().__init__()
+        c = width
+        self.conv = nn.Sequential(
+            nn.Conv2d(3, c, 5, 2, 2), nn.ReLU(),
+            nn.Conv2d(c, 2 * c, 3, 2, 1), nn.ReLU(),
+            nn.Conv2d(2 * c, 2 * c, 3, 2, 1), nn.ReLU(),
+            nn.Conv2d(2 * c, 4 * c, 3, 2, 1), nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            n = self.conv(torch.zeros(1, 3, size, size)).shape[1]
+        self.fc = nn.Sequential(nn.Linear(n, dim), nn.LayerNorm(dim), nn.ReLU())
+        self.dim = dim
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.fc(self.conv(x))
+
+
+class Predictor(nn.Module):
+    """C(O_t): logits over the graph's nodes for the next symbolic state."""
+
+    def __init__(self, n_nodes: int, size: int = 48, width: int = 16, dim: int = 128):
+        super().__init__()
+        self.encoder = ConvEncoder(size, width, dim)
+        self.head = nn.Linear(dim, n_nodes)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.head(self.encoder(x))
+
+
+class Reachability(nn.Module):
+    """R(s, g) = phi(s)^T psi(g), with separate encoders for the state and the goal."""
+
+    def __init__(self, size: int = 48, width: int = 16, dim: int = 64):
+        super().__init__()
+        self.phi_net = nn.Sequential(ConvEncoder(size, width, 128), nn.Linear(128, dim))
+        self.psi_net = nn.Sequential(ConvEncoder(size, width, 128), nn.Linear(128, dim))
+
+    def phi(self, x: torch.Tensor) -> torch.Tensor:
+        return self.phi_net(x)
+
+    def psi(self, x: torch.Tensor) -> torch.Tensor:
+        return self.psi_net(x)
+
+    def forward(self, s: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        """All pairs: (N, M) logits phi(s_i)^T psi(g_j)."""
+        return self.phi(s) @ self.psi(g).T
+
+
+def nce_binary_loss(logits: torch.Tensor) -> torch.Tensor:
+    """Contrastive RL's NCE-binary: the diagonal (each state's own future) is positive, every
+    other batch element's future is a negative; binary cross-entropy on all pairs."""
+    n = logits.shape[0]
+    labels = torch.eye(n, device=logits.device)
+    pos = F.binary_cross_entropy_with_logits(logits.diagonal(), torch.ones(n), reduction="sum")
+    neg = F.binary_cross_entropy_with_logits(logits, labels, reduction="none")
+    neg = (neg * (1 - labels)).sum()
+    return (pos + neg / max(n - 1, 1)) / n

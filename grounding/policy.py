@@ -1,0 +1,251 @@
+"""The goal-conditioned policy pi(O_t, O_goal) -> action chunk, as the paper's AdaFlow policy.
+
+A conv encoder shared by the observation and the goal image, the proprioception (end-effector
+position and orientation, finger opening) and the object tracks' boxes (the same segmentation that
+stands in for detection and tracking in the symbolizer) feed a trunk; a flow-matching head turns
+noise into a chunk of 16 actions (8 are executed), or a plain regression head predicts it.
+
+Trained on the play data with hindsight goals: the frame H steps ahead, H uniform in
+``[horizon_min, horizon_max]``.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from grounding.data import FrameStore, split_episodes
+from grounding.nets import ConvEncoder, random_shift, to_tensor
+from sim.kitchen import ACTION_HIGH
+
+PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
+
+
+@dataclass
+class PolicyConfig:
+    """Settings of the goal-conditioned policy and its training."""
+
+    image_size: int = 48
+    width: int = 16
+    chunk: int = 16  # actions predicted
+    execute: int = 8  # actions executed before the policy is asked again
+    head: str = "flow"  # "flow" (flow matching) or "regression"
+    flow_steps: int = 10  # Euler steps when sampling the flow
+    horizon_min: int = 10
+    horizon_max: int = 120
+    steps: int = 6000
+    batch: int = 128
+    lr: float = 1e-3
+    shift: int = 3
+    val_fraction: float = 0.15
+    seed: int = 0
+    threads: int = 2
+    objects: list[str] = field(default_factory=lambda: ["bowl", "pan", "stove"])
+
+
+class PolicyNet(nn.Module):
+    def __init__(self, cfg: PolicyConfig, box_dim: int):
+        super().__init__()
+        self.cfg = cfg
+        self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128)
+        cond_in = 128 * 2 + PROPRIO_DIM + 2 * box_dim
+        self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
+        a = cfg.chunk * 7
+        self.act_dim = a
+        if cfg.head == "flow":
+            self.head = nn.Sequential(nn.Linear(256 + a + 16, 512), nn.ReLU(), nn.Linear(512, 512), nn.ReLU(),
+                                      nn.Linear(512, a))
+        elif cfg.head == "regression":
+            self.head = nn.Sequential(nn.Linear(256, 512), nn.ReLU(), nn.Linear(512, a))
+        else:
+            raise ValueError(f"unknown policy head {cfg.head!r}; use flow or regression")
+
+    def condition(self, obs, goal, proprio, box_obs, box_goal) -> torch.Tensor:
+        f = self.encoder(torch.cat([obs, goal]))
+        fo, fg = f[: len(obs)], f[len(obs):]
+        return self.trunk(torch.cat([fo, fg, proprio, box_obs, box_goal], 1))
+
+    @staticmethod
+    def _time_embedding(tau: torch.Tensor) -> torch.Tensor:
+        freqs = torch.arange(8, dtype=torch.float32) + 1.0
+        ang = tau[:, None] * freqs[None] * np.pi
+        return torch.cat([torch.sin(ang), torch.cos(ang)], 1)
+
+    def velocity(self, c: torch.Tensor, x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
+        return self.head(torch.cat([c, x, self._time_embedding(tau)], 1))
+
+    def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        if self.cfg.head == "regression":
+            return F.mse_loss(self.head(c), target)
+        n = len(c)
+        x0 = torch.randn(n, self.act_dim, generator=gen)
+        tau = torch.rand(n, generator=gen)
+        xt = (1 - tau[:, None]) * x0 + tau[:, None] * target
+        return F.mse_loss(self.velocity(c, xt, tau), target - x0)
+
+    def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        if self.cfg.head == "regression":
+            return self.head(c)
+        x = torch.randn(len(c), self.act_dim, generator=gen)
+        k = self.cfg.flow_steps
+        for i in range(k):
+            tau = torch.full((len(c),), i / k)
+            x = x + self.velocity(c, x, tau) / k
+        return x
+
+
+# ------------------------------------------------------------------------------ data
+def boxes_from_segmentation(seg: np.ndarray, ids: list[int]) -> np.ndarray:
+    """(T, H, W) instance ids -> (T, 4 * objects): per object centre x, y and size w, h in [0, 1]
+    (zeros where the object is not visible)."""
+    T, H, W = seg.shape
+    out = np.zeros((T, 4 * len(ids)), np.float32)
+    for k, i in enumerate(ids):
+        m = seg == i
+        rows, cols = m.any(2), m.any(1)
+        vis = rows.any(1)
+        y0 = rows.argmax(1)
+        y1 = H - rows[:, ::-1].argmax(1)
+        x0 = cols.argmax(1)
+        x1 = W - cols[:, ::-1].argmax(1)
+        out[vis, 4 * k] = (x0 + x1)[vis] / (2 * W)
+        out[vis, 4 * k + 1] = (y0 + y1)[vis] / (2 * H)
+        out[vis, 4 * k + 2] = (x1 - x0)[vis] / W
+        out[vis, 4 * k + 3] = (y1 - y0)[vis] / H
+    return out
+
+
+@dataclass
+class PolicyData:
+    """Everything the policy trains on, aligned with a FrameStore's frame indices."""
+
+    store: FrameStore  # images at the policy's size
+    actions: np.ndarray  # (N, 7) normalized to [-1, 1]
+    proprio: np.ndarray  # (N, 9)
+    boxes: np.ndarray  # (N, 4 * objects)
+
+    @classmethod
+    def load(cls, play, store: FrameStore, objects: list[str], progress=None) -> "PolicyData":
+        ids = [play.segmentation_ids[o] for o in objects]
+        acts, props, boxes = [], [], []
+        for k, ep in enumerate(play.episodes):
+            acts.append(play.actions(ep) / ACTION_HIGH)
+            p = play.proprio(ep)
+            props.append(np.concatenate([p["eef_pos"], p["eef_quat"], p["gripper_qpos"]], 1))
+            T = play.num_samples(ep)
+            b = [boxes_from_segmentation(play.segmentation(ep, slice(s, s + 256)), ids) for s in range(0, T, 256)]
+            boxes.append(np.concatenate(b))
+            if progress:
+                progress(k + 1, len(play.episodes))
+        return cls(store, np.concatenate(acts).astype(np.float32), np.concatenate(props).astype(np.float32),
+                   np.concatenate(boxes))
+
+
+def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
+    store = data.store
+    ep = np.searchsorted(store.offsets, idx, side="right") - 1
+    end = store.offsets[ep + 1] - 1
+    H = rng.integers(cfg.horizon_min, cfg.horizon_max + 1, size=len(idx))
+    goal = np.minimum(idx + H, end)
+    steps = np.minimum(idx[:, None] + np.arange(cfg.chunk)[None], end[:, None])  # repeat the last action at the end
+    return goal, data.actions[steps].reshape(len(idx), -1)
+
+
+def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
+    obs = to_tensor(data.store.images[idx])
+    g = to_tensor(data.store.images[goal])
+    if augment:
+        obs, g = random_shift(obs, cfg.shift, gen), random_shift(g, cfg.shift, gen)
+    return (obs, g, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
+            torch.from_numpy(data.boxes[goal]))
+
+
+@dataclass
+class TrainedPolicy:
+    net: PolicyNet
+    cfg: PolicyConfig
+    metrics: dict
+    losses: list[float]
+
+
+def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    store = data.store
+    train_eps, val_eps = split_episodes(len(store.episodes), cfg.val_fraction, cfg.seed)
+    train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
+    net = PolicyNet(cfg, data.boxes.shape[1])
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps, pct_start=0.05)
+    losses = []
+    t0 = time.perf_counter()
+    net.train()
+    for step in range(cfg.steps):
+        idx = rng.choice(train_idx, cfg.batch)
+        goal, target = _sample(data, idx, cfg, rng)
+        c = net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True))
+        loss = net.loss(c, torch.from_numpy(target), gen)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        losses.append(loss.item())
+        if progress and (step % 25 == 0 or step == cfg.steps - 1):
+            progress("policy", step + 1, cfg.steps, float(np.mean(losses[-25:])))
+    net.eval()
+    metrics = {"train_s": time.perf_counter() - t0}
+    if len(val_eps):  # held-out action error of the first executed actions
+        val_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in val_eps])
+        idx = rng.choice(val_idx, min(1024, len(val_idx)), replace=False)
+        goal, target = _sample(data, idx, cfg, rng)
+        with torch.no_grad():
+            pred = net.sample(net.condition(*_batch_tensors(data, idx, goal, cfg, gen, False)), gen).numpy()
+        k = cfg.execute * 7
+        err = np.abs(pred[:, :k] - target[:, :k]).reshape(-1, cfg.execute, 7).mean((0, 1))
+        metrics.update(val_mae_per_dim=[float(v) for v in err], val_mae=float(err.mean()),
+                       val_episodes=[store.episodes[e] for e in val_eps])
+    return TrainedPolicy(net, cfg, metrics, losses)
+
+
+def policy_bytes(tp: TrainedPolicy) -> bytes:
+    buf = io.BytesIO()
+    torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": tp.net.state_dict(),
+                "box_dim": tp.net.trunk[0].in_features - 128 * 2 - PROPRIO_DIM, "metrics": tp.metrics,
+                "losses": tp.losses}, buf)
+    return buf.getvalue()
+
+
+class Policy:
+    """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
+
+    def __init__(self, ckpt: dict, seed: int = 0):
+        cfg = PolicyConfig(**ckpt["config"])
+        self.cfg = cfg
+        box_dim = int(ckpt["box_dim"]) // 2
+        self.net = PolicyNet(cfg, box_dim)
+        self.net.load_state_dict(ckpt["state_dict"])
+        self.net.eval()
+        self.gen = torch.Generator().manual_seed(seed)
+        self.metrics = ckpt.get("metrics", {})
+
+    def reseed(self, seed: int) -> None:
+        self.gen = torch.Generator().manual_seed(seed)
+
+    def act(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
+            box_goal: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            c = self.net.condition(to_tensor(obs64[None]), to_tensor(goal64[None]),
+                                   torch.from_numpy(np.asarray(proprio, np.float32)[None]),
+                                   torch.from_numpy(np.asarray(box_obs, np.float32)[None]),
+                                   torch.from_numpy(np.asarray(box_goal, np.float32)[None]))
+            chunk = self.net.sample(c, self.gen)[0].numpy().reshape(self.cfg.chunk, 7)
+        return np.clip(chunk[: self.cfg.execute], -1, 1) * ACTION_HIGH

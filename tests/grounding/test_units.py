@@ -1,0 +1,49 @@
+import numpy as np
+import torch
+
+from grounding import FrameStore, node_targets, split_episodes
+from grounding.baselines import uvd_subgoals
+from grounding.nets import nce_binary_loss, random_shift
+from symbolize.graph import ObjectInfo, build_graph
+
+
+def test_node_targets_rest_then_transition_to_the_next_node():
+    objs = {"bowl": ObjectInfo(["a", "b"])}
+    g = build_graph(objs, [("demo_0", 5, {"bowl": "a"}), ("demo_0", 30, {"bowl": "b"}), ("demo_0", 50, {"bowl": "b"})])
+    store = FrameStore(["demo_0"], np.array([0, 60]), np.zeros((60, 4, 4, 3), np.uint8), 4)
+    y = node_targets(store, g, rest_window=3)
+    assert (y[:9] == 0).all()  # before the first keyframe and resting around it: node a
+    assert (y[9:31] == 1).all()  # the transition is labeled with where it leads: node b
+    assert (y[31:] == 1).all()
+
+
+def test_split_is_deterministic_and_disjoint():
+    a = split_episodes(20, 0.2, 3)
+    b = split_episodes(20, 0.2, 3)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert len(a[1]) == 4 and not set(a[0]) & set(a[1]) and len(a[0]) + len(a[1]) == 20
+
+
+def test_nce_binary_prefers_the_diagonal():
+    eye = torch.eye(8) * 6 - 3
+    assert nce_binary_loss(eye) < nce_binary_loss(-eye) < 100
+    assert nce_binary_loss(eye) < nce_binary_loss(torch.zeros(8, 8))
+
+
+def test_random_shift_moves_content_and_is_seeded():
+    x = torch.zeros(4, 3, 8, 8)
+    x[:, :, 4, 4] = 1.0
+    a = random_shift(x, 2, torch.Generator().manual_seed(0))
+    b = random_shift(x, 2, torch.Generator().manual_seed(0))
+    assert torch.equal(a, b) and a.shape == x.shape
+    assert (a.sum((1, 2, 3)) == 3).all()  # the dot is kept, somewhere within +-2 px
+
+
+def test_uvd_splits_where_progress_towards_the_subgoal_stops():
+    # the embedding walks from (0, 0) to (10, 0), then to (0, 10): walking back from the end the
+    # distance to it grows until (10, 0), then shrinks again: a subgoal at t = 20
+    t = np.arange(40, dtype=float)
+    u = np.maximum(t - 20, 0) / 2
+    emb = np.stack([np.where(t <= 20, t / 2, 10 - u), np.where(t <= 20, 0, u)], 1)
+    sg = uvd_subgoals(emb, sigma=0.5, min_gap=5)
+    assert sg[-1] == 39 and any(abs(s - 20) <= 2 for s in sg[:-1])

@@ -17,8 +17,7 @@ $(VENV)/.installed: pyproject.toml
 install: $(VENV)/.installed
 
 demo: install
-	mkdir -p runs
-	$(VENV)/bin/vis2plan play --episodes 8 --seed 0 --workers 2 --out runs/demo-play.h5 --preview runs/demo-preview.png
+	$(VENV)/bin/vis2plan demo --out runs/demo
 
 test: install
 	$(PY) -m pytest -q
@@ -26,6 +25,13 @@ test: install
 bench: install
 	$(PY) benchmarks/play_speed.py
 	$(PY) benchmarks/skill_success.py
+	$(PY) benchmarks/symbolize_quality.py
+	$(PY) benchmarks/symbolize_speed.py
+	$(PY) benchmarks/planner_speed.py
+	$(PY) benchmarks/plan_quality.py
+	$(PY) benchmarks/plan_speed.py
+	$(PY) benchmarks/policy_speed.py --run runs/bench-grounding
+	$(PY) benchmarks/success.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info

@@ -31,6 +31,20 @@ ROWS = {
 }
 
 
+def _row(job):
+    name, run_path, trials, tasks_spec, seed = job
+    import torch
+
+    torch.set_num_threads(1)
+    from vis2plan.rundir import RunDir
+
+    method, controller, planner = ROWS[name]
+    t0 = time.perf_counter()
+    loop = build_loop(RunDir(run_path), method, controller, planner)
+    res = evaluate(loop, select_tasks(tasks_spec), trials, seed, keep_rollout=False)
+    return name, res["tasks"], time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", default=DEFAULT_RUN)
@@ -38,21 +52,22 @@ def main() -> None:
     ap.add_argument("--tasks", default="short,long")
     ap.add_argument("--rows", default="all", help=f"comma-separated subset of {','.join(ROWS)}")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=2, help="rows evaluated in parallel (results do not depend on it)")
     args = ap.parse_args()
     run = trained_run(args.run)
     tasks = select_tasks(args.tasks)
     names = list(ROWS) if args.rows == "all" else args.rows.split(",")
     table = {}
-    for name in names:
-        method, controller, planner = ROWS[name]
-        t0 = time.perf_counter()
-        loop = build_loop(run, method, controller, planner)
-        res = evaluate(loop, tasks, args.trials, args.seed, keep_rollout=False)
-        table[name] = res["tasks"]
-        short = [r["success_rate"] for r in res["tasks"] if r["horizon"] == "short"]
-        long = [r["success_rate"] for r in res["tasks"] if r["horizon"] == "long"]
-        print(f"{name:16s} short {np.mean(short) if short else float('nan'):.2f}  long "
-              f"{np.mean(long) if long else float('nan'):.2f}   ({time.perf_counter() - t0:.0f} s)", flush=True)
+    jobs = [(n, str(run.path), args.trials, args.tasks, args.seed) for n in names]
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
+        for name, rows, dt in pool.imap_unordered(_row, jobs):
+            table[name] = rows
+            short = [r["success_rate"] for r in rows if r["horizon"] == "short"]
+            long = [r["success_rate"] for r in rows if r["horizon"] == "long"]
+            print(f"{name:16s} short {np.mean(short) if short else float('nan'):.2f}  long "
+                  f"{np.mean(long) if long else float('nan'):.2f}   ({dt:.0f} s)", flush=True)
     print(f"\nsuccess rate per task ({args.trials} trials each; 'oracle' = privileged scripted controller):")
     header = f"{'task':22s}" + "".join(f"{n:>17s}" for n in names)
     print(header)

@@ -198,7 +198,7 @@ class ClosedLoop:
             plan_ms.append(ms)
             if self.controller == "oracle":
                 target = self._frame_states(sub) if sub is not None else goal_images[k].sim_state
-                actions = list(self._oracle_actions(target, rng))
+                actions = self._oracle_actions(target, rng)  # lazily: a skill reads the scene as it goes
             else:
                 if sub is not None:
                     goal64, goal_boxes = self._policy_goal(sub)
@@ -207,7 +207,8 @@ class ClosedLoop:
                     goal_boxes = boxes_from_segmentation(goal_images[k].segmentation[None], self._obj_ids)[0]
                 proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
                 boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
-                actions = self.policy.act(downsample(rgb, self.store_policy.size), goal64, proprio, boxes, goal_boxes)
+                actions = self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
+                                              goal_boxes, env.grip_pos)
             for a in actions:
                 obs, *_ = env.step(a)
                 steps += 1
@@ -233,13 +234,17 @@ def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, pr
         for k in range(trials):
             s = trial_seed(seed, ti, k)
             loop.record_every = 25 if (keep_rollout and k == 0) else 0
-            r = loop.run(task, s, make_goal_images(task, s, goal_env))
+            try:
+                r = loop.run(task, s, make_goal_images(task, s, goal_env))
+            except GroundingError as e:  # e.g. a goal the data never showed: a failed trial, said why
+                r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
             results.append(r)
             if k == 0 and keep_rollout:
                 rollouts[task.name] = r.frames
             if progress:
                 progress(task, r)
-        rows.append({"name": task.name, "horizon": task.horizon, "trials": trials,
+        notes = sorted({r.message for r in results if r.message})
+        rows.append({"name": task.name, "horizon": task.horizon, "trials": trials, "notes": notes,
                      "success_rate": float(np.mean([r.success for r in results])),
                      "subgoal_rate": float(np.mean([r.subgoal_rate for r in results])),
                      "mean_steps": float(np.mean([r.steps for r in results])),

@@ -4,9 +4,13 @@ A conv encoder shared by the observation and the goal image, the proprioception 
 position and orientation, finger opening) and the object tracks' boxes (the same segmentation that
 stands in for detection and tracking in the symbolizer) feed a trunk; a flow-matching head turns
 noise into a chunk of 16 actions (8 are executed), or a plain regression head predicts it.
+Chunks are, by default, the end effector's next 16 positions relative to now (with rotation and
+gripper commands), executed by steering toward each in turn: position targets do not accumulate
+error the way velocity commands do.
 
 Trained on the play data with hindsight goals: the frame H steps ahead, H uniform in
-``[horizon_min, horizon_max]``.
+``[horizon_min, horizon_max]``, and (``keyframe_goals`` of the time) the next keyframe, the end of
+the transition under way, which is the kind of subgoal Vis2Plan gives the policy.
 """
 
 from __future__ import annotations
@@ -36,11 +40,16 @@ class PolicyConfig:
     width: int = 16
     chunk: int = 16  # actions predicted
     execute: int = 8  # actions executed before the policy is asked again
-    head: str = "flow"  # "flow" (flow matching) or "regression"
+    #: "regression" (default: with this data and CPU budget it reached far higher success than
+    #: flow matching, see the closing notes) or "flow" (flow matching, as the paper's AdaFlow)
+    head: str = "regression"
     flow_steps: int = 10  # Euler steps when sampling the flow
     horizon_min: int = 10
     horizon_max: int = 120
-    steps: int = 6000
+    #: share of training goals that are the next keyframe (the end of the transition under way),
+    #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
+    keyframe_goals: float = 0.7
+    steps: int = 8000
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3
@@ -48,14 +57,18 @@ class PolicyConfig:
     seed: int = 0
     threads: int = 2
     objects: list[str] = field(default_factory=lambda: ["bowl", "pan", "stove"])
+    use_images: bool = True  # False: proprioception and object boxes only (an ablation)
+    #: "position": the chunk is the end effector's future positions relative to now (plus rotation
+    #: and gripper commands), executed by moving toward each in turn; "delta": the raw actions
+    action_space: str = "position"
 
 
 class PolicyNet(nn.Module):
     def __init__(self, cfg: PolicyConfig, box_dim: int):
         super().__init__()
         self.cfg = cfg
-        self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128)
-        cond_in = 128 * 2 + PROPRIO_DIM + 2 * box_dim
+        self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128) if cfg.use_images else None
+        cond_in = (128 * 2 if cfg.use_images else 0) + PROPRIO_DIM + 2 * box_dim
         self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
         a = cfg.chunk * 7
         self.act_dim = a
@@ -68,6 +81,8 @@ class PolicyNet(nn.Module):
             raise ValueError(f"unknown policy head {cfg.head!r}; use flow or regression")
 
     def condition(self, obs, goal, proprio, box_obs, box_goal) -> torch.Tensor:
+        if self.encoder is None:
+            return self.trunk(torch.cat([proprio, box_obs, box_goal], 1))
         f = self.encoder(torch.cat([obs, goal]))
         fo, fg = f[: len(obs)], f[len(obs):]
         return self.trunk(torch.cat([fo, fg, proprio, box_obs, box_goal], 1))
@@ -130,9 +145,12 @@ class PolicyData:
     actions: np.ndarray  # (N, 7) normalized to [-1, 1]
     proprio: np.ndarray  # (N, 9)
     boxes: np.ndarray  # (N, 4 * objects)
+    next_keyframe: np.ndarray | None = None  # (N,) frame index of the next keyframe after each frame
+
+    POSITION_SCALE = 0.3  # m: normalizes future end-effector displacements
 
     @classmethod
-    def load(cls, play, store: FrameStore, objects: list[str], progress=None) -> "PolicyData":
+    def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None) -> "PolicyData":
         ids = [play.segmentation_ids[o] for o in objects]
         acts, props, boxes = [], [], []
         for k, ep in enumerate(play.episodes):
@@ -144,8 +162,21 @@ class PolicyData:
             boxes.append(np.concatenate(b))
             if progress:
                 progress(k + 1, len(play.episodes))
+        nxt = None
+        if graph is not None:
+            nxt = np.repeat(store.offsets[1:] - 1, np.diff(store.offsets))  # default: the episode's end
+            by_ep: dict[str, list[int]] = {}
+            for k in graph.keyframes:
+                by_ep.setdefault(k.episode, []).append(k.t)
+            for e, ep in enumerate(store.episodes):
+                base = int(store.offsets[e])
+                ts = sorted(by_ep.get(ep, []))
+                prev = 0
+                for t in ts:
+                    nxt[base + prev: base + t] = base + t  # frames before keyframe t aim at it
+                    prev = t
         return cls(store, np.concatenate(acts).astype(np.float32), np.concatenate(props).astype(np.float32),
-                   np.concatenate(boxes))
+                   np.concatenate(boxes), nxt)
 
 
 def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
@@ -154,8 +185,16 @@ def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random
     end = store.offsets[ep + 1] - 1
     H = rng.integers(cfg.horizon_min, cfg.horizon_max + 1, size=len(idx))
     goal = np.minimum(idx + H, end)
+    if data.next_keyframe is not None and cfg.keyframe_goals > 0:
+        use = rng.random(len(idx)) < cfg.keyframe_goals
+        goal = np.where(use, data.next_keyframe[idx], goal)
     steps = np.minimum(idx[:, None] + np.arange(cfg.chunk)[None], end[:, None])  # repeat the last action at the end
-    return goal, data.actions[steps].reshape(len(idx), -1)
+    chunk = data.actions[steps].copy()  # (n, chunk, 7)
+    if cfg.action_space == "position":
+        future = np.minimum(steps + 1, end[:, None])
+        disp = data.proprio[future, :3] - data.proprio[idx, None, :3]
+        chunk[:, :, :3] = disp / PolicyData.POSITION_SCALE
+    return goal, chunk.reshape(len(idx), -1)
 
 
 def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
@@ -219,7 +258,8 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
 def policy_bytes(tp: TrainedPolicy) -> bytes:
     buf = io.BytesIO()
     torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": tp.net.state_dict(),
-                "box_dim": tp.net.trunk[0].in_features - 128 * 2 - PROPRIO_DIM, "metrics": tp.metrics,
+                "box_dim": tp.net.trunk[0].in_features - (256 if tp.cfg.use_images else 0) - PROPRIO_DIM,
+                "metrics": tp.metrics,
                 "losses": tp.losses}, buf)
     return buf.getvalue()
 
@@ -240,12 +280,35 @@ class Policy:
     def reseed(self, seed: int) -> None:
         self.gen = torch.Generator().manual_seed(seed)
 
-    def act(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
-            box_goal: np.ndarray) -> np.ndarray:
+    def chunk(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
+              box_goal: np.ndarray) -> np.ndarray:
+        """The raw predicted chunk (chunk, 7), de-normalized."""
         with torch.no_grad():
             c = self.net.condition(to_tensor(obs64[None]), to_tensor(goal64[None]),
                                    torch.from_numpy(np.asarray(proprio, np.float32)[None]),
                                    torch.from_numpy(np.asarray(box_obs, np.float32)[None]),
                                    torch.from_numpy(np.asarray(box_goal, np.float32)[None]))
             chunk = self.net.sample(c, self.gen)[0].numpy().reshape(self.cfg.chunk, 7)
-        return np.clip(chunk[: self.cfg.execute], -1, 1) * ACTION_HIGH
+        out = np.clip(chunk, -1, 1) * ACTION_HIGH
+        if self.cfg.action_space == "position":
+            out[:, :3] = chunk[:, :3] * PolicyData.POSITION_SCALE
+        return out
+
+    def actions(self, obs64, goal64, proprio, box_obs, box_goal, eef_now):
+        """Generator of the ``execute`` actions of one chunk; ``eef_now()`` reads the end effector
+        between steps (position chunks steer toward each predicted position in turn)."""
+        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal)
+        start = np.asarray(proprio[:3], np.float64)
+        for k in range(self.cfg.execute):
+            a = chunk[k].copy()
+            if self.cfg.action_space == "position":
+                a[:3] = np.clip(start + chunk[k, :3] - eef_now(), -ACTION_HIGH[:3], ACTION_HIGH[:3])
+            yield a
+
+    def act(self, obs64, goal64, proprio, box_obs, box_goal) -> np.ndarray:
+        """The chunk's executed actions computed open loop (position chunks as differences)."""
+        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal)[: self.cfg.execute]
+        if self.cfg.action_space == "position":
+            pos = np.vstack([np.zeros(3), chunk[:, :3]])
+            chunk[:, :3] = np.clip(np.diff(pos, axis=0), -ACTION_HIGH[:3], ACTION_HIGH[:3])
+        return chunk

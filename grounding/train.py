@@ -76,7 +76,8 @@ def train_predictor(store: FrameStore, graph: SymbolicGraph, cfg: TrainConfig,
     train_idx = train_idx[targets[train_idx] >= 0]
     model = Predictor(len(graph.nodes), cfg.image_size, cfg.width, 128)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.predictor_steps)
+    # a short warm-up keeps the first large steps from killing units in small runs
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.predictor_steps, pct_start=0.1)
     losses = []
     t0 = time.perf_counter()
     model.train()
@@ -120,7 +121,7 @@ def train_reachability(store: FrameStore, cfg: TrainConfig, progress: Progress |
     train_idx = _frames_of(store, train_eps)
     model = Reachability(cfg.image_size, cfg.width, cfg.embed_dim)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.reach_steps)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.reach_steps, pct_start=0.1)
     losses = []
     t0 = time.perf_counter()
     model.train()

@@ -159,6 +159,10 @@ def _add_symbolize(sub) -> None:
     p.add_argument("--plot-episodes", type=_nonneg_int, default=d.plot_episodes,
                    help=f"episodes whose similarity curves are drawn (default {d.plot_episodes})")
     p.add_argument("--no-cache", action="store_true", help="recompute features even if RUN/cache has them")
+    p.add_argument("--image-key", default="obs/agentview_image",
+                   help="dataset key of the RGB frames inside each demo (default obs/agentview_image)")
+    p.add_argument("--segmentation-key", default="obs/agentview_segmentation",
+                   help="dataset key of the instance segmentation (default obs/agentview_segmentation)")
     p.set_defaults(func=cmd_symbolize)
 
 
@@ -170,6 +174,8 @@ def _name_list(text: str) -> list[str]:
 
 
 def cmd_symbolize(args) -> int:
+    from pathlib import Path
+
     from tqdm import tqdm
 
     from sim import PlayData
@@ -183,7 +189,7 @@ def cmd_symbolize(args) -> int:
                           min_separation=args.min_separation,
                           silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,
                           seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes)
-    with PlayData(args.play) as play:
+    with PlayData(args.play, image_key=args.image_key, segmentation_key=args.segmentation_key) as play:
         check_inputs(play, cfg)  # before anything is created or drawn
         run = RunDir(args.out, create=True)
         with tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
@@ -196,6 +202,8 @@ def cmd_symbolize(args) -> int:
         aliases = run.aliases()
         pictures = symbol_pictures(symbols, play, aliases)
         run.save_symbols(symbols, pictures, args.play)
+        run.update_config("dataset", {"play": str(Path(args.play).resolve()), "image_key": args.image_key,
+                                      "segmentation_key": args.segmentation_key})
     g = symbols.graph
     t = symbols.timings
     print(f"{run.path}: {len(g.keyframes)} keyframes, {len(g.nodes)} nodes, {len(g.edges)} edges "
@@ -271,15 +279,13 @@ def _add_export(sub) -> None:
 
 def _load_resolver(run):
     from pddl_out import StateResolver
-    from sim import PlayData
+    from sim import PlayDataError
 
     graph = run.graph()
     play = None
     try:
-        path = run.play_path()
-        if path.exists():
-            play = PlayData(path)
-    except Exception:  # the play data is only needed for images; say so when it is
+        play = _open_play(run)
+    except (RunError, PlayDataError):  # the play data is only needed for images; said when it is
         play = None
     return StateResolver(graph, run.aliases(), run.labeler(), run.frame_labels(), play)
 
@@ -302,7 +308,12 @@ def cmd_export(args) -> int:
     goal = res.goal(args.goal, args.goal_image)
     init = res.init(args.init)
     enc = encode(res.graph, args.encoding, init, goal, res.aliases)
-    files = {"domain.pddl": enc.domain_text(), "problem.pddl": enc.problem_text()}
+    import json as _json
+
+    unobserved = enc.model.unobserved_reachable() if args.encoding == "factored" else []
+    files = {"domain.pddl": enc.domain_text(), "problem.pddl": enc.problem_text(),
+             "operators.json": _json.dumps({"encoding": args.encoding, "rows": explain_rows(enc),
+                                            "unobserved": unobserved}, indent=1)}
     if args.out:
         out = Path(args.out)
         if out.exists() and not out.is_dir():
@@ -312,12 +323,12 @@ def cmd_export(args) -> int:
     else:
         out = run.replace_folder("pddl", files)
     run.update_config("export", {"encoding": args.encoding, "goal": res.describe(goal), "init": res.describe(init)})
-    print(f"wrote {out}/domain.pddl and problem.pddl ({args.encoding} encoding: {len(enc.problem.actions)} actions, "
+    print(f"wrote {out}/domain.pddl, problem.pddl and operators.json ({args.encoding} encoding: {len(enc.problem.actions)} actions, "
           f"{len(enc.problem.fluents)} fluents)")
     print(f"  init: {res.describe(init)}")
     print(f"  goal: {res.describe(goal)}")
     if args.encoding == "factored":
-        new = enc.model.unobserved_reachable()
+        new = unobserved
         print(f"  the factored operators reach {len(new)} state combination(s) the data never showed"
               + (":" if new else ""))
         for s in new[:20]:
@@ -509,7 +520,9 @@ def _open_play(run):
     path = run.play_path()
     if not path.exists():
         raise RunError(f"the run's play data {path} is missing (moved or deleted?)")
-    return PlayData(path)
+    keys = run.config().get("dataset", {})
+    return PlayData(path, image_key=keys.get("image_key", "obs/agentview_image"),
+                    segmentation_key=keys.get("segmentation_key", "obs/agentview_segmentation"))
 
 
 def _grounder(graph, store, models, play):
@@ -561,7 +574,7 @@ def cmd_train(args) -> int:
                 tr = train_reachability(store, cfg, progress)
                 blob = save_bytes("reachability", tr, cfg)
             else:
-                tr = train_policy(PolicyData.load(play, store, pcfg.objects), pcfg, progress)
+                tr = train_policy(PolicyData.load(play, store, pcfg.objects, graph), pcfg, progress)
                 blob = policy_bytes(tr)
         atomic_write(run.model_path(what), blob)
         metrics[what] = tr.metrics
@@ -754,6 +767,7 @@ def build_loop(run, method: str, controller: str, planner: str, quiet: bool = Tr
 def cmd_eval(args) -> int:
     import json as _json
 
+    import numpy as np
     from tqdm import tqdm
 
     from grounding.closed_loop import evaluate
@@ -776,16 +790,15 @@ def cmd_eval(args) -> int:
     tag = f"{args.method}_{_safe(args.planner)}_{args.policy}"
     atomic_write(run.eval / f"results_{tag}.json", _json.dumps(out, indent=1))
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]
-    if sheets:
-        import numpy as np
+    if sheets:  # one rollout per task: a row of six frames each
+        from sim.preview import write_png
 
         tiles, caps = [], []
         for name, frames in sheets:
-            pick = frames[:: max(1, len(frames) // 6)][:6]
+            step = max(1, len(frames) // 6)
+            pick = frames[::step][:6]
             tiles += pick + [np.full_like(frames[0], 255)] * (6 - len(pick))
-            caps += [f"{name} {i * 25 * max(1, len(frames) // 6)}" for i in range(len(pick))] + [""] * (6 - len(pick))
-        from sim.preview import write_png
-
+            caps += [f"{name} t={(i * step + 1) * 25}" for i in range(len(pick))] + [""] * (6 - len(pick))
         write_png(run.eval / f"rollouts_{tag}.png", contact_sheet(tiles, caps, cols=6, scale=1))
     if args.json:
         print(_json.dumps(out, indent=1))
@@ -798,6 +811,49 @@ def cmd_eval(args) -> int:
         if sel:
             print(f"  {h}-horizon average success: {sum(sel) / len(sel):.2f}")
     print(f"wrote {run.eval}/results_{tag}.json" + (f" and rollouts_{tag}.png" if sheets else ""))
+    return 0
+
+
+# ----------------------------------------------------------------------------------- demo / report
+def _add_demo(sub) -> None:
+    p = sub.add_parser("demo", help="run the whole pipeline and write RUN/report.html",
+                       description="Generate play data, symbolize, export PDDL, compare A* with the PDDL planners, "
+                                   "train the predictor, reachability network and policy, make visual plans for the "
+                                   "paper's tasks, evaluate closed loop, and write RUN/report.html. About 15 minutes "
+                                   "on 2 cores (--quick: under 5). Stages whose outputs RUN already holds are reused, "
+                                   "so a rerun after an interruption continues.")
+    p.add_argument("--out", default="runs/demo", metavar="RUN", help="run directory (default runs/demo)")
+    p.add_argument("--quick", action="store_true", help="smaller settings: 10 episodes, short training, 1 trial")
+    p.add_argument("--episodes", type=_positive_int, help="override the profile's number of episodes")
+    p.add_argument("--steps", type=_positive_int, help="override every module's training steps")
+    p.add_argument("--trials", type=_positive_int, help="override the trials per task")
+    p.add_argument("--seed", type=_nonneg_int, help="seed of the play data and the tasks' scenes")
+    p.set_defaults(func=cmd_demo)
+
+
+def cmd_demo(args) -> int:
+    from vis2plan.demo import profile_from, run_demo
+
+    steps = args.steps
+    profile = profile_from(args.quick, episodes=args.episodes, trials=args.trials, seed=args.seed,
+                           predictor_steps=steps, reach_steps=steps, policy_steps=steps)
+    t0 = time.perf_counter()
+    report = run_demo(args.out, profile)
+    print(f"demo finished in {time.perf_counter() - t0:.0f} s; open {report} in a browser")
+    return 0
+
+
+def _add_report(sub) -> None:
+    p = sub.add_parser("report", help="(re)write RUN/report.html from what RUN holds")
+    p.add_argument("run", metavar="RUN")
+    p.set_defaults(func=cmd_report)
+
+
+def cmd_report(args) -> int:
+    from vis2plan.report import build_report
+    from vis2plan.rundir import RunDir
+
+    print(f"wrote {build_report(RunDir(args.run))}")
     return 0
 
 
@@ -817,6 +873,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_train(sub)
     _add_plan(sub)
     _add_eval(sub)
+    _add_demo(sub)
+    _add_report(sub)
     return parser
 
 

@@ -1,0 +1,98 @@
+"""Closed loop: goal images, the oracle, determinism, and the eval command's errors and output."""
+
+import json
+
+import numpy as np
+import pytest
+
+from grounding import GroundingError
+from grounding.closed_loop import make_goal_images
+from sim import TASKS
+from vis2plan.cli import build_loop, main
+from vis2plan.rundir import RunDir
+
+
+@pytest.fixture(scope="module")
+def run_with_policy(small_symbols):
+    run = RunDir(small_symbols)
+    if not run.model_path("predictor").exists():
+        assert main(["train", str(run.path), "--what", "predictor,reachability", "--steps", "300",
+                     "--batch", "128"]) == 0
+    assert main(["train", str(run.path), "--what", "policy", "--steps", "60"]) == 0
+    return run
+
+
+def test_goal_images_show_the_task_subgoals_in_order():
+    task = TASKS["stove_pan_bowl"]
+    imgs = make_goal_images(task, 3)
+    assert len(imgs) == 3
+    for k, g in enumerate(imgs):
+        for j in range(k + 1):
+            assert all(g.sim_state[o] == s for o, s in task.subgoal(j).items())
+        assert g.rgb.shape == (128, 128, 3) and g.segmentation.shape == (128, 128)
+
+
+def _reachable_short_task(run):
+    g = run.graph()
+    loop = build_loop(run, "vis2plan", "oracle", "astar")
+    for name in ("turn_on_stove", "bowl_on_shelf", "bowl_on_stove", "pan_on_stove"):
+        try:
+            loop.goal_state(make_goal_images(TASKS[name], 1)[-1])
+            return loop, TASKS[name]
+        except GroundingError:
+            continue
+    pytest.skip(f"the small graph ({len(g.nodes)} nodes) shows none of the short tasks' goals")
+
+
+def test_oracle_reaches_a_short_goal(run_with_policy):
+    loop, task = _reachable_short_task(run_with_policy)
+    r = loop.run(task, 1)
+    assert r.success and r.subgoal_rate == 1.0 and r.steps <= 400
+
+
+def test_same_seed_same_rollout(run_with_policy):
+    loop, task = _reachable_short_task(run_with_policy)
+    learned = build_loop(run_with_policy, "vis2plan", "learned", "astar")
+    goals = make_goal_images(task, 2)
+    a = learned.run(task, 2, goals)
+    sa = learned.env.get_state().copy()
+    b = learned.run(task, 2, goals)
+    assert (a.success, a.steps) == (b.success, b.steps)
+    assert np.array_equal(sa, learned.env.get_state())
+
+
+def test_a_goal_image_with_no_observed_state(run_with_policy):
+    loop = build_loop(run_with_policy, "vis2plan", "oracle", "astar")
+    g = run_with_policy.graph()
+    bad = None
+    for name, task in TASKS.items():
+        try:
+            loop.goal_state(make_goal_images(task, 4)[-1])
+        except GroundingError as e:
+            bad = str(e)
+            break
+    if bad is None:
+        pytest.skip(f"every task's goal is a node of this graph ({len(g.nodes)} nodes)")
+    assert "maps to no observed state" in bad
+
+
+def test_eval_command(run_with_policy, capsys):
+    r = str(run_with_policy.path)
+    assert main(["eval", r, "--tasks", "nope"]) == 2
+    assert "unknown task 'nope'" in capsys.readouterr().err
+    loop, task = _reachable_short_task(run_with_policy)
+    assert main(["eval", r, "--tasks", task.name, "--trials", "1", "--policy", "oracle", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) >= {"planner", "policy", "tasks"} and "oracle" in out["policy"]
+    row = out["tasks"][0]
+    assert {"name", "horizon", "trials", "success_rate", "subgoal_rate"} <= set(row)
+    assert row["success_rate"] == 1.0
+
+
+def test_eval_without_a_policy(small_symbols, tmp_path, capsys):
+    import shutil
+
+    bare = tmp_path / "run"
+    shutil.copytree(small_symbols, bare, ignore=shutil.ignore_patterns("policy.pt", "cache"))
+    assert main(["eval", str(bare), "--tasks", "turn_on_stove", "--trials", "1"]) == 2
+    assert "no trained policy" in capsys.readouterr().err

@@ -630,7 +630,7 @@ def cmd_plan(args) -> int:
     import numpy as np
 
     from grounding import GroundingError, downsample, gsr_graph, strip_png, uvd_graph
-    from pddl_out import Names, read_image
+    from pddl_out import GoalError, Names, read_image
     from pddl_out.factored import change_of
     from planners import check_planner, solve
     from vis2plan.rundir import RunDir, atomic_write
@@ -689,7 +689,11 @@ def cmd_plan(args) -> int:
         subgoals, delta, time_s = fp.subgoals, models.delta, fp.time_s
 
         def node_at(ep, t):
-            n = graph.node_of(res.from_frame(ep, t))
+            # baseline subgoals are raw frames: one may hide an object (then its node is unknown)
+            try:
+                n = graph.node_of(res.from_frame(ep, t))
+            except GoalError:
+                return None
             return n.id if n else None
 
         out = {"symbolic": [], "subgoals": [{"node": node_at(s.episode, s.t), "episode": s.episode, "t": s.t,

@@ -11,21 +11,30 @@ import time
 import numpy as np
 import torch
 
-from grounding.policy import Policy, PolicyConfig, PolicyNet, policy_bytes, TrainedPolicy
+from grounding.data import downsample
+from grounding.policy import Policy, PolicyConfig, PolicyNet, TrainedPolicy, policy_bytes
 
 
 def chunks_per_second(policy: Policy, n: int) -> float:
+    """Chunks per second from a 128 x 128 frame and its segmentation, counting what the closed loop
+    does for every chunk: downsampling, the gripper close-up, the robot-free goal, the network."""
     rng = np.random.default_rng(0)
-    size = policy.cfg.image_size
-    obs = rng.integers(0, 255, (size, size, 3)).astype(np.uint8)
-    goal = rng.integers(0, 255, (size, size, 3)).astype(np.uint8)
+    rgb = rng.integers(0, 255, (128, 128, 3)).astype(np.uint8)
+    seg = np.zeros((128, 128), np.int32)
+    seg[40:60, 60:70] = 6  # a gripper
+    goal_rgb = rng.integers(0, 255, (128, 128, 3)).astype(np.uint8)
     prop = np.zeros(9, np.float32)
     boxes = np.zeros(4 * len(policy.cfg.objects), np.float32)
+
+    def one():
+        goal = policy.goal_image(goal_rgb, seg, [6])
+        policy.act(downsample(rgb, policy.cfg.image_size), goal, prop, boxes, boxes, policy.crop(rgb, seg, [6]))
+
     for _ in range(10):
-        policy.act(obs, goal, prop, boxes, boxes)
+        one()
     t0 = time.perf_counter()
     for _ in range(n):
-        policy.act(obs, goal, prop, boxes, boxes)
+        one()
     return n / (time.perf_counter() - t0)
 
 
@@ -40,7 +49,7 @@ def main() -> None:
         from vis2plan.rundir import RunDir
 
         p = Policy(RunDir(args.run).load_checkpoint("policy"))
-        print(f"trained policy ({p.cfg.head} head, {p.cfg.flow_steps} flow steps): "
+        print(f"trained policy ({p.cfg.head} head, gripper close-up {p.cfg.crop_size or 'none'}): "
               f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
     for head in ("flow", "regression"):
         cfg = PolicyConfig(head=head)

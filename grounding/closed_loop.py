@@ -121,8 +121,13 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------ subgoals
     def _policy_goal(self, frame_index: int):
-        store = self.store_policy
-        return store.images[frame_index], self._boxes_of_frame(frame_index)
+        ep, t = self.store_policy.locate(frame_index)
+        if self.policy.cfg.robot_free_goals:
+            seg = self.play.segmentation(ep, slice(t, t + 1))[0]
+            img = self.policy.goal_image(self.play.image(ep, t), seg, self._robot_ids)
+        else:
+            img = self.store_policy.images[frame_index]
+        return img, self._boxes_of_frame(frame_index)
 
     def _boxes_of_frame(self, frame_index: int) -> np.ndarray:
         ep, t = self.store_policy.locate(frame_index)
@@ -203,12 +208,12 @@ class ClosedLoop:
                 if sub is not None:
                     goal64, goal_boxes = self._policy_goal(sub)
                 else:
-                    goal64 = downsample(goal_images[k].rgb, self.store_policy.size)
+                    goal64 = self.policy.goal_image(goal_images[k].rgb, goal_images[k].segmentation, self._robot_ids)
                     goal_boxes = boxes_from_segmentation(goal_images[k].segmentation[None], self._obj_ids)[0]
                 proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
                 boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
                 actions = self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
-                                              goal_boxes, env.grip_pos)
+                                              goal_boxes, env.grip_pos, self.policy.crop(rgb, seg, self._robot_ids))
             for a in actions:
                 obs, *_ = env.step(a)
                 steps += 1

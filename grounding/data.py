@@ -27,6 +27,18 @@ def downsample(images: np.ndarray, size: int) -> np.ndarray:
     return np.stack([cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA) for im in images])
 
 
+def remove_robot(rgb: np.ndarray, seg: np.ndarray, robot_ids: list[int]) -> np.ndarray:
+    """The scene without the robot: its pixels (from the segmentation) inpainted from around them.
+
+    Used for the policy's goal images, so that a goal says where the objects should be and not
+    where the gripper happened to be when the frame was recorded."""
+    mask = np.isin(seg, robot_ids).astype(np.uint8)
+    if not mask.any():
+        return rgb
+    mask = cv2.dilate(mask, np.ones((3, 3), np.uint8))  # anti-aliased edges belong to the robot too
+    return cv2.inpaint(np.ascontiguousarray(rgb), mask, 3, cv2.INPAINT_TELEA)
+
+
 @dataclass
 class FrameStore:
     """All frames of a dataset: ``images[offsets[e] + t]`` is frame t of episode e."""
@@ -56,13 +68,20 @@ class FrameStore:
         return np.diff(self.offsets)
 
     @classmethod
-    def load(cls, play: PlayData, size: int, cache_dir: Path | None = None, progress=None) -> "FrameStore":
+    def load(cls, play: PlayData, size: int, cache_dir: Path | None = None, progress=None,
+             robot_ids: list[int] | None = None) -> "FrameStore":
+        """Every frame at ``size`` x ``size`` (cached in ``cache_dir``); with ``robot_ids``, the
+        robot is painted out of every frame first (see ``remove_robot``)."""
         episodes = list(play.episodes)
         lengths = [play.num_samples(ep) for ep in episodes]
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        key = hashlib.sha1(json.dumps({"path": str(Path(play.path).resolve()), "size": size,
-                                       "mtime": os.stat(play.path).st_mtime_ns, "n": int(offsets[-1])}).encode())
-        cache = Path(cache_dir) / f"frames_{size}_{key.hexdigest()[:12]}.npy" if cache_dir else None
+        spec = {"path": str(Path(play.path).resolve()), "size": size,
+                "mtime": os.stat(play.path).st_mtime_ns, "n": int(offsets[-1])}
+        if robot_ids:
+            spec["robot_removed"] = sorted(int(i) for i in robot_ids)
+        key = hashlib.sha1(json.dumps(spec).encode())
+        kind = "scenes" if robot_ids else "frames"
+        cache = Path(cache_dir) / f"{kind}_{size}_{key.hexdigest()[:12]}.npy" if cache_dir else None
         if cache is not None and cache.exists():
             images = np.load(cache, mmap_mode="r")
             return cls(episodes, offsets, np.ascontiguousarray(images), size)
@@ -70,7 +89,11 @@ class FrameStore:
         for k, ep in enumerate(episodes):
             T = lengths[k]
             for s in range(0, T, 256):
-                images[offsets[k] + s: offsets[k] + min(T, s + 256)] = downsample(play.images(ep, slice(s, s + 256)), size)
+                chunk = play.images(ep, slice(s, s + 256))
+                if robot_ids:
+                    seg = play.segmentation(ep, slice(s, s + 256))
+                    chunk = np.stack([remove_robot(im, m, robot_ids) for im, m in zip(chunk, seg)])
+                images[offsets[k] + s: offsets[k] + min(T, s + 256)] = downsample(chunk, size)
             if progress:
                 progress(k + 1, len(episodes))
         if cache is not None:

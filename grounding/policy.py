@@ -20,12 +20,13 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import Callable
 
+import cv2
 import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from grounding.data import FrameStore, split_episodes
+from grounding.data import FrameStore, downsample, remove_robot, split_episodes
 from grounding.nets import ConvEncoder, random_shift, to_tensor
 from sim.kitchen import ACTION_HIGH
 
@@ -61,14 +62,27 @@ class PolicyConfig:
     #: "position": the chunk is the end effector's future positions relative to now (plus rotation
     #: and gripper commands), executed by moving toward each in turn; "delta": the raw actions
     action_space: str = "position"
+    #: paint the robot out of goal images (training and execution): a goal then says where the
+    #: objects should be, not where the gripper was when the frame was recorded, so the policy
+    #: cannot take the shortcut of flying to the goal's gripper position before grasping
+    robot_free_goals: bool = True
+    #: a close-up of the gripper (``crop_window`` pixels of the full frame around the robot's
+    #: mask, at ``crop_size``) beside the whole scene: grasping a handle or pushing a knob lever is
+    #: decided by a few pixels that the scene image at ``image_size`` averages away (a stand-in for
+    #: the wrist camera of LIBERO's robots); 0 turns it off
+    crop_size: int = 32
+    crop_window: int = 40
 
 
 class PolicyNet(nn.Module):
     def __init__(self, cfg: PolicyConfig, box_dim: int):
         super().__init__()
         self.cfg = cfg
+        self.box_dim = box_dim
         self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128) if cfg.use_images else None
-        cond_in = (128 * 2 if cfg.use_images else 0) + PROPRIO_DIM + 2 * box_dim
+        self.crop_encoder = ConvEncoder(cfg.crop_size, cfg.width, 64) if cfg.use_images and cfg.crop_size else None
+        cond_in = ((128 * 2 if cfg.use_images else 0) + (64 if self.crop_encoder is not None else 0)
+                   + PROPRIO_DIM + 2 * box_dim)
         self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
         a = cfg.chunk * 7
         self.act_dim = a
@@ -80,12 +94,14 @@ class PolicyNet(nn.Module):
         else:
             raise ValueError(f"unknown policy head {cfg.head!r}; use flow or regression")
 
-    def condition(self, obs, goal, proprio, box_obs, box_goal) -> torch.Tensor:
+    def condition(self, obs, goal, proprio, box_obs, box_goal, crop=None) -> torch.Tensor:
         if self.encoder is None:
             return self.trunk(torch.cat([proprio, box_obs, box_goal], 1))
         f = self.encoder(torch.cat([obs, goal]))
-        fo, fg = f[: len(obs)], f[len(obs):]
-        return self.trunk(torch.cat([fo, fg, proprio, box_obs, box_goal], 1))
+        parts = [f[: len(obs)], f[len(obs):]]
+        if self.crop_encoder is not None:
+            parts.append(self.crop_encoder(crop))
+        return self.trunk(torch.cat(parts + [proprio, box_obs, box_goal], 1))
 
     @staticmethod
     def _time_embedding(tau: torch.Tensor) -> torch.Tensor:
@@ -117,6 +133,26 @@ class PolicyNet(nn.Module):
 
 
 # ------------------------------------------------------------------------------ data
+def gripper_crop(rgb: np.ndarray, seg: np.ndarray, robot: list[int], window: int, size: int) -> np.ndarray:
+    """A ``window`` x ``window`` close-up of the full frame around the robot (the lower half of its
+    mask, where the fingers are), at ``size`` x ``size``; the image centre when it is not visible."""
+    H, W = seg.shape
+    ys, xs = np.nonzero(np.isin(seg, robot))
+    if len(ys):
+        cy = int(np.percentile(ys, 75))
+        cx = int(np.median(xs[ys >= np.percentile(ys, 50)]))
+    else:
+        cy, cx = H // 2, W // 2
+    y0 = int(np.clip(cy - window // 2, 0, H - window))
+    x0 = int(np.clip(cx - window // 2, 0, W - window))
+    return cv2.resize(rgb[y0:y0 + window, x0:x0 + window], (size, size), interpolation=cv2.INTER_AREA)
+
+
+def robot_ids(segmentation_ids: dict[str, int]) -> list[int]:
+    """The segmentation ids of the robot (the floating gripper; a LIBERO-style arm as ``robot``)."""
+    return [segmentation_ids[k] for k in ("gripper", "robot") if k in segmentation_ids]
+
+
 def boxes_from_segmentation(seg: np.ndarray, ids: list[int]) -> np.ndarray:
     """(T, H, W) instance ids -> (T, 4 * objects): per object centre x, y and size w, h in [0, 1]
     (zeros where the object is not visible)."""
@@ -146,20 +182,29 @@ class PolicyData:
     proprio: np.ndarray  # (N, 9)
     boxes: np.ndarray  # (N, 4 * objects)
     next_keyframe: np.ndarray | None = None  # (N,) frame index of the next keyframe after each frame
+    goal_store: FrameStore | None = None  # goal images (the robot painted out); None: ``store``
+    crops: np.ndarray | None = None  # (N, crop, crop, 3) close-ups of the gripper
 
     POSITION_SCALE = 0.3  # m: normalizes future end-effector displacements
 
     @classmethod
-    def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None) -> "PolicyData":
+    def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None,
+             goal_store: FrameStore | None = None, crop: tuple[int, int] | None = None) -> "PolicyData":
+        """``crop``: (window, size) of the gripper close-ups, None for none."""
         ids = [play.segmentation_ids[o] for o in objects]
-        acts, props, boxes = [], [], []
+        robot = robot_ids(play.segmentation_ids)
+        acts, props, boxes, crops = [], [], [], []
         for k, ep in enumerate(play.episodes):
             acts.append(play.actions(ep) / ACTION_HIGH)
             p = play.proprio(ep)
             props.append(np.concatenate([p["eef_pos"], p["eef_quat"], p["gripper_qpos"]], 1))
             T = play.num_samples(ep)
-            b = [boxes_from_segmentation(play.segmentation(ep, slice(s, s + 256)), ids) for s in range(0, T, 256)]
-            boxes.append(np.concatenate(b))
+            for s in range(0, T, 256):
+                seg = play.segmentation(ep, slice(s, s + 256))
+                boxes.append(boxes_from_segmentation(seg, ids))
+                if crop:
+                    rgb = play.images(ep, slice(s, s + 256))
+                    crops.append(np.stack([gripper_crop(im, m, robot, *crop) for im, m in zip(rgb, seg)]))
             if progress:
                 progress(k + 1, len(play.episodes))
         nxt = None
@@ -176,7 +221,7 @@ class PolicyData:
                     nxt[base + prev: base + t] = base + t  # frames before keyframe t aim at it
                     prev = t
         return cls(store, np.concatenate(acts).astype(np.float32), np.concatenate(props).astype(np.float32),
-                   np.concatenate(boxes), nxt)
+                   np.concatenate(boxes), nxt, goal_store, np.concatenate(crops) if crops else None)
 
 
 def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
@@ -199,11 +244,14 @@ def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random
 
 def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
     obs = to_tensor(data.store.images[idx])
-    g = to_tensor(data.store.images[goal])
+    g = to_tensor((data.goal_store or data.store).images[goal])
+    crop = to_tensor(data.crops[idx]) if data.crops is not None else None
     if augment:
         obs, g = random_shift(obs, cfg.shift, gen), random_shift(g, cfg.shift, gen)
+        if crop is not None:
+            crop = random_shift(crop, cfg.shift, gen)
     return (obs, g, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
-            torch.from_numpy(data.boxes[goal]))
+            torch.from_numpy(data.boxes[goal]), crop)
 
 
 @dataclass
@@ -258,7 +306,7 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
 def policy_bytes(tp: TrainedPolicy) -> bytes:
     buf = io.BytesIO()
     torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": tp.net.state_dict(),
-                "box_dim": tp.net.trunk[0].in_features - (256 if tp.cfg.use_images else 0) - PROPRIO_DIM,
+                "box_dim": 2 * tp.net.box_dim,
                 "metrics": tp.metrics,
                 "losses": tp.losses}, buf)
     return buf.getvalue()
@@ -268,7 +316,8 @@ class Policy:
     """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
 
     def __init__(self, ckpt: dict, seed: int = 0):
-        cfg = PolicyConfig(**ckpt["config"])
+        # checkpoints from before robot-free goals were trained on goals with the robot in them
+        cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, **ckpt["config"]})
         self.cfg = cfg
         box_dim = int(ckpt["box_dim"]) // 2
         self.net = PolicyNet(cfg, box_dim)
@@ -277,27 +326,42 @@ class Policy:
         self.gen = torch.Generator().manual_seed(seed)
         self.metrics = ckpt.get("metrics", {})
 
+    def goal_image(self, rgb: np.ndarray, seg: np.ndarray | None, robot_ids: list[int]) -> np.ndarray:
+        """A goal image as the policy was trained to see it: its size, the robot painted out if so."""
+        if self.cfg.robot_free_goals and seg is not None and robot_ids:
+            rgb = remove_robot(rgb, seg, robot_ids)
+        return downsample(rgb, self.cfg.image_size)
+
     def reseed(self, seed: int) -> None:
         self.gen = torch.Generator().manual_seed(seed)
 
+    def crop(self, rgb: np.ndarray, seg: np.ndarray, robot: list[int]) -> np.ndarray | None:
+        """The gripper close-up the policy was trained with (None if it uses none)."""
+        if not self.cfg.crop_size:
+            return None
+        return gripper_crop(rgb, seg, robot, self.cfg.crop_window, self.cfg.crop_size)
+
     def chunk(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
-              box_goal: np.ndarray) -> np.ndarray:
+              box_goal: np.ndarray, crop: np.ndarray | None = None) -> np.ndarray:
         """The raw predicted chunk (chunk, 7), de-normalized."""
+        if self.net.crop_encoder is not None and crop is None:
+            raise ValueError("this policy needs the gripper close-up (Policy.crop) of the observation")
         with torch.no_grad():
             c = self.net.condition(to_tensor(obs64[None]), to_tensor(goal64[None]),
                                    torch.from_numpy(np.asarray(proprio, np.float32)[None]),
                                    torch.from_numpy(np.asarray(box_obs, np.float32)[None]),
-                                   torch.from_numpy(np.asarray(box_goal, np.float32)[None]))
+                                   torch.from_numpy(np.asarray(box_goal, np.float32)[None]),
+                                   to_tensor(crop[None]) if crop is not None else None)
             chunk = self.net.sample(c, self.gen)[0].numpy().reshape(self.cfg.chunk, 7)
         out = np.clip(chunk, -1, 1) * ACTION_HIGH
         if self.cfg.action_space == "position":
             out[:, :3] = chunk[:, :3] * PolicyData.POSITION_SCALE
         return out
 
-    def actions(self, obs64, goal64, proprio, box_obs, box_goal, eef_now):
+    def actions(self, obs64, goal64, proprio, box_obs, box_goal, eef_now, crop=None):
         """Generator of the ``execute`` actions of one chunk; ``eef_now()`` reads the end effector
         between steps (position chunks steer toward each predicted position in turn)."""
-        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal)
+        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)
         start = np.asarray(proprio[:3], np.float64)
         for k in range(self.cfg.execute):
             a = chunk[k].copy()
@@ -305,9 +369,9 @@ class Policy:
                 a[:3] = np.clip(start + chunk[k, :3] - eef_now(), -ACTION_HIGH[:3], ACTION_HIGH[:3])
             yield a
 
-    def act(self, obs64, goal64, proprio, box_obs, box_goal) -> np.ndarray:
+    def act(self, obs64, goal64, proprio, box_obs, box_goal, crop=None) -> np.ndarray:
         """The chunk's executed actions computed open loop (position chunks as differences)."""
-        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal)[: self.cfg.execute]
+        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)[: self.cfg.execute]
         if self.cfg.action_space == "position":
             pos = np.vstack([np.zeros(3), chunk[:, :3]])
             chunk[:, :3] = np.clip(np.diff(pos, axis=0), -ACTION_HIGH[:3], ACTION_HIGH[:3])

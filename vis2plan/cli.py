@@ -498,20 +498,26 @@ def _add_train(sub) -> None:
                         f"reachability {d.reach_steps}, policy {dp.steps})")
     p.add_argument("--head", choices=["flow", "regression"], default=dp.head,
                    help=f"the policy's action head (default {dp.head})")
+    p.add_argument("--keep-robot-in-goals", action="store_true",
+                   help="train the policy on goal images with the robot in them (an ablation; by default "
+                        "the robot is painted out of goals, so they show only where the objects should be)")
     p.add_argument("--batch", type=_positive_int, default=d.batch, help=f"batch size (default {d.batch})")
     p.add_argument("--seed", type=_nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=_positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
     p.set_defaults(func=cmd_train)
 
 
-def _frame_store(run, play, quiet: bool = False):
+def _frame_store(run, play, quiet: bool = False, robot_free: bool = False):
     from tqdm import tqdm
 
     from grounding import FrameStore
+    from grounding.policy import robot_ids
 
     size = 48
-    with tqdm(total=len(play.episodes), desc="frames", unit="ep", file=sys.stderr, disable=quiet) as bar:
-        return FrameStore.load(play, size, run.cache, progress=lambda k, n: bar.update(1))
+    ids = robot_ids(play.segmentation_ids) if robot_free else None
+    desc = "goal scenes (robot painted out)" if robot_free else "frames"
+    with tqdm(total=len(play.episodes), desc=desc, unit="ep", file=sys.stderr, disable=quiet) as bar:
+        return FrameStore.load(play, size, run.cache, progress=lambda k, n: bar.update(1), robot_ids=ids)
 
 
 def _open_play(run):
@@ -557,7 +563,8 @@ def cmd_train(args) -> int:
     from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_policy
 
     pcfg = PolicyConfig(batch=128, seed=args.seed, threads=args.threads, head=args.head,
-                        objects=list(graph.objects), image_size=store.size)
+                        objects=list(graph.objects), image_size=store.size,
+                        robot_free_goals=not args.keep_robot_in_goals)
     if args.steps:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:
@@ -574,7 +581,10 @@ def cmd_train(args) -> int:
                 tr = train_reachability(store, cfg, progress)
                 blob = save_bytes("reachability", tr, cfg)
             else:
-                tr = train_policy(PolicyData.load(play, store, pcfg.objects, graph), pcfg, progress)
+                goals = _frame_store(run, play, robot_free=True) if pcfg.robot_free_goals else None
+                crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
+                data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop)
+                tr = train_policy(data, pcfg, progress)
                 blob = policy_bytes(tr)
         atomic_write(run.model_path(what), blob)
         metrics[what] = tr.metrics

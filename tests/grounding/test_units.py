@@ -47,3 +47,36 @@ def test_uvd_splits_where_progress_towards_the_subgoal_stops():
     emb = np.stack([np.where(t <= 20, t / 2, 10 - u), np.where(t <= 20, 0, u)], 1)
     sg = uvd_subgoals(emb, sigma=0.5, min_gap=5)
     assert sg[-1] == 39 and any(abs(s - 20) <= 2 for s in sg[:-1])
+
+
+def _scene_with_robot():
+    rgb = np.full((64, 64, 3), 200, np.uint8)
+    rgb[40:50, 10:20] = (30, 30, 220)  # an object
+    seg = np.zeros((64, 64), np.int32)
+    seg[40:50, 10:20] = 4
+    rgb[20:34, 40:48] = (90, 90, 90)  # the gripper
+    seg[20:34, 40:48] = 6
+    return rgb, seg
+
+
+def test_remove_robot_paints_out_only_the_robot():
+    from grounding.data import remove_robot
+
+    rgb, seg = _scene_with_robot()
+    out = remove_robot(rgb, seg, [6])
+    assert np.abs(out[22:32, 42:46].astype(int) - 200).max() < 10  # the table shows through
+    assert np.array_equal(out[40:50, 10:20], rgb[40:50, 10:20])  # the object is untouched
+    assert np.array_equal(remove_robot(rgb, np.zeros_like(seg), [6]), rgb)
+
+
+def test_gripper_crop_follows_the_gripper_and_stays_inside_the_frame():
+    from grounding.policy import gripper_crop
+
+    rgb, seg = _scene_with_robot()
+    c = gripper_crop(rgb, seg, [6], 16, 8)
+    assert c.shape == (8, 8, 3)
+    assert (np.abs(c.astype(int) - 90).sum(-1) < 5).mean() > 0.2  # mostly gripper
+    seg2 = np.zeros_like(seg)
+    seg2[:, 62:] = 6  # at the frame's edge: the window is shifted back inside
+    assert gripper_crop(rgb, seg2, [6], 16, 16).shape == (16, 16, 3)
+    assert gripper_crop(rgb, np.zeros_like(seg), [6], 16, 8).shape == (8, 8, 3)  # not visible: the centre

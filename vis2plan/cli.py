@@ -606,7 +606,8 @@ def cmd_train(args) -> int:
         if name not in curves and run.model_path(name).exists():
             old[name] = run.load_checkpoint(name).get("losses", [])
     atomic_write(run.models / "loss_curves.png", loss_curves_png({**old, **curves}))
-    run.update_config("train", cfg)
+    if {"predictor", "reachability"} & set(args.what):  # only what was trained is recorded
+        run.update_config("train", cfg)
     if "policy" in args.what:
         run.update_config("train_policy", pcfg)
     print(f"wrote {run.models}/ " + " ".join(f"{w}.pt" for w in args.what) + " metrics.json loss_curves.png")

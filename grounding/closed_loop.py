@@ -143,7 +143,10 @@ class ClosedLoop:
             if current_node is not None and all(self.graph.node(current_node).state[o] == s for o, s in goal_state.items()):
                 return None, (time.perf_counter() - t0) * 1e3
             vp = self.grounder.plan(rgb, goal_state, current_node, self.solve_path)
-            idx = vp.subgoals[0].index if vp.subgoals else None
+            # a visual plan ends at the goal image itself: on the last symbolic step the policy
+            # goes for it rather than for a dataset frame of the same state in another scene
+            last = len(vp.nodes) <= 1
+            idx = vp.subgoals[0].index if vp.subgoals and not last else None
             return idx, (time.perf_counter() - t0) * 1e3
         size = self.grounder.store.size
         fp = self.frame_graph.plan(downsample(rgb, size), downsample(goal_img.rgb, size))

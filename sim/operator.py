@@ -15,7 +15,7 @@ import numpy as np
 
 from sim import predicates
 from sim.kitchen import TASK_OBJECTS, KitchenEnv
-from sim.skills import SKILLS, feasible_skills, run_skill, skill_effect
+from sim.skills import SKILLS, feasible_skills, fumble, run_skill, skill_effect
 
 _OPEN = 1.0
 
@@ -31,6 +31,11 @@ class OperatorConfig:
     hover_prob: float = 0.35  # chance that a pause is spent hovering idly instead of holding still
     rest_jitter: float = 0.0003  # std (m) of the hand's tremor while pausing
     settle_steps: int = 3  # steps after a sub-skill before its predicate is checked
+    #: chance that a sub-skill is first fumbled (see :func:`sim.skills.fumble`) and then tried
+    #: again: slips and their repair are part of real play data. Off by default: with 0.25 the
+    #: learned policy recovered from more missed grasps on long tasks but pushed the knob worse
+    #: (see the closing note of the policy issue), so the default data stay as they were measured
+    fumble_prob: float = 0.0
 
 
 class EpisodeFailed(RuntimeError):
@@ -139,6 +144,11 @@ class PlayOperator:
         env = self.env
         sid = SKILLS.index(name)
         before = env.object_states()
+        if self.config.fumble_prob > 0 and rng.random() < self.config.fumble_prob:
+            for a in fumble(name, env, rng):  # recorded as part of the sub-skill under way
+                obs = self._record_and_step(ep, obs, a, sid)
+            if env.object_states() != before:
+                raise EpisodeFailed(f"a fumbled {name} changed the scene", name)
         for a in run_skill(name, env, rng):
             obs = self._record_and_step(ep, obs, a, sid)
         for _ in range(self.config.settle_steps):

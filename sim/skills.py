@@ -261,3 +261,48 @@ def run_skill(name: str, env: "KitchenEnv", rng: np.random.Generator, style: Sty
         return move_bowl(env, rng, style, target)
     assert target in OBJECT_STATES["pan"]
     return move_pan(env, rng, style, target)
+
+
+# --------------------------------------------------------------------------------- fumbles
+#: how far above the grasp (or push) point a fumbled try stops: clear of the rim, handle or lever
+FUMBLE_CLEARANCE = {"bowl": (0.05, 0.07), "pan": (0.03, 0.05), "stove": (0.03, 0.05)}
+#: how far to the side of it (m)
+FUMBLE_MISS = {"bowl": (0.04, 0.06), "pan": (0.035, 0.05), "stove": (0.0, 0.0)}
+
+
+def fumble(name: str, env: "KitchenEnv", rng: np.random.Generator, style: Style | None = None) -> Iterator[np.ndarray]:
+    """A failed try at sub-skill ``name`` that leaves every object state as it was.
+
+    The hand comes down beside the grasp point, a few centimetres off in a random direction and
+    above the rim or handle (for the knob: just above the lever), shuts the fingers on nothing,
+    lifts away, lingers and (for a grasp) opens again. Real play data is full of such slips and their repair:
+    a policy trained on it has seen what a missed grasp looks like and what comes next (the
+    sub-skill, tried again). The miss is off to a random side, so that a policy imitating the
+    approach still averages to the right point rather than learning to stop short.
+    """
+    if name not in SKILLS:
+        raise ValueError(f"unknown sub-skill {name!r}; known: {', '.join(SKILLS)}")
+    style = style or Style.sample(rng)
+    obj, _ = skill_effect(name)
+    if obj == "stove":  # the fingers are closed for a push all along
+        phi = env.knob_angle() - (KNOB_LEAD + 0.35) * (1.0 if skill_effect(name)[1] == "on" else -1.0)
+        point, yaw, grip = _knob_point(env, phi, KNOB_PUSH_Z), phi, CLOSED
+    elif obj == "bowl":
+        point, yaw, grip = env.body_pos("bowl") + [0, 0, BOWL_GRASP_Z], 0.0, OPEN
+    else:
+        yaw = _pan_yaw(env)
+        point, grip = env.body_pos("pan") + _yaw_rot(yaw) @ PAN_HANDLE, OPEN
+    lo, hi = FUMBLE_CLEARANCE[obj]
+    ang = rng.uniform(-np.pi, np.pi)
+    point = point + rng.uniform(*FUMBLE_MISS[obj]) * np.array([np.cos(ang), np.sin(ang), 0.0])
+    here = env.commanded_pos()
+    yield from _travel(env, rng, style, here[:2], point[:2], max(here[2], style.travel), grip,
+                       yaw=0.0, yaw_end=yaw)
+    yield from goto(env, rng, point + [0, 0, style.approach + hi], grip, style.speed, style.noise, yaw)
+    early = point + [0, 0, rng.uniform(lo, hi)]
+    yield from goto(env, rng, early, grip, style.slow, style.noise * 0.5, yaw, tol=0.001)
+    yield from hold(env, 4, CLOSED)
+    yield from goto(env, rng, early + [0, 0, rng.uniform(0.04, 0.10)], CLOSED, style.slow * 1.5, 0.0, yaw)
+    yield from hold(env, int(rng.integers(2, 12)), CLOSED)
+    if grip == OPEN:
+        yield from hold(env, 3, OPEN)

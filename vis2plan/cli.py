@@ -33,6 +33,16 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _probability(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number between 0 and 1, got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {v:g}")
+    return v
+
+
 def _nonneg_int(text: str) -> int:
     try:
         v = int(text)
@@ -56,11 +66,14 @@ def _int_range(text: str) -> tuple[int, int]:
 
 # ----------------------------------------------------------------------------------- play
 def _add_play(sub) -> None:
+    from sim.operator import OperatorConfig
+
     p = sub.add_parser(
         "play", help="generate scripted play data (play.h5) in the MuJoCo kitchen",
         description="Record N episodes of a scripted, curious teleoperator in the kitchen: 5 to 15 "
                     "random feasible sub-skills each (stove on/off; bowl to table/stove/shelf; pan to "
-                    "table/stove/shelf), with pauses and idle hovering. Writes the robomimic/LIBERO "
+                    "table/stove/shelf), with pauses and idle hovering (and, with --fumbles, missed "
+                    "tries that are then done again). Writes the robomimic/LIBERO "
                     "layout of DESIGN.md; failed episodes are discarded and drawn again.")
     p.add_argument("--episodes", type=_positive_int, default=40, help="episodes to record (default 40)")
     p.add_argument("--seed", type=_nonneg_int, default=0, help="random seed (default 0)")
@@ -69,6 +82,10 @@ def _add_play(sub) -> None:
                    help="processes recording episodes in parallel; results do not depend on it (default 1)")
     p.add_argument("--skills", type=_int_range, default=(5, 15), metavar="MIN-MAX",
                    help="sub-skills per episode, drawn uniformly (default 5-15, as in the paper)")
+    p.add_argument("--fumbles", type=_probability, default=OperatorConfig.fumble_prob, metavar="P",
+                   help="chance that a sub-skill is first fumbled (the hand stops beside the handle, rim "
+                        "or lever and shuts on nothing) and then tried again, so that a policy sees how to "
+                        f"recover from a missed grasp (default {OperatorConfig.fumble_prob:g}: none)")
     p.add_argument("--preview", metavar="PNG", help="also write a contact sheet of one episode")
     p.add_argument("--preview-episode", type=_nonneg_int, default=0, metavar="K",
                    help="episode shown by --preview (default 0)")
@@ -91,7 +108,7 @@ def cmd_play(args) -> int:
                                 f"{args.episodes} episodes (0..{args.episodes - 1})")
     lo, hi = args.skills
     cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=args.workers,
-                     operator=OperatorConfig(min_skills=lo, max_skills=hi))
+                     operator=OperatorConfig(min_skills=lo, max_skills=hi, fumble_prob=args.fumbles))
     t0 = time.perf_counter()
     with tqdm(total=cfg.episodes, unit="ep", desc="play", file=sys.stderr) as bar:
         frames = 0

@@ -112,3 +112,19 @@ def test_predicates_in_constructed_scenes(env):
     env.data.qpos[adr + 2] = 0.05
     _settle(env, 8)
     assert env.object_states()["bowl"] is None
+
+
+def test_fumbled_tries_are_recorded_as_part_of_the_sub_skill(env):
+    plain = PlayOperator(env, OperatorConfig(min_skills=1, max_skills=1, min_pause_s=0.5, max_pause_s=0.6))
+    fumbling = PlayOperator(env, OperatorConfig(min_skills=1, max_skills=1, min_pause_s=0.5, max_pause_s=0.6,
+                                                fumble_prob=1.0))
+    a, b = plain.episode(21), fumbling.episode(21)
+    assert a.skills_run == b.skills_run  # the same sub-skill, achieved either way
+    sid = a.arrays()["skill"].max()
+    for ep, fumbles in ((a, 0), (b, 1)):
+        arr = ep.arrays()
+        grip = arr["actions"][arr["skill"] == sid, 6]
+        if not a.skills_run[0].startswith("turn_stove"):  # a grasp: the fingers shut once more
+            closings = int(np.sum((grip[1:] < 0) & (grip[:-1] >= 0)))
+            assert closings == 1 + fumbles, (ep.skills_run, closings)
+    assert (b.arrays()["skill"] == sid).sum() > (a.arrays()["skill"] == sid).sum() + 20

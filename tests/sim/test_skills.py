@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from sim import SKILLS, KitchenEnv
-from sim.skills import feasible, run_skill, skill_effect
+from sim.skills import feasible, fumble, run_skill, skill_effect
 
 # a tour that runs every sub-skill, each from a state where it is feasible
 TOUR = ["bowl_to_shelf", "pan_to_stove", "turn_stove_on", "turn_stove_off", "pan_to_shelf",
@@ -30,6 +30,34 @@ def test_every_sub_skill_reaches_its_predicate(seed):
         assert after[obj] == target, (name, after)
         assert all(after[o] == before[o] for o in after if o != obj), (name, before, after)
     assert grasped_seen == {"bowl", "pan"}  # both were really held by the fingers
+
+
+def test_fumbles_change_nothing_and_the_skill_still_works():
+    """A fumbled try shuts the fingers on nothing and leaves every object where it was; the
+    sub-skill tried after it reaches its predicate."""
+    env = KitchenEnv(render=False)
+    env.reset(3)
+    rng = np.random.default_rng(3)
+    for name in TOUR:
+        before = env.object_states()
+        positions = {o: env.body_pos(o).copy() for o in ("bowl", "pan")}
+        closed_empty = False
+        for a in fumble(name, env, rng):
+            env.step(a)
+            assert not any(env.predicates()[f"{o}_grasped"] for o in ("bowl", "pan")), name
+            closed_empty |= a[6] < 0
+        assert closed_empty, name
+        assert env.object_states() == before, (name, before, env.object_states())
+        for o, p in positions.items():
+            assert np.linalg.norm(env.body_pos(o) - p) < 0.01, (name, o)
+        for a in run_skill(name, env, rng):
+            env.step(a)
+        for _ in range(3):
+            env.step(np.array([0, 0, 0, 0, 0, 0, 1.0]))
+        obj, target = skill_effect(name)
+        assert env.object_states()[obj] == target, name
+    with pytest.raises(ValueError, match="unknown sub-skill"):
+        list(fumble("juggle", env, rng))
 
 
 def test_infeasible_skills_are_refused():

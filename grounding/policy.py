@@ -50,7 +50,7 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
-    steps: int = 18000
+    steps: int = 12000
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3

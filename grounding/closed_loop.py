@@ -102,7 +102,7 @@ class ClosedLoop:
         self.lookahead = lookahead
         self.env = KitchenEnv()
         self._scratch = None
-        self._goal_cache: dict = {}  # policy inputs of subgoal frames and of this trial's goal images
+        self._goal_cache: dict[int, tuple] = {}  # policy inputs of subgoal frames, made once
         self._obj_ids = [self.ids[o] for o in (policy.cfg.objects if policy else labeler.objects)]
         robots = [self.ids[r] for r in ("gripper", "robot") if r in self.ids]
         self._robot_ids = robots
@@ -188,7 +188,10 @@ class ClosedLoop:
     def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
         goal_images = goal_images or make_goal_images(task, seed)
         goals = [self.goal_state(g) for g in goal_images]
-        self._goal_cache = {k: v for k, v in self._goal_cache.items() if not (isinstance(k, tuple) and k[0] == "goal")}
+        # the goal images' policy inputs, made once per trial (the policy pursues them many chunks)
+        final_inputs = [(self.policy.goal_image(g.rgb, g.segmentation, self._robot_ids),
+                         boxes_from_segmentation(g.segmentation[None], self._obj_ids)[0])
+                        for g in goal_images] if self.controller == "learned" else []
         env = self.env
         obs = env.reset(seed)
         if self.policy is not None:
@@ -219,12 +222,7 @@ class ClosedLoop:
                 if sub is not None:
                     goal64, goal_boxes = self._policy_goal(sub)
                 else:
-                    if ("goal", k) not in self._goal_cache:
-                        g = goal_images[k]
-                        self._goal_cache[("goal", k)] = (
-                            self.policy.goal_image(g.rgb, g.segmentation, self._robot_ids),
-                            boxes_from_segmentation(g.segmentation[None], self._obj_ids)[0])
-                    goal64, goal_boxes = self._goal_cache[("goal", k)]
+                    goal64, goal_boxes = final_inputs[k]
                 proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
                 boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
                 actions = self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,

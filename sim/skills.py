@@ -220,12 +220,17 @@ def _knob_point(env, phi: float, z: float) -> np.ndarray:
     return np.array([k[0] + KNOB_PUSH_RADIUS * np.sin(phi), k[1] - KNOB_PUSH_RADIUS * np.cos(phi), z])
 
 
+def _knob_start_phi(env, on: bool) -> float:
+    """Where a push starts on the arc: clear of the lever, on the side it is pushed from."""
+    return env.knob_angle() - (1.0 if on else -1.0) * (KNOB_LEAD + 0.35)
+
+
 def turn_knob(env: "KitchenEnv", rng, style: Style, on: bool) -> Iterator[np.ndarray]:
     """Push the lever round its hinge with closed fingers, watching the knob until it is there."""
     theta = env.knob_angle()
     sign = 1.0 if on else -1.0
     goal = rng.uniform(1.3, 1.5) if on else rng.uniform(0.02, 0.15)
-    phi = theta - sign * (KNOB_LEAD + 0.35)  # start clear of the lever, on the side it is pushed from
+    phi = _knob_start_phi(env, on)
     start = _knob_point(env, phi, KNOB_PUSH_Z)
     here = env.commanded_pos()
     # the fingertips turn with the arc (yaw = phi) so that their thin side meets the lever
@@ -275,17 +280,17 @@ def fumble(name: str, env: "KitchenEnv", rng: np.random.Generator, style: Style 
 
     The hand comes down beside the grasp point, a few centimetres off in a random direction and
     above the rim or handle (for the knob: just above the lever), shuts the fingers on nothing,
-    lifts away, lingers and (for a grasp) opens again. Real play data is full of such slips and their repair:
-    a policy trained on it has seen what a missed grasp looks like and what comes next (the
-    sub-skill, tried again). The miss is off to a random side, so that a policy imitating the
-    approach still averages to the right point rather than learning to stop short.
+    lifts away, lingers and (for a grasp) opens again. Real play data is full of such slips and
+    their repair: a policy trained on it has seen what a missed grasp looks like and what comes
+    next (the sub-skill, tried again). The miss is off to a random side, so that a policy
+    imitating the approach still averages to the right point rather than learning to stop short.
     """
     if name not in SKILLS:
         raise ValueError(f"unknown sub-skill {name!r}; known: {', '.join(SKILLS)}")
     style = style or Style.sample(rng)
-    obj, _ = skill_effect(name)
+    obj, target = skill_effect(name)
     if obj == "stove":  # the fingers are closed for a push all along
-        phi = env.knob_angle() - (KNOB_LEAD + 0.35) * (1.0 if skill_effect(name)[1] == "on" else -1.0)
+        phi = _knob_start_phi(env, target == "on")
         point, yaw, grip = _knob_point(env, phi, KNOB_PUSH_Z), phi, CLOSED
     elif obj == "bowl":
         point, yaw, grip = env.body_pos("bowl") + [0, 0, BOWL_GRASP_Z], 0.0, OPEN

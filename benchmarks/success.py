@@ -1,9 +1,11 @@
 """The success table (the paper's Table 1) in our kitchen, all in one run.
 
 Rows: direct (policy only, final goal image), GSR, UVD-graph and Vis2Plan with A* and with Fast
-Downward, all with the learned policy, and Vis2Plan with the privileged oracle controller (for
-diagnosis). >= 20 trials per task by default, the paper's tasks, seeded perturbations of the
-paper's initial state; success by the simulator's predicates (400 / 1400 steps, subgoals in order).
+Downward, all with the learned policy (which withdraws the hand and tries again when no new state
+is reached for 160 steps), Vis2Plan without those retries (an ablation), and Vis2Plan with the
+privileged oracle controller (for diagnosis). >= 20 trials per task by default, the paper's tasks,
+seeded perturbations of the paper's initial state; success by the simulator's predicates (400 / 1400
+steps, subgoals in order).
 Targets for Vis2Plan with the learned policy: short-horizon average >= 0.90, long >= 0.80.
 
     python benchmarks/success.py [--run runs/bench-grounding] [--trials 20] [--rows all]
@@ -21,13 +23,15 @@ from grounding.closed_loop import evaluate
 from sim import select_tasks
 from vis2plan.cli import build_loop
 
+# name: (method, controller, planner, retry after N steps without progress; None: the loop's default)
 ROWS = {
-    "direct": ("direct", "learned", "astar"),
-    "gsr": ("gsr", "learned", "astar"),
-    "uvd": ("uvd", "learned", "astar"),
-    "vis2plan-astar": ("vis2plan", "learned", "astar"),
-    "vis2plan-fd": ("vis2plan", "learned", "fast-downward"),
-    "vis2plan-oracle": ("vis2plan", "oracle", "astar"),
+    "direct": ("direct", "learned", "astar", None),
+    "gsr": ("gsr", "learned", "astar", None),
+    "uvd": ("uvd", "learned", "astar", None),
+    "vis2plan-astar": ("vis2plan", "learned", "astar", None),
+    "vis2plan-fd": ("vis2plan", "learned", "fast-downward", None),
+    "vis2plan-noretry": ("vis2plan", "learned", "astar", 0),  # ablation: the hand never withdraws to retry
+    "vis2plan-oracle": ("vis2plan", "oracle", "astar", None),
 }
 
 
@@ -38,9 +42,9 @@ def _row(job):
     torch.set_num_threads(1)
     from vis2plan.rundir import RunDir
 
-    method, controller, planner = ROWS[name]
+    method, controller, planner, retry = ROWS[name]
     t0 = time.perf_counter()
-    loop = build_loop(RunDir(run_path), method, controller, planner)
+    loop = build_loop(RunDir(run_path), method, controller, planner, retry_after=retry)
     res = evaluate(loop, select_tasks(tasks_spec), trials, seed, keep_rollout=False)
     return name, res["tasks"], time.perf_counter() - t0
 
@@ -78,11 +82,12 @@ def main() -> None:
         if idx:
             print(f"{h + ' average':22s}" + "".join(f"{np.mean([table[n][i]['success_rate'] for i in idx]):>17.2f}"
                                                    for n in names))
-    print("subgoal rate (long tasks):")
+    print("subgoal rate (long tasks) and retries per trial (short / long):")
     for n in names:
         sel = [r["subgoal_rate"] for r in table[n] if r["horizon"] == "long"]
-        if sel:
-            print(f"  {n:16s} {np.mean(sel):.2f}")
+        retries = [np.mean([r["mean_retries"] for r in table[n] if r["horizon"] == h] or [np.nan])
+                   for h in ("short", "long")]
+        print(f"  {n:16s} {np.mean(sel) if sel else float('nan'):.2f}   retries {retries[0]:.1f} / {retries[1]:.1f}")
 
 
 if __name__ == "__main__":

@@ -22,11 +22,13 @@ import numpy as np
 from grounding.data import FrameStore, downsample
 from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
-from sim.kitchen import KitchenEnv
-from sim.skills import SKILLS, run_skill, skill_effect
+from sim.kitchen import HOME_POS, KitchenEnv
+from sim.skills import SKILLS, goto, hold, run_skill, skill_effect
 from sim.tasks import Task, TaskProgress
 
 BUDGET = {"short": 400, "long": 1400}
+RETRY_AFTER = 160  # steps without a new labelled state before the learned controller withdraws and retries
+RETRY_JITTER = np.array([0.06, 0.05, 0.03])  # m: how far from home each retry may start (x, y, z)
 METHODS = ("vis2plan", "gsr", "uvd", "direct")
 CONTROLLERS = ("learned", "oracle")
 
@@ -77,6 +79,7 @@ class TrialResult:
     plan_ms: list[float] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)  # a few frames of the rollout
     message: str = ""
+    retries: int = 0  # times the hand withdrew to try again
 
 
 class ClosedLoop:
@@ -84,7 +87,8 @@ class ClosedLoop:
 
     def __init__(self, graph, labeler, grounder: Grounder, policy: Policy | None, store_policy: FrameStore | None,
                  play, segmentation_ids: dict[str, int], method: str = "vis2plan", controller: str = "learned",
-                 solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = 3):
+                 solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = 3,
+                 retry_after: int = RETRY_AFTER):
         if method not in METHODS:
             raise GroundingError(f"unknown method {method!r}; methods are {', '.join(METHODS)}")
         if controller not in CONTROLLERS:
@@ -100,6 +104,8 @@ class ClosedLoop:
         self.frame_graph = frame_graph
         self.record_every = record_every
         self.lookahead = lookahead
+        self.retry_after = retry_after
+        self.retry_jitter = RETRY_JITTER
         self.env = KitchenEnv()
         self._scratch = None
         self._goal_cache: dict[int, tuple] = {}  # policy inputs of subgoal frames, made once
@@ -184,7 +190,36 @@ class ClosedLoop:
         for _ in range(3):
             yield np.array([0, 0, 0, 0, 0, 0, 1.0])
 
+    # ------------------------------------------------------------------ recovery
+    def _withdraw(self, rng):
+        """Open the hand, lift it and go back to the home pose: the policy then tries again from the
+        kind of state play segments start in.  Reads only the robot's own commanded pose."""
+        env = self.env
+        yield from hold(env, 3, 1.0)
+        up = env.commanded_pos().copy()
+        up[2] = HOME_POS[2]
+        yield from goto(env, rng, up, 1.0, 0.03, tol=0.01, yaw=env.commanded_yaw(), max_steps=20)
+        # a deterministic policy repeats itself from the same pose: each retry starts elsewhere
+        home = HOME_POS + rng.uniform(-1, 1, 3) * self.retry_jitter
+        yield from goto(env, rng, home, 1.0, 0.03, tol=0.01, max_steps=30)
+
     # ------------------------------------------------------------------ trials
+    def _act(self, obs, rgb, seg, node, goal_state, goal_img, final_inputs, k, plan_ms, rng):
+        """The next actions toward the current goal: plan, pick the subgoal, ask the controller."""
+        try:
+            sub, ms = self.next_subgoal(rgb, node.id if node else None, goal_state, goal_img)
+        except GroundingError:
+            sub, ms = None, 0.0
+        plan_ms.append(ms)
+        if self.controller == "oracle":
+            target = self._frame_states(sub) if sub is not None else goal_img.sim_state
+            return self._oracle_actions(target, rng)  # lazily: a skill reads the scene as it goes
+        goal64, goal_boxes = self._policy_goal(sub) if sub is not None else final_inputs[k]
+        proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
+        boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
+        return self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
+                                   goal_boxes, self.env.grip_pos, self.policy.crop(rgb, seg, self._robot_ids))
+
     def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
         goal_images = goal_images or make_goal_images(task, seed)
         goals = [self.goal_state(g) for g in goal_images]
@@ -203,30 +238,30 @@ class ClosedLoop:
         plan_ms: list[float] = []
         frames = []
         done = progress.update(env)
+        # stuck detection, from the labeller only: a deterministic policy that stops making progress
+        # (say, fingers shut beside a missed handle) would otherwise repeat itself to the end of the
+        # budget; progress is a labelled state not seen since the current goal image was taken up
+        seen: set = set()
+        since, retries = 0, 0
         while steps < budget and not done:
             rgb, seg = obs.agentview_image, obs.agentview_segmentation
             state = self.label(rgb, seg)
             node = self.graph.node_of(state) if all(v is not None for v in state.values()) else None
             # the task's goal images are pursued in order; the labeler says when one is reached
+            k0 = k
             while k < len(goals) - 1 and node is not None and all(state[o] == s for o, s in goals[k].items()):
                 k += 1
-            try:
-                sub, ms = self.next_subgoal(rgb, node.id if node else None, goals[k], goal_images[k])
-            except GroundingError:
-                sub, ms = None, 0.0
-            plan_ms.append(ms)
-            if self.controller == "oracle":
-                target = self._frame_states(sub) if sub is not None else goal_images[k].sim_state
-                actions = self._oracle_actions(target, rng)  # lazily: a skill reads the scene as it goes
+            if k != k0:
+                seen = set()
+            if node is not None and node.id not in seen:
+                seen.add(node.id)
+                since = steps
+            withdraw = self.controller == "learned" and self.retry_after and steps - since >= self.retry_after
+            if withdraw:
+                retries += 1
+                actions = self._withdraw(rng)
             else:
-                if sub is not None:
-                    goal64, goal_boxes = self._policy_goal(sub)
-                else:
-                    goal64, goal_boxes = final_inputs[k]
-                proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
-                boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
-                actions = self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
-                                              goal_boxes, env.grip_pos, self.policy.crop(rgb, seg, self._robot_ids))
+                actions = self._act(obs, rgb, seg, node, goals[k], goal_images[k], final_inputs, k, plan_ms, rng)
             for a in actions:
                 obs, *_ = env.step(a)
                 steps += 1
@@ -234,8 +269,11 @@ class ClosedLoop:
                     frames.append(obs.agentview_image)
                 if progress.update(env) or steps >= budget:
                     break
+            if withdraw:  # the next try's time starts once the hand is back
+                since = steps
             done = progress.done(env)
-        return TrialResult(task.name, seed, bool(done), progress.subgoal_rate, steps, plan_ms, frames)
+        return TrialResult(task.name, seed, bool(done), progress.subgoal_rate, steps, plan_ms, frames,
+                           retries=retries)
 
 
 def trial_seed(base: int, task_index: int, trial: int) -> int:
@@ -266,6 +304,7 @@ def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, pr
                      "success_rate": float(np.mean([r.success for r in results])),
                      "subgoal_rate": float(np.mean([r.subgoal_rate for r in results])),
                      "mean_steps": float(np.mean([r.steps for r in results])),
+                     "mean_retries": float(np.mean([r.retries for r in results])),
                      "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in results]) if
                                                        any(r.plan_ms for r in results) else [0.0]))})
     return {"tasks": rows, "rollouts": rollouts}

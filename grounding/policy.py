@@ -2,8 +2,9 @@
 
 A conv encoder shared by the observation and the goal image, the proprioception (end-effector
 position and orientation, finger opening) and the object tracks' boxes (the same segmentation that
-stands in for detection and tracking in the symbolizer) feed a trunk; a flow-matching head turns
-noise into a chunk of 16 actions (8 are executed), or a plain regression head predicts it.
+stands in for detection and tracking in the symbolizer) feed a trunk; a plain regression head
+predicts a chunk of 16 actions (8 are executed), or (``head="flow"``) a flow-matching head turns
+noise into it.
 Chunks are, by default, the end effector's next 16 positions relative to now (with rotation and
 gripper commands), executed by steering toward each in turn: position targets do not accumulate
 error the way velocity commands do.

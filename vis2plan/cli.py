@@ -502,7 +502,7 @@ def _add_train(sub) -> None:
                        description="Stage 2: train C(O_t), the next-symbolic-state predictor (cross-entropy on the "
                                    "frames of observed transitions), R(s, g) = phi(s)^T psi(g) (contrastive RL, "
                                    "NCE-binary) and the goal-conditioned policy (hindsight goals, 16-action chunks, "
-                                   "flow matching) on RUN's play data and symbols. Reports held-out metrics; writes "
+                                   "a regression head or, with --head flow, flow matching) on RUN's play data and symbols. Reports held-out metrics; writes "
                                    "RUN/models/*.pt, metrics.json and loss_curves.png.")
     p.add_argument("run", metavar="RUN")
     p.add_argument("--what", type=_name_list, default=list(MODULES),
@@ -763,14 +763,18 @@ def _add_eval(sub) -> None:
     p.add_argument("--method", choices=["vis2plan", "gsr", "uvd", "direct"], default="vis2plan",
                    help="default vis2plan; direct gives the policy only the final goal image")
     p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the trials' perturbations (default 0)")
+    p.add_argument("--retry-after", type=_nonneg_int, default=None, metavar="STEPS",
+                   help="steps without reaching a new labelled state before the learned controller withdraws "
+                        "the hand to near its home pose and tries again (default 160; 0: never)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=cmd_eval)
 
 
-def build_loop(run, method: str, controller: str, planner: str, quiet: bool = True):
-    """A ClosedLoop for ``run`` (used by eval, demo and the success benchmark)."""
+def build_loop(run, method: str, controller: str, planner: str, quiet: bool = True, retry_after: int | None = None):
+    """A ClosedLoop for ``run`` (used by eval, demo and the success benchmark); ``retry_after``
+    None keeps the loop's default."""
     from grounding import gsr_graph, uvd_graph
-    from grounding.closed_loop import ClosedLoop
+    from grounding.closed_loop import RETRY_AFTER, ClosedLoop
     from grounding.policy import Policy
     from planners import solve
 
@@ -793,7 +797,7 @@ def build_loop(run, method: str, controller: str, planner: str, quiet: bool = Tr
             return cache[key]
     fg = gsr_graph(store, models) if method == "gsr" else uvd_graph(store, models) if method == "uvd" else None
     return ClosedLoop(graph, res.labeler, grounder, policy, store, play, play.segmentation_ids, method, controller,
-                      solve_path, fg)
+                      solve_path, fg, retry_after=RETRY_AFTER if retry_after is None else retry_after)
 
 
 def cmd_eval(args) -> int:
@@ -813,12 +817,12 @@ def cmd_eval(args) -> int:
     except ValueError as e:
         raise RunError(str(e)) from None
     run = RunDir(args.run)
-    loop = build_loop(run, args.method, args.policy, args.planner, quiet=False)
+    loop = build_loop(run, args.method, args.policy, args.planner, quiet=False, retry_after=args.retry_after)
     with tqdm(total=len(tasks) * args.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
         res = evaluate(loop, tasks, args.trials, args.seed, progress=lambda t, r: bar.update(1))
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
     out = {"planner": args.planner, "policy": label, "method": args.method, "seed": args.seed,
-           "tasks": res["tasks"]}
+           "retry_after": loop.retry_after if args.policy == "learned" else 0, "tasks": res["tasks"]}
     tag = f"{args.method}_{_safe(args.planner)}_{args.policy}"
     atomic_write(run.eval / f"results_{tag}.json", _json.dumps(out, indent=1))
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]

@@ -96,3 +96,45 @@ def test_eval_without_a_policy(small_symbols, tmp_path, capsys):
     shutil.copytree(small_symbols, bare, ignore=shutil.ignore_patterns("policy.pt", "cache"))
     assert main(["eval", str(bare), "--tasks", "turn_on_stove", "--trials", "1"]) == 2
     assert "no trained policy" in capsys.readouterr().err
+
+
+def test_withdrawal_opens_the_hand_and_goes_back_near_home(run_with_policy):
+    from grounding.closed_loop import RETRY_JITTER
+    from sim.kitchen import HOME_POS
+
+    loop = build_loop(run_with_policy, "vis2plan", "learned", "astar")
+    env = loop.env
+    env.reset(5)
+    for _ in range(15):  # down to the table with the fingers shut, as after a missed grasp
+        env.step(np.array([0.01, 0.0, -0.02, 0, 0, 0.05, -1.0]))
+    ends = []
+    for seed in (1, 2):
+        n = 0
+        for a in loop._withdraw(np.random.default_rng(seed)):
+            env.step(a)
+            n += 1
+        assert n <= 60 and a[6] == 1.0
+        off = np.abs(env.commanded_pos() - HOME_POS)
+        assert np.all(off <= RETRY_JITTER + 0.011), off
+        ends.append(env.commanded_pos().copy())
+    assert not np.allclose(ends[0], ends[1])  # each retry starts from another pose
+
+
+def test_a_stuck_policy_withdraws_and_retries(run_with_policy, monkeypatch):
+    _, task = _reachable_short_task(run_with_policy)
+    learned = build_loop(run_with_policy, "vis2plan", "learned", "astar", retry_after=40)
+    still = [np.array([0, 0, 0, 0, 0, 0, -1.0])] * 8  # a policy that never moves
+    monkeypatch.setattr(learned.policy, "actions", lambda *a, **k: still)
+    goals = make_goal_images(task, 2)
+    r = learned.run(task, 2, goals)
+    assert not r.success and r.steps == 400 and r.retries >= 3
+    learned.retry_after = 0
+    assert learned.run(task, 2, goals).retries == 0
+
+
+def test_eval_records_its_retry_setting(run_with_policy, capsys):
+    _, task = _reachable_short_task(run_with_policy)
+    assert main(["eval", str(run_with_policy.path), "--tasks", task.name, "--trials", "1", "--retry-after", "0",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["retry_after"] == 0 and out["tasks"][0]["mean_retries"] == 0.0

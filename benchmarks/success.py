@@ -1,7 +1,8 @@
 """The success table (the paper's Table 1) in our kitchen, all in one run.
 
 Rows: direct (policy only, final goal image), GSR, UVD-graph and Vis2Plan with A* and with Fast
-Downward, all with the learned policy (which withdraws the hand and tries again when no new state
+Downward (LAMA-first, whose plans may be longer than the shortest, and optimal A* with LM-cut), all
+with the learned policy (which withdraws the hand and tries again when no new state
 is reached for 160 steps), Vis2Plan without those retries (an ablation), and Vis2Plan with the
 privileged oracle controller (for diagnosis). >= 20 trials per task by default, the paper's tasks,
 seeded perturbations of the paper's initial state; success by the simulator's predicates (400 / 1400
@@ -29,7 +30,8 @@ ROWS = {
     "gsr": ("gsr", "learned", "astar", None),
     "uvd": ("uvd", "learned", "astar", None),
     "vis2plan-astar": ("vis2plan", "learned", "astar", None),
-    "vis2plan-fd": ("vis2plan", "learned", "fast-downward", None),
+    "vis2plan-fd": ("vis2plan", "learned", "fast-downward", None),  # LAMA-first: satisficing, not shortest
+    "vis2plan-fd-opt": ("vis2plan", "learned", "fast-downward-opt", None),  # A* with LM-cut: shortest plans
     "vis2plan-noretry": ("vis2plan", "learned", "astar", 0),  # ablation: the hand never withdraws to retry
     "vis2plan-oracle": ("vis2plan", "oracle", "astar", None),
 }

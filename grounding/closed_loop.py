@@ -105,7 +105,6 @@ class ClosedLoop:
         self.record_every = record_every
         self.lookahead = lookahead
         self.retry_after = retry_after
-        self.retry_jitter = RETRY_JITTER
         self.env = KitchenEnv()
         self._scratch = None
         self._goal_cache: dict[int, tuple] = {}  # policy inputs of subgoal frames, made once
@@ -200,7 +199,7 @@ class ClosedLoop:
         up[2] = HOME_POS[2]
         yield from goto(env, rng, up, 1.0, 0.03, tol=0.01, yaw=env.commanded_yaw(), max_steps=20)
         # a deterministic policy repeats itself from the same pose: each retry starts elsewhere
-        home = HOME_POS + rng.uniform(-1, 1, 3) * self.retry_jitter
+        home = HOME_POS + rng.uniform(-1, 1, 3) * RETRY_JITTER
         yield from goto(env, rng, home, 1.0, 0.03, tol=0.01, max_steps=30)
 
     # ------------------------------------------------------------------ trials

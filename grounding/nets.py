@@ -31,10 +31,31 @@ def random_shift(x: torch.Tensor, pad: int, generator: torch.Generator) -> torch
     return padded.permute(0, 2, 3, 1)[idx_n, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
 
 
-class ConvEncoder(nn.Module):
-    """Four strided convolutions and a linear layer: (N, 3, S, S) -> (N, dim)."""
+class SpatialSoftmax(nn.Module):
+    """Feature maps -> the expected image coordinates of ``k`` learned keypoints (x, y in [-1, 1]):
+    where something is, to a fraction of a pixel, which flattening a coarse map blurs (as in
+    robomimic's visuomotor policies)."""
 
-    def __init__(self, size: int = 48, width: int = 16, dim: int = 128):
+    def __init__(self, channels: int, k: int):
+        super().__init__()
+        self.proj = nn.Conv2d(channels, k, 1)
+        self.log_temp = nn.Parameter(torch.zeros(()))
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        n, _, H, W = h.shape
+        att = torch.softmax(self.proj(h).flatten(2) / self.log_temp.exp(), -1)  # (n, k, H*W)
+        ys, xs = torch.meshgrid(torch.linspace(-1, 1, H), torch.linspace(-1, 1, W), indexing="ij")
+        grid = torch.stack([xs.reshape(-1), ys.reshape(-1)], 1)  # (H*W, 2)
+        return (att @ grid).flatten(1)  # (n, 2k)
+
+
+class ConvEncoder(nn.Module):
+    """Four strided convolutions and a linear layer: (N, 3, S, S) -> (N, dim).
+
+    ``keypoints`` > 0 adds a spatial softmax over the second convolution's map (a quarter of the
+    input's resolution) whose keypoint coordinates join the flattened features."""
+
+    def __init__(self, size: int = 48, width: int = 16, dim: int = 128, keypoints: int = 0):
         super().__init__()
         c = width
         self.conv = nn.Sequential(
@@ -46,11 +67,15 @@ class ConvEncoder(nn.Module):
         )
         with torch.no_grad():
             n = self.conv(torch.zeros(1, 3, size, size)).shape[1]
-        self.fc = nn.Sequential(nn.Linear(n, dim), nn.LayerNorm(dim), nn.ReLU())
+        self.keypoints = SpatialSoftmax(2 * c, keypoints) if keypoints else None
+        self.fc = nn.Sequential(nn.Linear(n + 2 * keypoints, dim), nn.LayerNorm(dim), nn.ReLU())
         self.dim = dim
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.fc(self.conv(x))
+        if self.keypoints is None:
+            return self.fc(self.conv(x))
+        h = self.conv[:4](x)  # the map after the second convolution
+        return self.fc(torch.cat([self.conv[4:](h), self.keypoints(h)], 1))
 
 
 class Predictor(nn.Module):

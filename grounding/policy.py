@@ -73,6 +73,9 @@ class PolicyConfig:
     #: the wrist camera of LIBERO's robots); 0 turns it off
     crop_size: int = 32
     crop_window: int = 40
+    #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
+    #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
+    keypoints: int = 0
 
 
 class PolicyNet(nn.Module):
@@ -80,8 +83,9 @@ class PolicyNet(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.box_dim = box_dim
-        self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128) if cfg.use_images else None
-        self.crop_encoder = ConvEncoder(cfg.crop_size, cfg.width, 64) if cfg.use_images and cfg.crop_size else None
+        k = cfg.keypoints
+        self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128, k) if cfg.use_images else None
+        self.crop_encoder = ConvEncoder(cfg.crop_size, cfg.width, 64, k) if cfg.use_images and cfg.crop_size else None
         cond_in = ((128 * 2 if cfg.use_images else 0) + (64 if self.crop_encoder is not None else 0)
                    + PROPRIO_DIM + 2 * box_dim)
         self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
@@ -317,8 +321,9 @@ class Policy:
     """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
 
     def __init__(self, ckpt: dict, seed: int = 0):
-        # checkpoints from before robot-free goals were trained on goals with the robot in them
-        cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, **ckpt["config"]})
+        # checkpoints from before robot-free goals were trained on goals with the robot in them (and
+        # had no crop or keypoints): what a checkpoint does not say is what it was trained without
+        cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, **ckpt["config"]})
         self.cfg = cfg
         box_dim = int(ckpt["box_dim"]) // 2
         self.net = PolicyNet(cfg, box_dim)

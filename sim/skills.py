@@ -34,6 +34,12 @@ BOWL_GRASP_Z = 0.022  # grip height above the bowl's bottom
 PAN_HANDLE = np.array([0.0, -0.142, 0.026])  # grasp point on the handle, in the pan frame
 PAN_SHELF_DEPTH = 0.088  # pan centre behind the shelf's front edge when stored
 PAN_INSERT = 0.20  # how far in front of its stored place the pan is lowered before sliding in
+#: where on the table a put-down lands, around the object's home (half-widths in x, y; m) and the
+#: pan's yaw there (rad): play leaves things wherever the hand puts them, and a policy that has
+#: only seen them at home cannot pick them up again once a fumble has nudged them
+BOWL_TABLE_SPREAD = np.array([0.05, 0.03])
+PAN_TABLE_SPREAD = np.array([0.05, 0.02])
+PAN_TABLE_YAW = 0.35
 
 
 def skill_effect(name: str) -> tuple[str, str]:
@@ -133,7 +139,7 @@ def _travel(env, rng, style: Style, start_xy, end_xy, z: float, grip: float, yaw
 def _bowl_target(env, rng, where: str) -> np.ndarray:
     lay = env.layout
     if where == "on_table":
-        xy, z = lay.bowl_home + rng.uniform(-0.015, 0.015, 2), 0.0
+        xy, z = lay.bowl_home + rng.uniform(-1, 1, 2) * BOWL_TABLE_SPREAD, 0.0
     elif where == "on_stove":
         xy, z = lay.stove_xy + rng.uniform(-0.01, 0.01, 2), lay.stove_top
     else:
@@ -190,23 +196,25 @@ def move_pan(env: "KitchenEnv", rng, style: Style, where: str) -> Iterator[np.nd
         handle = out
     yield from goto(env, rng, [handle[0], handle[1], style.travel], CLOSED, style.slow * 1.5, 0.0, yaw)
 
+    put_yaw = 0.0  # the pan goes onto the stove and into the shelf straight
     if where == "on_table":
-        c = np.array([*(lay.pan_home + rng.uniform(-0.012, 0.012, 2)), 0.0])
+        c = np.array([*(lay.pan_home + rng.uniform(-1, 1, 2) * PAN_TABLE_SPREAD), 0.0])
+        put_yaw = float(rng.uniform(-PAN_TABLE_YAW, PAN_TABLE_YAW))
     elif where == "on_stove":
         c = np.array([*(lay.stove_xy + rng.uniform(-0.008, 0.008, 2)), lay.stove_top])
     else:
         c = np.array([lay.shelf_xy[0] + rng.uniform(-0.008, 0.008),
                       lay.shelf_front_y + PAN_SHELF_DEPTH + rng.uniform(-0.005, 0.005), lay.shelf_floor_top])
     # slid into the shelf a little above its floor, so that a sagging pan clears the floor's edge
-    place = c + PAN_HANDLE + [0, 0, 0.012 if where == "in_shelf" else 0.004]
+    place = c + _yaw_rot(put_yaw) @ PAN_HANDLE + [0, 0, 0.012 if where == "in_shelf" else 0.004]
     drop = place - [0, PAN_INSERT, 0] if where == "in_shelf" else place
-    yield from _travel(env, rng, style, handle[:2], drop[:2], style.travel, CLOSED, yaw=yaw, yaw_end=0.0)
-    yield from goto(env, rng, drop + [0, 0, style.approach], CLOSED, style.speed, style.noise)
-    yield from goto(env, rng, drop, CLOSED, style.slow, style.noise * 0.5, tol=0.001)
+    yield from _travel(env, rng, style, handle[:2], drop[:2], style.travel, CLOSED, yaw=yaw, yaw_end=put_yaw)
+    yield from goto(env, rng, drop + [0, 0, style.approach], CLOSED, style.speed, style.noise, put_yaw)
+    yield from goto(env, rng, drop, CLOSED, style.slow, style.noise * 0.5, put_yaw, tol=0.001)
     if where == "in_shelf":
         yield from goto(env, rng, place, CLOSED, style.slow, 0.0, tol=0.001)
     yield from hold(env, 3, OPEN)
-    yield from goto(env, rng, place + [0, -0.02, style.approach + 0.04], OPEN, style.slow * 1.5)
+    yield from goto(env, rng, place + [0, -0.02, style.approach + 0.04], OPEN, style.slow * 1.5, 0.0, put_yaw)
 
 
 # ------------------------------------------------------------------------------------ knob

@@ -518,6 +518,9 @@ def _add_train(sub) -> None:
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")
+    p.add_argument("--keypoints", type=_nonneg_int, default=dp.keypoints,
+                   help=f"learned keypoints (a spatial softmax) in the policy's image encoders (default "
+                        f"{dp.keypoints}: none; 16 grasped the bowl better on short tasks but did worse on long ones)")
     p.add_argument("--batch", type=_positive_int, default=d.batch, help=f"batch size (default {d.batch})")
     p.add_argument("--seed", type=_nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=_positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
@@ -581,7 +584,7 @@ def cmd_train(args) -> int:
 
     pcfg = PolicyConfig(batch=128, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
-                        robot_free_goals=not args.keep_robot_in_goals)
+                        robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints)
     if args.steps:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:

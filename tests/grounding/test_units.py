@@ -80,3 +80,41 @@ def test_gripper_crop_follows_the_gripper_and_stays_inside_the_frame():
     seg2[:, 62:] = 6  # at the frame's edge: the window is shifted back inside
     assert gripper_crop(rgb, seg2, [6], 16, 16).shape == (16, 16, 3)
     assert gripper_crop(rgb, np.zeros_like(seg), [6], 16, 8).shape == (8, 8, 3)  # not visible: the centre
+
+
+def test_spatial_softmax_finds_where_the_evidence_is():
+    from grounding.nets import ConvEncoder, SpatialSoftmax
+
+    ss = SpatialSoftmax(1, 1)
+    with torch.no_grad():
+        ss.proj.weight.fill_(1.0)
+        ss.proj.bias.zero_()
+        ss.log_temp.fill_(-3.0)  # sharp: the keypoint sits on the brightest cell
+    h = torch.zeros(2, 1, 9, 9)
+    h[0, 0, 2, 6] = 1.0  # row 2, column 6
+    h[1, 0, 8, 0] = 1.0
+    xy = ss(h)
+    assert xy.shape == (2, 2)
+    assert torch.allclose(xy[0], torch.tensor([0.5, -0.5]), atol=0.01)  # x right of centre, y above it
+    assert torch.allclose(xy[1], torch.tensor([-1.0, 1.0]), atol=0.01)
+    enc = ConvEncoder(32, 8, 16, keypoints=4)
+    assert enc(torch.zeros(3, 3, 32, 32)).shape == (3, 16)
+    plain = ConvEncoder(32, 8, 16)  # without keypoints: the parameters of earlier checkpoints
+    assert not any(k.startswith("keypoints") for k in plain.state_dict())
+
+
+def test_policy_checkpoints_from_before_keypoints_still_load():
+    from dataclasses import asdict
+
+    from grounding.policy import Policy, PolicyConfig, PolicyNet
+
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=16, keypoints=0)
+    net = PolicyNet(cfg, 12)
+    old = {k: v for k, v in asdict(cfg).items() if k != "keypoints"}  # as written before the option
+    p = Policy({"config": old, "state_dict": net.state_dict(), "box_dim": 24})
+    assert p.cfg.keypoints == 0
+    kp = PolicyNet(PolicyConfig(image_size=32, width=8, crop_size=16, keypoints=4), 12)
+    p2 = Policy({"config": asdict(kp.cfg), "state_dict": kp.state_dict(), "box_dim": 24})
+    out = p2.chunk(np.zeros((32, 32, 3), np.uint8), np.zeros((32, 32, 3), np.uint8), np.zeros(9),
+                   np.zeros(12), np.zeros(12), np.zeros((16, 16, 3), np.uint8))
+    assert out.shape == (16, 7) and np.isfinite(out).all()

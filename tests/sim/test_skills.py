@@ -66,3 +66,31 @@ def test_infeasible_skills_are_refused():
     assert feasible("turn_stove_off", {"bowl": "on_table", "pan": "on_table", "stove": "on"})
     with pytest.raises(ValueError, match="unknown sub-skill"):
         run_skill("juggle", KitchenEnv(render=False), np.random.default_rng(0))
+
+
+def test_table_put_downs_land_anywhere_near_home_and_the_pan_at_a_slant():
+    """Play leaves objects wherever the hand puts them (within reach of home, the pan turned a
+    little): a policy then sees objects off their home spots, as after a nudge of its own."""
+    from sim.skills import BOWL_TABLE_SPREAD, PAN_TABLE_SPREAD, PAN_TABLE_YAW, _pan_yaw
+
+    spots = {"bowl": [], "pan": []}
+    yaws = []
+    for seed in range(3):
+        env = KitchenEnv(render=False)
+        env.reset(seed)
+        rng = np.random.default_rng(100 + seed)
+        for name in ("bowl_to_shelf", "bowl_to_table", "pan_to_stove", "pan_to_table"):
+            for a in run_skill(name, env, rng):
+                env.step(a)
+            for _ in range(3):
+                env.step(np.array([0, 0, 0, 0, 0, 0, 1.0]))
+            assert env.object_states()[skill_effect(name)[0]] == skill_effect(name)[1], name
+        lay = env.layout
+        spots["bowl"].append(env.body_pos("bowl")[:2] - lay.bowl_home)
+        spots["pan"].append(env.body_pos("pan")[:2] - lay.pan_home)
+        yaws.append(_pan_yaw(env))
+    for obj, spread in (("bowl", BOWL_TABLE_SPREAD), ("pan", PAN_TABLE_SPREAD)):
+        d = np.array(spots[obj])
+        assert (np.abs(d) <= spread + 0.012).all(), (obj, d)  # within the spread (and a settling slip)
+        assert np.ptp(d[:, 0]) > 0.02, (obj, d)  # not all at one spot
+    assert all(abs(y) <= PAN_TABLE_YAW + 0.05 for y in yaws) and np.ptp(yaws) > 0.05, yaws

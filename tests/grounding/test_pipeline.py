@@ -16,7 +16,7 @@ from vis2plan.rundir import RunDir
 @pytest.fixture(scope="module")
 def trained(small_symbols, small_play):
     """Train both modules through the command line (few steps) and load them."""
-    assert main(["train", str(small_symbols), "--what", "predictor,reachability", "--steps", "300",
+    assert main(["train", str(small_symbols), "--what", "predictor,reachability", "--steps", "500",
                  "--batch", "128"]) == 0
     run = RunDir(small_symbols)
     play = PlayData(small_play)

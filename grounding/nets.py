@@ -32,21 +32,21 @@ def random_shift(x: torch.Tensor, pad: int, generator: torch.Generator) -> torch
 
 
 class SpatialSoftmax(nn.Module):
-    """Feature maps -> the expected image coordinates of ``k`` learned keypoints (x, y in [-1, 1]):
-    where something is, to a fraction of a pixel, which flattening a coarse map blurs (as in
-    robomimic's visuomotor policies)."""
+    """(n, channels, H, W) feature maps -> the expected image coordinates of ``k`` learned
+    keypoints (x, y in [-1, 1]): where something is, to a fraction of a pixel, which flattening a
+    coarse map blurs (as in robomimic's visuomotor policies)."""
 
-    def __init__(self, channels: int, k: int):
+    def __init__(self, channels: int, k: int, height: int, width: int):
         super().__init__()
         self.proj = nn.Conv2d(channels, k, 1)
         self.log_temp = nn.Parameter(torch.zeros(()))
+        ys, xs = torch.meshgrid(torch.linspace(-1, 1, height), torch.linspace(-1, 1, width), indexing="ij")
+        # made once: the map size is fixed by the encoder's input size
+        self.register_buffer("grid", torch.stack([xs.reshape(-1), ys.reshape(-1)], 1), persistent=False)
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
-        n, _, H, W = h.shape
         att = torch.softmax(self.proj(h).flatten(2) / self.log_temp.exp(), -1)  # (n, k, H*W)
-        ys, xs = torch.meshgrid(torch.linspace(-1, 1, H), torch.linspace(-1, 1, W), indexing="ij")
-        grid = torch.stack([xs.reshape(-1), ys.reshape(-1)], 1)  # (H*W, 2)
-        return (att @ grid).flatten(1)  # (n, 2k)
+        return (att @ self.grid).flatten(1)  # (n, 2k)
 
 
 class ConvEncoder(nn.Module):
@@ -67,15 +67,19 @@ class ConvEncoder(nn.Module):
         )
         with torch.no_grad():
             n = self.conv(torch.zeros(1, 3, size, size)).shape[1]
-        self.keypoints = SpatialSoftmax(2 * c, keypoints) if keypoints else None
+            mid = self.conv[:4](torch.zeros(1, 3, size, size)).shape[2:]
+        self.keypoints = SpatialSoftmax(2 * c, keypoints, *mid) if keypoints else None
         self.fc = nn.Sequential(nn.Linear(n + 2 * keypoints, dim), nn.LayerNorm(dim), nn.ReLU())
         self.dim = dim
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.keypoints is None:
             return self.fc(self.conv(x))
-        h = self.conv[:4](x)  # the map after the second convolution
-        return self.fc(torch.cat([self.conv[4:](h), self.keypoints(h)], 1))
+        for i, layer in enumerate(self.conv):
+            x = layer(x)
+            if i == 3:  # the map after the second convolution
+                kp = self.keypoints(x)
+        return self.fc(torch.cat([x, kp], 1))
 
 
 class Predictor(nn.Module):

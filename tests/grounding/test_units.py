@@ -85,7 +85,7 @@ def test_gripper_crop_follows_the_gripper_and_stays_inside_the_frame():
 def test_spatial_softmax_finds_where_the_evidence_is():
     from grounding.nets import ConvEncoder, SpatialSoftmax
 
-    ss = SpatialSoftmax(1, 1)
+    ss = SpatialSoftmax(1, 1, 9, 9)
     with torch.no_grad():
         ss.proj.weight.fill_(1.0)
         ss.proj.bias.zero_()

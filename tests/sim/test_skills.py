@@ -71,7 +71,8 @@ def test_infeasible_skills_are_refused():
 def test_table_put_downs_land_anywhere_near_home_and_the_pan_at_a_slant():
     """Play leaves objects wherever the hand puts them (within reach of home, the pan turned a
     little): a policy then sees objects off their home spots, as after a nudge of its own."""
-    from sim.skills import BOWL_TABLE_SPREAD, PAN_TABLE_SPREAD, PAN_TABLE_YAW, _pan_yaw
+    from sim.kitchen import yaw_of
+    from sim.skills import BOWL_TABLE_SPREAD, PAN_TABLE_SPREAD, PAN_TABLE_YAW
 
     spots = {"bowl": [], "pan": []}
     yaws = []
@@ -88,7 +89,7 @@ def test_table_put_downs_land_anywhere_near_home_and_the_pan_at_a_slant():
         lay = env.layout
         spots["bowl"].append(env.body_pos("bowl")[:2] - lay.bowl_home)
         spots["pan"].append(env.body_pos("pan")[:2] - lay.pan_home)
-        yaws.append(_pan_yaw(env))
+        yaws.append(yaw_of(env.body_quat("pan")))
     for obj, spread in (("bowl", BOWL_TABLE_SPREAD), ("pan", PAN_TABLE_SPREAD)):
         d = np.array(spots[obj])
         assert (np.abs(d) <= spread + 0.012).all(), (obj, d)  # within the spread (and a settling slip)

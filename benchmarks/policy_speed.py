@@ -1,6 +1,7 @@
-"""Policy inference speed on the CPU (target >= 50 chunks/s), flow-matching and regression heads.
+"""Policy inference speed on the CPU (target >= 50 chunks/s), flow-matching and regression heads,
+with and without test-time augmentation (``--views``: the chunk averaged over N shifted views).
 
-    python benchmarks/policy_speed.py [--run runs/bench-grounding] [--chunks 300]
+    python benchmarks/policy_speed.py [--run runs/bench-grounding] [--chunks 300] [--views 8]
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 import torch
 
 from grounding.data import downsample
-from grounding.policy import Policy, PolicyConfig, PolicyNet, TrainedPolicy, policy_bytes
+from grounding.policy import DEFAULT_VIEWS, Policy, PolicyConfig, PolicyNet, TrainedPolicy, policy_bytes
 
 
 def chunks_per_second(policy: Policy, n: int) -> float:
@@ -43,21 +44,26 @@ def main() -> None:
     ap.add_argument("--run", help="use this run's trained policy (else untrained networks of the default size)")
     ap.add_argument("--chunks", type=int, default=300)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--views", type=int, default=max(DEFAULT_VIEWS, 8),
+                    help="views of the test-time augmentation to time beside 1 (default: the eval default or 8)")
     args = ap.parse_args()
+    views = sorted({1, args.views})
     torch.set_num_threads(args.threads)
     if args.run:
         from vis2plan.rundir import RunDir
 
-        p = Policy(RunDir(args.run).load_checkpoint("policy"))
-        print(f"trained policy ({p.cfg.head} head, gripper close-up {p.cfg.crop_size or 'none'}): "
-              f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
+        for v in views:
+            p = Policy(RunDir(args.run).load_checkpoint("policy"), views=v)
+            print(f"trained policy ({p.cfg.head} head, gripper close-up {p.cfg.crop_size or 'none'}, {v} view(s)): "
+                  f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
     for head in ("flow", "regression"):
         cfg = PolicyConfig(head=head)
         net = PolicyNet(cfg, 4 * len(cfg.objects))
         ckpt = torch.load(__import__("io").BytesIO(policy_bytes(TrainedPolicy(net, cfg, {}, []))), weights_only=True)
-        p = Policy(ckpt)
-        print(f"{head:10s} head, {args.threads} threads: {chunks_per_second(p, args.chunks):7.0f} chunks/s "
-              f"({cfg.chunk} actions predicted, {cfg.execute} executed)   (target >= 50)")
+        for v in views:
+            p = Policy(ckpt, views=v)
+            print(f"{head:10s} head, {args.threads} threads, {v} view(s): {chunks_per_second(p, args.chunks):7.0f} "
+                  f"chunks/s ({cfg.chunk} actions predicted, {cfg.execute} executed)   (target >= 50)")
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ ROWS = {
 
 
 def _row(job):
-    name, run_path, trials, tasks_spec, seed = job
+    name, run_path, trials, tasks_spec, seed, views = job
     import torch
 
     torch.set_num_threads(1)
@@ -46,7 +46,7 @@ def _row(job):
 
     method, controller, planner, retry = ROWS[name]
     t0 = time.perf_counter()
-    loop = build_loop(RunDir(run_path), method, controller, planner, retry_after=retry)
+    loop = build_loop(RunDir(run_path), method, controller, planner, retry_after=retry, views=views)
     res = evaluate(loop, select_tasks(tasks_spec), trials, seed, keep_rollout=False)
     return name, res["tasks"], time.perf_counter() - t0
 
@@ -58,13 +58,15 @@ def main() -> None:
     ap.add_argument("--tasks", default="short,long")
     ap.add_argument("--rows", default="all", help=f"comma-separated subset of {','.join(ROWS)}")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--views", type=int, default=None,
+                    help="test-time augmentation of the learned policy (default: the eval default)")
     ap.add_argument("--workers", type=int, default=2, help="rows evaluated in parallel (results do not depend on it)")
     args = ap.parse_args()
     run = trained_run(args.run)
     tasks = select_tasks(args.tasks)
     names = list(ROWS) if args.rows == "all" else args.rows.split(",")
     table = {}
-    jobs = [(n, str(run.path), args.trials, args.tasks, args.seed) for n in names]
+    jobs = [(n, str(run.path), args.trials, args.tasks, args.seed, args.views) for n in names]
     import multiprocessing as mp
 
     with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:

@@ -108,6 +108,7 @@ class ClosedLoop:
         self.env = KitchenEnv()
         self._scratch = None
         self._goal_cache: dict[int, tuple] = {}  # policy inputs of subgoal frames, made once
+        self._pursued: str | None = None  # first node of the last symbolic plan
         self._obj_ids = [self.ids[o] for o in (policy.cfg.objects if policy else labeler.objects)]
         robots = [self.ids[r] for r in ("gripper", "robot") if r in self.ids]
         self._robot_ids = robots
@@ -154,7 +155,9 @@ class ClosedLoop:
         if self.method == "vis2plan":
             if current_node is not None and all(self.graph.node(current_node).state[o] == s for o, s in goal_state.items()):
                 return None, (time.perf_counter() - t0) * 1e3
-            vp = self.grounder.plan(rgb, goal_state, current_node, self.solve_path)
+            vp = self.grounder.plan(rgb, goal_state, current_node, self.solve_path, self._pursued)
+            # the step under way wins ties next time (reset when a new goal image is taken up)
+            self._pursued = vp.nodes[0] if vp.nodes else None
             # a visual plan ends at the goal image itself: on the last symbolic step the policy
             # goes for it rather than for a dataset frame of the same state in another scene
             last = len(vp.nodes) <= 1
@@ -242,16 +245,23 @@ class ClosedLoop:
         # budget; progress is a labelled state not seen since the current goal image was taken up
         seen: set = set()
         since, retries = 0, 0
+        self._pursued = None
+        last_node = None
         while steps < budget and not done:
             rgb, seg = obs.agentview_image, obs.agentview_segmentation
             state = self.label(rgb, seg)
             node = self.graph.node_of(state) if all(v is not None for v in state.values()) else None
             # the task's goal images are pursued in order; the labeler says when one is reached
+            # (once the labeler has seen it on two checks in a row: an object carried or dropped
+            # over its target can look put down for one frame)
             k0 = k
-            while k < len(goals) - 1 and node is not None and all(state[o] == s for o, s in goals[k].items()):
+            while (k < len(goals) - 1 and node is not None and node.id == last_node
+                   and all(state[o] == s for o, s in goals[k].items())):
                 k += 1
+            last_node = node.id if node is not None else None
             if k != k0:
                 seen = set()
+                self._pursued = None
             if node is not None and node.id not in seen:
                 seen.add(node.id)
                 since = steps

@@ -32,6 +32,8 @@ from grounding.nets import ConvEncoder, random_shift, to_tensor
 from sim.kitchen import ACTION_HIGH
 
 PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
+#: views of the images the closed loop averages the policy's chunk over (``Policy(views=...)``)
+DEFAULT_VIEWS = 8
 
 
 @dataclass
@@ -51,7 +53,7 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
-    steps: int = 12000
+    steps: int = 24000  # at 12000 the training loss still fell; 24000 (~11 min, 2 cores) did better on long tasks
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3
@@ -320,7 +322,13 @@ def policy_bytes(tp: TrainedPolicy) -> bytes:
 class Policy:
     """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
 
-    def __init__(self, ckpt: dict, seed: int = 0):
+    def __init__(self, ckpt: dict, seed: int = 0, views: int = DEFAULT_VIEWS):
+        """``views`` > 1: each chunk is the mean of the predictions for the images as they are and
+        ``views - 1`` copies shifted at random by up to the training augmentation's ``shift`` pixels
+        (test-time augmentation: a grasp then rests less on where one pixel edge falls)."""
+        if views < 1:
+            raise ValueError(f"views must be at least 1, not {views}")
+        self.views = int(views)
         # checkpoints from before robot-free goals were trained on goals with the robot in them (and
         # had no crop or keypoints): what a checkpoint does not say is what it was trained without
         cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, **ckpt["config"]})
@@ -330,6 +338,7 @@ class Policy:
         self.net.load_state_dict(ckpt["state_dict"])
         self.net.eval()
         self.gen = torch.Generator().manual_seed(seed)
+        self.view_gen = torch.Generator().manual_seed(seed + 1)
         self.metrics = ckpt.get("metrics", {})
 
     def goal_image(self, rgb: np.ndarray, seg: np.ndarray | None, robot_ids: list[int]) -> np.ndarray:
@@ -340,6 +349,14 @@ class Policy:
 
     def reseed(self, seed: int) -> None:
         self.gen = torch.Generator().manual_seed(seed)
+        self.view_gen = torch.Generator().manual_seed(seed + 1)
+
+    def _views(self, x: torch.Tensor | None) -> torch.Tensor | None:
+        if x is None or self.views == 1:
+            return x
+        out = random_shift(x.repeat(self.views, 1, 1, 1), self.cfg.shift, self.view_gen)
+        out[0] = x[0]  # the first view is the image itself
+        return out
 
     def crop(self, rgb: np.ndarray, seg: np.ndarray, robot: list[int]) -> np.ndarray | None:
         """The gripper close-up the policy was trained with (None if it uses none)."""
@@ -352,13 +369,13 @@ class Policy:
         """The raw predicted chunk (chunk, 7), de-normalized."""
         if self.net.crop_encoder is not None and crop is None:
             raise ValueError("this policy needs the gripper close-up (Policy.crop) of the observation")
+        n = self.views
+        vec = lambda v: torch.from_numpy(np.asarray(v, np.float32)[None]).repeat(n, 1)  # noqa: E731
         with torch.no_grad():
-            c = self.net.condition(to_tensor(obs64[None]), to_tensor(goal64[None]),
-                                   torch.from_numpy(np.asarray(proprio, np.float32)[None]),
-                                   torch.from_numpy(np.asarray(box_obs, np.float32)[None]),
-                                   torch.from_numpy(np.asarray(box_goal, np.float32)[None]),
-                                   to_tensor(crop[None]) if crop is not None else None)
-            chunk = self.net.sample(c, self.gen)[0].numpy().reshape(self.cfg.chunk, 7)
+            c = self.net.condition(self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
+                                   vec(proprio), vec(box_obs), vec(box_goal),
+                                   self._views(to_tensor(crop[None])) if crop is not None else None)
+            chunk = self.net.sample(c, self.gen).mean(0).numpy().reshape(self.cfg.chunk, 7)
         out = np.clip(chunk, -1, 1) * ACTION_HIGH
         if self.cfg.action_space == "position":
             out[:, :3] = chunk[:, :3] * PolicyData.POSITION_SCALE

@@ -149,10 +149,13 @@ class Grounder:
 
     # ------------------------------------------------------------------ planning
     def symbolic_plan(self, probs: np.ndarray, goal: dict[str, str], current_node: str | None = None,
-                      solve_path=None) -> tuple[list[str], list[tuple[str, float]]]:
+                      solve_path=None, prefer: str | None = None) -> tuple[list[str], list[tuple[str, float]]]:
         """Nodes to reach (not including the current one), from the best of C's candidates.
 
-        ``solve_path(node_id, goal) -> [node ids from node_id] | None`` replaces A* (a PDDL planner)."""
+        ``solve_path(node_id, goal) -> [node ids from node_id] | None`` replaces A* (a PDDL planner).
+        ``prefer``: among equally short plans, the one whose first step is this node (the step under
+        way): two orders of the same two steps tie, and C's probabilities, which change as the arm
+        moves, would otherwise flip the plan between them from one chunk to the next."""
         order = np.argsort(-probs)
         if current_node is not None:
             # the next state must be one observed transition away from where the labeler says we are
@@ -176,7 +179,7 @@ class Grounder:
                 if node == current_node else [self.index.index[n] for n in path]
             cost = sum(self.index.cost[a][self.index.succ[a].index(b)] for a, b in zip(steps, steps[1:]))
             cost += 0 if node == current_node else 1  # reaching the candidate itself
-            key = (cost, -p)
+            key = (cost, not path or path[0] != prefer, -p)
             if best is None or key < best[0]:
                 best = (key, path)
         if best is None:
@@ -216,14 +219,15 @@ class Grounder:
         return subgoals, all(rv >= self.delta for rv in rs)
 
     def plan(self, image: np.ndarray, goal: dict[str, str], current_node: str | None = None,
-             solve_path=None) -> VisualPlan:
-        """Visual plan from ``image`` to ``goal``; ``current_node`` is the labeler's view of the image."""
+             solve_path=None, prefer: str | None = None) -> VisualPlan:
+        """Visual plan from ``image`` to ``goal``; ``current_node`` is the labeler's view of the image;
+        ``prefer`` breaks ties between equally short plans (see ``symbolic_plan``)."""
         t0 = time.perf_counter()
         probs, phi = self.perceive(image)
         if current_node is not None and self.index.satisfies(self.index.index[current_node],
                                                               self.index.goal_terms(goal)):
             return VisualPlan([], [], self.delta, True, time.perf_counter() - t0, [], current_node)
-        nodes, cands = self.symbolic_plan(probs, goal, current_node, solve_path)
+        nodes, cands = self.symbolic_plan(probs, goal, current_node, solve_path, prefer)
         subgoals, ok = self.ground(phi, nodes)
         return VisualPlan(nodes, subgoals, self.delta, ok, time.perf_counter() - t0, cands, current_node)
 

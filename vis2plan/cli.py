@@ -751,6 +751,8 @@ def cmd_plan(args) -> int:
 
 # ----------------------------------------------------------------------------------- eval
 def _add_eval(sub) -> None:
+    from grounding.policy import DEFAULT_VIEWS
+
     p = sub.add_parser("eval", help="closed-loop success rates on the paper's kitchen tasks",
                        description="Run the paper's tasks (short: turn_on_stove, bowl_on_shelf, bowl_on_stove, "
                                    "pan_on_stove; long: stove_pan_bowl, stove_bowl_pan, bowl_shelf_pan_shelf, "
@@ -769,23 +771,28 @@ def _add_eval(sub) -> None:
     p.add_argument("--retry-after", type=_nonneg_int, default=None, metavar="STEPS",
                    help="steps without reaching a new labelled state before the learned controller withdraws "
                         "the hand to near its home pose and tries again (default 160; 0: never)")
+    p.add_argument("--views", type=_positive_int, default=None, metavar="N",
+                   help="the learned policy's chunk is the mean over N views of its images: as they are and "
+                        f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=cmd_eval)
 
 
-def build_loop(run, method: str, controller: str, planner: str, quiet: bool = True, retry_after: int | None = None):
-    """A ClosedLoop for ``run`` (used by eval, demo and the success benchmark); ``retry_after``
-    None keeps the loop's default."""
+def build_loop(run, method: str, controller: str, planner: str, quiet: bool = True, retry_after: int | None = None,
+               views: int | None = None):
+    """A ClosedLoop for ``run`` (used by eval, demo and the success benchmark); ``retry_after`` and
+    ``views`` (the policy's test-time augmentation) None keep the defaults."""
     from grounding import gsr_graph, uvd_graph
     from grounding.closed_loop import RETRY_AFTER, ClosedLoop
-    from grounding.policy import Policy
+    from grounding.policy import DEFAULT_VIEWS, Policy
     from planners import solve
 
     res = _load_resolver(run)
     graph = res.graph
     play = res.play or _open_play(run)
     models = run.grounding_models()
-    policy = Policy(run.load_checkpoint("policy")) if controller == "learned" else None
+    policy = (Policy(run.load_checkpoint("policy"), views=DEFAULT_VIEWS if views is None else views)
+              if controller == "learned" else None)
     store = _frame_store(run, play, quiet=quiet)
     grounder = _grounder(graph, store, models, play)
     solve_path = None
@@ -820,12 +827,14 @@ def cmd_eval(args) -> int:
     except ValueError as e:
         raise RunError(str(e)) from None
     run = RunDir(args.run)
-    loop = build_loop(run, args.method, args.policy, args.planner, quiet=False, retry_after=args.retry_after)
+    loop = build_loop(run, args.method, args.policy, args.planner, quiet=False, retry_after=args.retry_after,
+                      views=args.views)
     with tqdm(total=len(tasks) * args.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
         res = evaluate(loop, tasks, args.trials, args.seed, progress=lambda t, r: bar.update(1))
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
     out = {"planner": args.planner, "policy": label, "method": args.method, "seed": args.seed,
-           "retry_after": loop.retry_after if args.policy == "learned" else 0, "tasks": res["tasks"]}
+           "retry_after": loop.retry_after if args.policy == "learned" else 0,
+           "views": loop.policy.views if args.policy == "learned" else 0, "tasks": res["tasks"]}
     tag = f"{args.method}_{_safe(args.planner)}_{args.policy}"
     atomic_write(run.eval / f"results_{tag}.json", _json.dumps(out, indent=1))
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]

@@ -118,3 +118,70 @@ def test_policy_checkpoints_from_before_keypoints_still_load():
     out = p2.chunk(np.zeros((32, 32, 3), np.uint8), np.zeros((32, 32, 3), np.uint8), np.zeros(9),
                    np.zeros(12), np.zeros(12), np.zeros((16, 16, 3), np.uint8))
     assert out.shape == (16, 7) and np.isfinite(out).all()
+
+
+def test_policy_views_average_shifted_images_and_are_seeded():
+    from dataclasses import asdict
+
+    import pytest
+
+    from grounding.policy import Policy, PolicyConfig, PolicyNet
+
+    torch.manual_seed(0)
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=16)
+    net = PolicyNet(cfg, 12)
+    ckpt = {"config": asdict(cfg), "state_dict": net.state_dict(), "box_dim": 24}
+    rng = np.random.default_rng(0)
+    obs, goal = rng.integers(0, 255, (2, 32, 32, 3)).astype(np.uint8)
+    crop = rng.integers(0, 255, (16, 16, 3)).astype(np.uint8)
+    args = (obs, goal, np.zeros(9), np.zeros(12), np.zeros(12), crop)
+    one, four = Policy(ckpt, views=1), Policy(ckpt, views=4)
+    a = one.chunk(*args)
+    b = four.chunk(*args)
+    assert b.shape == a.shape == (16, 7) and not np.allclose(a, b)  # the shifted views change the mean
+    four.reseed(3)
+    c = four.chunk(*args)
+    four.reseed(3)
+    assert np.array_equal(c, four.chunk(*args))  # the same seed, the same shifts
+    # ... which is the mean of the one-view chunks of those shifted images
+    from grounding.nets import to_tensor
+
+    gen = torch.Generator().manual_seed(3 + 1)
+
+    def views(im):
+        v = random_shift(to_tensor(im[None]).repeat(4, 1, 1, 1), cfg.shift, gen)
+        v[0] = to_tensor(im[None])[0]
+        return np.round((v.permute(0, 2, 3, 1).numpy() + 0.5) * 255).astype(np.uint8)
+
+    vo, vg, vc = views(obs), views(goal), views(crop)
+    mean = np.mean([one.chunk(vo[k], vg[k], *args[2:5], vc[k]) for k in range(4)], 0)
+    assert np.allclose(c, mean, atol=1e-5)
+    with pytest.raises(ValueError, match="views"):
+        Policy(ckpt, views=0)
+
+
+def test_equally_short_plans_keep_the_step_under_way():
+    from types import SimpleNamespace
+
+    from grounding.visual_plan import Grounder
+    from planners.astar import GraphIndex
+
+    objs = {"bowl": ObjectInfo(["table", "shelf"]), "pan": ObjectInfo(["table", "stove"])}
+    s = lambda b, p: {"bowl": b, "pan": p}  # noqa: E731
+    g = build_graph(objs, [("d0", 0, s("table", "table")), ("d0", 9, s("shelf", "table")), ("d0", 19, s("shelf", "stove")),
+                           ("d1", 0, s("table", "table")), ("d1", 9, s("table", "stove")), ("d1", 19, s("shelf", "stove"))])
+    ids = [n.id for n in g.nodes]  # n0 start, n1 bowl moved, n2 both, n3 pan moved
+    gr = Grounder.__new__(Grounder)  # only the symbolic half: no frames or networks needed
+    gr.graph, gr.index, gr.top_k = g, GraphIndex(g), 3
+    gr.models = SimpleNamespace(node_ids=ids)
+    goal = s("shelf", "stove")
+    probs_bowl_first = np.array([0.1, 0.5, 0.0, 0.4])
+    probs_pan_first = np.array([0.1, 0.4, 0.0, 0.5])
+    # the two orders tie; C's probabilities decide ...
+    assert gr.symbolic_plan(probs_bowl_first, goal, "n0")[0] == ["n1", "n2"]
+    assert gr.symbolic_plan(probs_pan_first, goal, "n0")[0] == ["n3", "n2"]
+    # ... unless one of them is under way: then it stays, whichever way C leans this chunk
+    assert gr.symbolic_plan(probs_pan_first, goal, "n0", prefer="n1")[0] == ["n1", "n2"]
+    assert gr.symbolic_plan(probs_bowl_first, goal, "n0", prefer="n3")[0] == ["n3", "n2"]
+    # a shorter plan still beats the preferred one
+    assert gr.symbolic_plan(probs_bowl_first, s("table", "stove"), "n0", prefer="n1")[0] == ["n3"]

@@ -53,7 +53,7 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
-    steps: int = 24000  # at 12000 the training loss still fell; 24000 (~11 min, 2 cores) did better on long tasks
+    steps: int = 24000  # at 12000 the training loss was still falling; 24000 take ~11 min on 2 cores
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3
@@ -369,8 +369,9 @@ class Policy:
         """The raw predicted chunk (chunk, 7), de-normalized."""
         if self.net.crop_encoder is not None and crop is None:
             raise ValueError("this policy needs the gripper close-up (Policy.crop) of the observation")
-        n = self.views
-        vec = lambda v: torch.from_numpy(np.asarray(v, np.float32)[None]).repeat(n, 1)  # noqa: E731
+        def vec(v):  # one row per view
+            return torch.from_numpy(np.asarray(v, np.float32)[None]).repeat(self.views, 1)
+
         with torch.no_grad():
             c = self.net.condition(self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
                                    vec(proprio), vec(box_obs), vec(box_goal),

@@ -132,9 +132,10 @@ def test_a_stuck_policy_withdraws_and_retries(run_with_policy, monkeypatch):
     assert learned.run(task, 2, goals).retries == 0
 
 
-def test_eval_records_its_retry_setting(run_with_policy, capsys):
+def test_eval_records_its_retry_and_view_settings(run_with_policy, capsys):
     _, task = _reachable_short_task(run_with_policy)
     assert main(["eval", str(run_with_policy.path), "--tasks", task.name, "--trials", "1", "--retry-after", "0",
-                 "--json"]) == 0
+                 "--views", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["retry_after"] == 0 and out["tasks"][0]["mean_retries"] == 0.0
+    assert out["views"] == 2

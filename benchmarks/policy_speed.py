@@ -44,16 +44,17 @@ def main() -> None:
     ap.add_argument("--run", help="use this run's trained policy (else untrained networks of the default size)")
     ap.add_argument("--chunks", type=int, default=300)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--views", type=int, default=max(DEFAULT_VIEWS, 8),
-                    help="views of the test-time augmentation to time beside 1 (default: the eval default or 8)")
+    ap.add_argument("--views", type=int, default=DEFAULT_VIEWS,
+                    help=f"views of the test-time augmentation to time beside 1 (default {DEFAULT_VIEWS}, eval's)")
     args = ap.parse_args()
     views = sorted({1, args.views})
     torch.set_num_threads(args.threads)
     if args.run:
         from vis2plan.rundir import RunDir
 
+        trained = RunDir(args.run).load_checkpoint("policy")
         for v in views:
-            p = Policy(RunDir(args.run).load_checkpoint("policy"), views=v)
+            p = Policy(trained, views=v)
             print(f"trained policy ({p.cfg.head} head, gripper close-up {p.cfg.crop_size or 'none'}, {v} view(s)): "
                   f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
     for head in ("flow", "regression"):

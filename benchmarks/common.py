@@ -1,7 +1,9 @@
 """Shared set-up of the grounding benchmarks: a trained run on a play set no test uses.
 
 ``trained_run(path)`` reuses what ``path`` already holds (play data, symbols, models) and makes the
-rest with the toolkit's own commands, so a second benchmark run costs nothing extra.
+rest with the toolkit's own commands, so a second benchmark run costs nothing extra. The default run
+is refused, not silently reused, when its play data has another number of episodes (one made by an
+earlier version); a run passed with ``--run`` is used as it is.
 """
 
 from __future__ import annotations
@@ -15,13 +17,25 @@ from vis2plan.cli import main as vis2plan
 from vis2plan.rundir import RunDir
 
 DEFAULT_RUN = "runs/bench-grounding"
+#: play episodes of the benchmark run: the policy's long-horizon success needs the steps it sees
+#: rarely (say, the bowl to the shelf while the pan is on the stove) more often than 40 episodes
+#: show them (long 0.46 with 40 episodes, 0.66 with 80, 0.75 with 120, 0.77 with 160, the same trials)
+BENCH_EPISODES = 120
 
 
-def trained_run(path: str = DEFAULT_RUN, episodes: int = 40, seed: int = 9301) -> RunDir:
+def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: int = 9301) -> RunDir:
     run = Path(path)
     run.mkdir(parents=True, exist_ok=True)
     play = run / "play.h5"
-    if not play.exists():
+    if play.exists() and run == Path(DEFAULT_RUN):
+        from sim import PlayData
+
+        with PlayData(play) as p:
+            held = len(p.episodes)
+        if held != episodes:
+            raise SystemExit(f"{play} holds {held} play episodes, the benchmarks make it from {episodes}: "
+                             f"remove {run} to make it again, or rename it and pass --run to use it as it is")
+    elif not play.exists():
         assert vis2plan(["play", "--episodes", str(episodes), "--seed", str(seed), "--workers", "2",
                          "--out", str(play)]) == 0
     if not (run / "symbols" / "graph.json").exists():

@@ -27,17 +27,17 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: i
     run = Path(path)
     run.mkdir(parents=True, exist_ok=True)
     play = run / "play.h5"
-    if play.exists() and run == Path(DEFAULT_RUN):
+    if not play.exists():
+        assert vis2plan(["play", "--episodes", str(episodes), "--seed", str(seed), "--workers", "2",
+                         "--out", str(play)]) == 0
+    elif run == Path(DEFAULT_RUN):
         from sim import PlayData
 
         with PlayData(play) as p:
-            held = len(p.episodes)
+            held = len(p)
         if held != episodes:
             raise SystemExit(f"{play} holds {held} play episodes, the benchmarks make it from {episodes}: "
                              f"remove {run} to make it again, or rename it and pass --run to use it as it is")
-    elif not play.exists():
-        assert vis2plan(["play", "--episodes", str(episodes), "--seed", str(seed), "--workers", "2",
-                         "--out", str(play)]) == 0
     if not (run / "symbols" / "graph.json").exists():
         assert vis2plan(["symbolize", str(play), "--objects", "bowl,pan,stove", "--out", str(run)]) == 0
     if not (run / "models" / "reachability.pt").exists() or not (run / "models" / "predictor.pt").exists():

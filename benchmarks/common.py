@@ -17,9 +17,8 @@ from vis2plan.cli import main as vis2plan
 from vis2plan.rundir import RunDir
 
 DEFAULT_RUN = "runs/bench-grounding"
-#: play episodes of the benchmark run: the policy's long-horizon success needs the steps it sees
-#: rarely (say, the bowl to the shelf while the pan is on the stove) more often than 40 episodes
-#: show them (long 0.46 with 40 episodes, 0.66 with 80, 0.75 with 120, 0.77 with 160, the same trials)
+#: play episodes of the benchmark run: long tasks need the rarely reached scenes more often than
+#: 40 episodes show them (the measured figures are in the README's Benchmarks section)
 BENCH_EPISODES = 120
 
 

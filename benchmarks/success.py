@@ -8,6 +8,7 @@ privileged oracle controller (for diagnosis). >= 20 trials per task by default, 
 seeded perturbations of the paper's initial state; success by the simulator's predicates (400 / 1400
 steps, subgoals in order).
 Targets for Vis2Plan with the learned policy: short-horizon average >= 0.90, long >= 0.80.
+The figures are one trained policy's; policy_seeds.py shows how they spread over training seeds.
 
     python benchmarks/success.py [--run runs/bench-grounding] [--trials 20] [--rows all]
 """

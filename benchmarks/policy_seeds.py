@@ -1,0 +1,148 @@
+"""How much closed-loop success depends on the policy's training seed.
+
+The success table (success.py) evaluates one trained policy. This benchmark trains the
+goal-conditioned policy again with other seeds, on the same play data, symbols, C and R, and
+evaluates Vis2Plan-A* with each of them on the same trials as success.py (the same task seeds, so
+the run's own policy reproduces success.py's vis2plan-astar row). It prints every seed's
+per-task success, and the mean, standard deviation and range over seeds of the short- and
+long-horizon averages, next to the targets (short >= 0.90, long >= 0.80).
+
+Each seed's policy lives in RUN/policy-seeds/seed-S/, a run folder that links to RUN's play data,
+symbols, frame cache, C and R and holds only its own policy (made with ``vis2plan train
+--what policy --seed S``, its log beside it). A seed already trained there is reused. Seeds train
+``--workers`` at a time, one torch thread each; about 18 minutes for two on 2 cores.
+
+    python benchmarks/policy_seeds.py [--run runs/bench-grounding] [--seeds 0,1,2] [--trials 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from common import DEFAULT_RUN, trained_run
+from grounding.closed_loop import evaluate
+from sim import select_tasks
+from vis2plan.cli import build_loop
+
+TARGETS = {"short": 0.90, "long": 0.80}
+SHARED = ("play.h5", "symbols", "cache", "models/predictor.pt", "models/reachability.pt")
+
+
+def _policy_seed(run_path: Path) -> int | None:
+    """The seed the run's own policy was trained with (None: no policy, or not recorded)."""
+    import tomllib
+
+    cfg = run_path / "config.toml"
+    if not (run_path / "models" / "policy.pt").exists() or not cfg.exists():
+        return None
+    return tomllib.loads(cfg.read_text()).get("train_policy", {}).get("seed")
+
+
+def seed_run(run_path: Path, seed: int) -> Path:
+    """RUN/policy-seeds/seed-S: links to everything of RUN but the policy."""
+    d = run_path / "policy-seeds" / f"seed-{seed}"
+    (d / "models").mkdir(parents=True, exist_ok=True)
+    for name in SHARED:
+        src, dst = run_path / name, d / name
+        if src.exists() and not dst.exists() and not dst.is_symlink():
+            dst.symlink_to(os.path.relpath(src, dst.parent))
+    if not (d / "config.toml").exists():  # a copy: training records the seed's own settings in it
+        shutil.copy(run_path / "config.toml", d / "config.toml")
+    return d
+
+
+def train_seeds(dirs: dict[int, Path], workers: int) -> None:
+    """Trains the policies that are missing, ``workers`` at a time, each with one torch thread."""
+    todo = [(s, d) for s, d in dirs.items() if not (d / "models" / "policy.pt").exists()]
+    running: list[tuple[int, Path, subprocess.Popen, float, object]] = []
+    while todo or running:
+        while todo and len(running) < max(1, workers):
+            s, d = todo.pop(0)
+            log = open(d / "train.log", "w")
+            cmd = [sys.executable, "-m", "vis2plan.cli", "train", str(d), "--what", "policy",
+                   "--seed", str(s), "--threads", "1"]
+            env = {**os.environ, "OMP_NUM_THREADS": "1"}
+            running.append((s, d, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env),
+                            time.perf_counter(), log))
+            print(f"training the policy with seed {s} (log: {d / 'train.log'})", flush=True)
+        time.sleep(5)
+        for item in list(running):
+            s, d, proc, t0, log = item
+            if proc.poll() is None:
+                continue
+            running.remove(item)
+            log.close()
+            if proc.returncode != 0:
+                raise SystemExit(f"training the policy with seed {s} failed; see {d / 'train.log'}")
+            print(f"  seed {s} trained in {time.perf_counter() - t0:.0f} s", flush=True)
+
+
+def _evaluate(job):
+    seed, run_path, trials, tasks_spec = job
+    import torch
+
+    torch.set_num_threads(1)
+    from vis2plan.rundir import RunDir
+
+    t0 = time.perf_counter()
+    loop = build_loop(RunDir(run_path), "vis2plan", "learned", "astar")
+    res = evaluate(loop, select_tasks(tasks_spec), trials, 0, keep_rollout=False)
+    return seed, res["tasks"], time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--run", default=DEFAULT_RUN, help=f"the trained run (default {DEFAULT_RUN}, made if missing)")
+    ap.add_argument("--seeds", default="0,1,2", help="comma-separated training seeds of the policy")
+    ap.add_argument("--trials", type=int, default=20, help="trials per task (default 20, as success.py)")
+    ap.add_argument("--tasks", default="short,long", help="short, long or task names (default short,long)")
+    ap.add_argument("--workers", type=int, default=2, help="trainings and evaluations in parallel")
+    args = ap.parse_args()
+    try:
+        seeds = list(dict.fromkeys(int(s) for s in args.seeds.split(",")))
+    except ValueError:
+        seeds = []
+    if not seeds or min(seeds) < 0:
+        raise SystemExit(f"--seeds: expected comma-separated integers >= 0, got {args.seeds!r}")
+    run = trained_run(args.run)
+    own = _policy_seed(run.path)  # the run's own policy serves its seed
+    dirs = {s: (run.path if s == own else seed_run(run.path, s)) for s in seeds}
+    train_seeds({s: d for s, d in dirs.items() if d != run.path}, args.workers)
+
+    import multiprocessing as mp
+
+    tasks = select_tasks(args.tasks)
+    table = {}
+    jobs = [(s, str(dirs[s]), args.trials, args.tasks) for s in seeds]
+    with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
+        for s, rows, dt in pool.imap_unordered(_evaluate, jobs):
+            table[s] = rows
+            avg = {h: np.mean([r["success_rate"] for r in rows if r["horizon"] == h] or [np.nan]) for h in TARGETS}
+            print(f"seed {s}: short {avg['short']:.2f}  long {avg['long']:.2f}   ({dt:.0f} s)", flush=True)
+
+    print(f"\nVis2Plan-A* success per task and policy training seed ({args.trials} trials each, the same trials):")
+    print(f"{'task':22s}" + "".join(f"{'seed ' + str(s):>9s}" for s in seeds) + f"{'mean':>9s}")
+    for i, task in enumerate(tasks):
+        vals = [table[s][i]["success_rate"] for s in seeds]
+        print(f"{task.name:22s}" + "".join(f"{v:>9.2f}" for v in vals) + f"{np.mean(vals):>9.2f}")
+    for h, target in TARGETS.items():
+        idx = [i for i, t in enumerate(tasks) if t.horizon == h]
+        if not idx:
+            continue
+        avgs = np.array([np.mean([table[s][i]["success_rate"] for i in idx]) for s in seeds])
+        print(f"{h + ' average':22s}" + "".join(f"{v:>9.2f}" for v in avgs) + f"{avgs.mean():>9.2f}")
+        sd = avgs.std(ddof=1) if len(avgs) > 1 else float("nan")
+        print(f"  {h}: mean {avgs.mean():.3f}, sd over seeds {sd:.3f}, range {avgs.min():.2f}-{avgs.max():.2f}; "
+              f"target >= {target:.2f}: met by {int((avgs >= target).sum())} of {len(avgs)} seeds")
+
+
+if __name__ == "__main__":
+    main()

@@ -36,14 +36,30 @@ TARGETS = {"short": 0.90, "long": 0.80}
 SHARED = ("play.h5", "symbols", "cache", "models/predictor.pt", "models/reachability.pt")
 
 
-def _policy_seed(run_path: Path) -> int | None:
-    """The seed the run's own policy was trained with (None: no policy, or not recorded)."""
+def _policy_settings(run_path: Path) -> dict | None:
+    """The settings the run's policy was trained with (None: no policy, or none recorded)."""
     import tomllib
 
     cfg = run_path / "config.toml"
     if not (run_path / "models" / "policy.pt").exists() or not cfg.exists():
         return None
-    return tomllib.loads(cfg.read_text()).get("train_policy", {}).get("seed")
+    return tomllib.loads(cfg.read_text()).get("train_policy")
+
+
+def _check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
+    """A seed's policy trained earlier is reused only if it was trained as the run's own policy was,
+    but for the seed (the run's policy may have been retrained with other settings since)."""
+    own = _policy_settings(run_path)
+    if own is None:
+        return
+    def same(a: dict, b: dict) -> bool:
+        return {k: v for k, v in a.items() if k not in ("seed", "threads")} == \
+            {k: v for k, v in b.items() if k not in ("seed", "threads")}
+    for s, d in dirs.items():
+        theirs = _policy_settings(d)
+        if d != run_path and theirs is not None and not same(own, theirs):
+            raise SystemExit(f"{d} holds a policy trained with other settings than {run_path}'s: "
+                             f"remove {d} to train it again")
 
 
 def seed_run(run_path: Path, seed: int) -> Path:
@@ -113,8 +129,9 @@ def main() -> None:
     if not seeds or min(seeds) < 0:
         raise SystemExit(f"--seeds: expected comma-separated integers >= 0, got {args.seeds!r}")
     run = trained_run(args.run)
-    own = _policy_seed(run.path)  # the run's own policy serves its seed
+    own = (_policy_settings(run.path) or {}).get("seed")  # the run's own policy serves its seed
     dirs = {s: (run.path if s == own else seed_run(run.path, s)) for s in seeds}
+    _check_reused(run.path, dirs)
     train_seeds({s: d for s, d in dirs.items() if d != run.path}, args.workers)
 
     import multiprocessing as mp

@@ -55,11 +55,16 @@ def _check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
     def same(a: dict, b: dict) -> bool:
         return {k: v for k, v in a.items() if k not in ("seed", "threads")} == \
             {k: v for k, v in b.items() if k not in ("seed", "threads")}
+    graph = run_path / "symbols" / "graph.json"
     for s, d in dirs.items():
         theirs = _policy_settings(d)
-        if d != run_path and theirs is not None and not same(own, theirs):
+        if d == run_path or theirs is None:
+            continue
+        if not same(own, theirs):
             raise SystemExit(f"{d} holds a policy trained with other settings than {run_path}'s: "
                              f"remove {d} to train it again")
+        if graph.exists() and (d / "models" / "policy.pt").stat().st_mtime < graph.stat().st_mtime:
+            raise SystemExit(f"{d} holds a policy older than {run_path}'s symbols: remove {d} to train it again")
 
 
 def seed_run(run_path: Path, seed: int) -> Path:

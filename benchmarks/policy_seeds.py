@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from common import DEFAULT_RUN, trained_run
-from grounding.closed_loop import evaluate
 from sim import select_tasks
-from vis2plan.cli import build_loop
+from success import evaluate_row
+from vis2plan.rundir import RunDir
 
 TARGETS = {"short": 0.90, "long": 0.80}
 SHARED = ("play.h5", "symbols", "cache", "models/predictor.pt", "models/reachability.pt")
@@ -38,12 +38,8 @@ SHARED = ("play.h5", "symbols", "cache", "models/predictor.pt", "models/reachabi
 
 def _policy_settings(run_path: Path) -> dict | None:
     """The settings the run's policy was trained with (None: no policy, or none recorded)."""
-    import tomllib
-
-    cfg = run_path / "config.toml"
-    if not (run_path / "models" / "policy.pt").exists() or not cfg.exists():
-        return None
-    return tomllib.loads(cfg.read_text()).get("train_policy")
+    run = RunDir(run_path)
+    return run.config().get("train_policy") if run.model_path("policy").exists() else None
 
 
 def _check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
@@ -106,19 +102,6 @@ def train_seeds(dirs: dict[int, Path], workers: int) -> None:
             print(f"  seed {s} trained in {time.perf_counter() - t0:.0f} s", flush=True)
 
 
-def _evaluate(job):
-    seed, run_path, trials, tasks_spec = job
-    import torch
-
-    torch.set_num_threads(1)
-    from vis2plan.rundir import RunDir
-
-    t0 = time.perf_counter()
-    loop = build_loop(RunDir(run_path), "vis2plan", "learned", "astar")
-    res = evaluate(loop, select_tasks(tasks_spec), trials, 0, keep_rollout=False)
-    return seed, res["tasks"], time.perf_counter() - t0
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", default=DEFAULT_RUN, help=f"the trained run (default {DEFAULT_RUN}, made if missing)")
@@ -143,9 +126,10 @@ def main() -> None:
 
     tasks = select_tasks(args.tasks)
     table = {}
-    jobs = [(s, str(dirs[s]), args.trials, args.tasks) for s in seeds]
+    # success.py's own vis2plan-astar row, on its trial seeds (base 0), once per policy
+    jobs = [("vis2plan-astar", str(dirs[s]), args.trials, args.tasks, 0, None) for s in seeds]
     with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
-        for s, rows, dt in pool.imap_unordered(_evaluate, jobs):
+        for s, (_, rows, dt) in zip(seeds, pool.imap(evaluate_row, jobs)):
             table[s] = rows
             avg = {h: np.mean([r["success_rate"] for r in rows if r["horizon"] == h] or [np.nan]) for h in TARGETS}
             print(f"seed {s}: short {avg['short']:.2f}  long {avg['long']:.2f}   ({dt:.0f} s)", flush=True)

@@ -38,7 +38,8 @@ ROWS = {
 }
 
 
-def _row(job):
+def evaluate_row(job):
+    """One row of the table: (name, run path, trials, tasks, seed, views) -> (name, per-task rows, seconds)."""
     name, run_path, trials, tasks_spec, seed, views = job
     import torch
 
@@ -71,7 +72,7 @@ def main() -> None:
     import multiprocessing as mp
 
     with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
-        for name, rows, dt in pool.imap_unordered(_row, jobs):
+        for name, rows, dt in pool.imap_unordered(evaluate_row, jobs):
             table[name] = rows
             short = [r["success_rate"] for r in rows if r["horizon"] == "short"]
             long = [r["success_rate"] for r in rows if r["horizon"] == "long"]

@@ -1,5 +1,6 @@
 """Planner speed: A* on the kitchen graph (target <= 50 us per query) and on synthetic graphs of
-10^2 to 10^5 nodes (target <= 100 ms at 10^5), and the PDDL planners' medians, in one run.
+10^2 to 10^5 nodes (target <= 100 ms at 10^5), and the PDDL planners' medians, in one run, with
+the cost of validating every plan (replay + unified-planning's validator) beside each.
 
 The kitchen graph comes from --run RUN, or from a play set generated and symbolized here.
 
@@ -74,17 +75,22 @@ def main() -> None:
     print(f"PDDL planners on the kitchen graph ({args.queries} queries each, median wall time incl. process start):")
     picks = rng.choice(len(pairs), size=min(args.queries, len(pairs)), replace=False)
     queries = [(g.nodes[pairs[i][0]].state, pairs[i][1]) for i in picks]
+    print("  every plan is validated before it is called solved (replay on the graph or factored model, then")
+    print("  unified-planning's sequential plan validator); its cost is shown beside the planner's own time")
     for encoding in ("graph", "factored"):
         encs = [encode(g, encoding, a, b) for a, b in queries]
         for planner in ("astar", "pyperplan", "fast-downward", "fast-downward-opt"):
-            times, lengths, valid = [], [], 0
+            times, checks, lengths, valid = [], [], [], 0
             for (a, b), enc in zip(queries, encs):
                 r = solve(g, encoding, a, b, planner, encoded=enc, index=index, timeout=60)
                 times.append(r.time_s)
+                checks.append(r.validate_s)
                 valid += bool(r.valid)
                 lengths.append(r.length or 0)
-            print(f"  {planner:18s} {encoding:9s} median {statistics.median(times) * 1e3:9.3f} ms   "
-                  f"valid {valid}/{len(queries)}   mean length {np.mean(lengths):.2f}")
+            plan_ms, check_ms = statistics.median(times) * 1e3, statistics.median(checks) * 1e3
+            print(f"  {planner:18s} {encoding:9s} median {plan_ms:9.3f} ms + validation {check_ms:7.3f} ms "
+                  f"({check_ms / (plan_ms + check_ms):4.0%} of the total)   valid {valid}/{len(queries)}   "
+                  f"mean length {np.mean(lengths):.2f}")
 
 
 if __name__ == "__main__":

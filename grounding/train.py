@@ -36,6 +36,9 @@ class TrainConfig:
     val_fraction: float = 0.15
     rest_window: int = 3  # frames around a keyframe that count as resting in its node
     delta_quantile: float = 0.05  # the low quantile recorded beside delta = min R over positives
+    #: largest gradient norm of a reachability update (0: no clipping); without it a run could
+    #: collapse at the learning rate's peak to R = 0 everywhere (held-out AUC 0.44 on the test data)
+    reach_grad_clip: float = 1.0
     seed: int = 0
     threads: int = 2
 
@@ -133,6 +136,8 @@ def train_reachability(store: FrameStore, cfg: TrainConfig, progress: Progress |
         loss = nce_binary_loss(model(xs, xg))
         opt.zero_grad()
         loss.backward()
+        if cfg.reach_grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.reach_grad_clip)
         opt.step()
         sched.step()
         losses.append(loss.item())

@@ -185,7 +185,18 @@ class Grounder:
         if best is None:
             raise GroundingError(f"the goal cannot be reached from any of C's candidate next states "
                                  f"({', '.join(n for n, _ in cands)})")
+        self._check_path(current_node, best[1], goal)
         return best[1], cands
+
+    def _check_path(self, current_node: str | None, path: list[str], goal: dict[str, str]) -> None:
+        """A symbolic plan, whoever made it, must follow observed transitions and end in the goal."""
+        steps = ([current_node] if current_node else []) + list(path)
+        for a, b in zip(steps, steps[1:]):
+            if self.index.index[b] not in self.index.succ[self.index.index[a]]:
+                raise GroundingError(f"the symbolic plan steps from {a} to {b}, which no observed transition does")
+        end = self.graph.node(steps[-1]).state if steps else {}
+        if not steps or any(end.get(o) != s for o, s in goal.items()):
+            raise GroundingError(f"the symbolic plan ends in {steps[-1] if steps else 'nothing'}, not in the goal")
 
     def ground(self, phi_current: np.ndarray, nodes: list[str]) -> tuple[list[Subgoal], bool]:
         """Beam search over candidate frames maximizing sum R subject to R >= delta."""

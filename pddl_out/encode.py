@@ -29,6 +29,7 @@ from unified_planning.shortcuts import (BoolType, Compiler, Fluent, Instantaneou
 
 from pddl_out.factored import Change, FactoredModel, Operator, factored_model
 from pddl_out.goal import GoalError, describe
+from sim.names import short
 from symbolize.graph import SymbolicGraph
 
 ENCODINGS = ("graph", "factored")
@@ -44,49 +45,80 @@ def _ident(text: str) -> str:
     return s if s and s[0].isalpha() else f"x_{s}"
 
 
+#: names of the encodings' own types, fluents and problem, which no object, value, node or action may take
+_RESERVED = ("thing", "value", "node", "state", "in", "vis2plan_graph", "vis2plan_factored")
+
+
 @dataclass
 class Names:
-    """Readable, unique PDDL names for object states, nodes and changes."""
+    """Readable, unique PDDL names for objects, object states, nodes and changes.
+
+    Names come from the dataset and the user (objects, aliases) and may hold anything printable;
+    :func:`_ident` keeps letters, digits and ``_``, and a name that would clash with one already
+    given (case-insensitively, as PDDL reads names) gets a ``_2``, ``_3``... suffix.  Objects are
+    named first, then values, nodes and actions, in the graph's order, so names are reproducible.
+    """
 
     graph: SymbolicGraph
     aliases: dict[str, dict[str, str]] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self._taken: set[str] = {r.lower() for r in _RESERVED}
+        self._given: dict[tuple, str] = {}
+        for o in self.graph.objects:
+            self._name(("thing", o), _ident(o))
+        for o, info in self.graph.objects.items():
+            for s in info.states:
+                self._name(("value", _ident(self.label(o, s))), _ident(self.label(o, s)))
+
+    def _name(self, key: tuple, base: str) -> str:
+        if key not in self._given:
+            name, k = base, 2
+            while name.lower() in self._taken:
+                name, k = f"{base}_{k}", k + 1
+            self._taken.add(name.lower())
+            self._given[key] = name
+        return self._given[key]
+
     def label(self, obj: str, state: str) -> str:
         return self.aliases.get(obj, {}).get(state, state)
 
+    def thing(self, obj: str) -> str:
+        """The PDDL constant of an object."""
+        return self._given[("thing", obj)]
+
     def value(self, obj: str, state: str) -> str:
-        """The PDDL constant of a state: its alias, or its id."""
-        return _ident(self.label(obj, state))
+        """The PDDL constant of a state: its alias, or its id (shared by objects with that label)."""
+        return self._given[("value", _ident(self.label(obj, state)))]
 
     def fluent(self, obj: str, state: str) -> str:
-        return _ident(f"{obj}_{self.label(obj, state)}")
+        return _ident(f"{self.thing(obj)}_{self.label(obj, state)}")
 
     def assignment(self, state: dict[str, str], sep: str = "_") -> str:
         return sep.join(self.fluent(o, s) for o, s in state.items())
 
     def node(self, node_id: str) -> str:
-        return _ident(self.assignment(self.graph.node(node_id).state, "__"))
+        return self._name(("node", node_id), _ident(self.assignment(self.graph.node(node_id).state, "__")))
 
-    def change(self, changes: tuple[Change, ...]) -> str:
-        return "_and_".join(_ident(f"{c.obj}_{self.label(c.obj, c.src)}_to_{self.label(c.obj, c.dst)}")
+    def change(self, changes: tuple[Change, ...], context: dict[str, str] | None = None) -> str:
+        """The action that makes ``changes`` (in ``context``, for the graph encoding's actions)."""
+        base = "_and_".join(_ident(f"{self.thing(c.obj)}_{self.label(c.obj, c.src)}_to_{self.label(c.obj, c.dst)}")
                             for c in changes)
+        if context is not None:
+            base = f"{base}__when__{self.assignment(context) or 'always'}"
+        return self._name(("action", changes, tuple(sorted((context or {}).items())) if context is not None else None),
+                          _ident(base))
 
     def check_unique(self) -> None:
-        things = set()
+        """Two states of one object must not share a PDDL name (their aliases are the user's to change)."""
         for o, info in self.graph.objects.items():
-            if _ident(o) in things:
-                raise EncodeError(f"object name {o!r} clashes with another object in PDDL")
-            things.add(_ident(o))
             seen: dict[str, str] = {}
             for s in info.states:
                 v = self.value(o, s)
                 if v in seen:
-                    raise EncodeError(f"states {seen[v]} and {s} of {o} both get the PDDL name {v!r}; "
+                    raise EncodeError(f"states {seen[v]} and {s} of {short(o)} both get the PDDL name {v!r}; "
                                       "give one of them another alias in symbols/aliases.toml")
                 seen[v] = s
-            if any(v in things for v in seen):
-                raise EncodeError(f"a state of {o} is named like an object ({sorted(set(seen) & things)}); "
-                                  "rename it in symbols/aliases.toml")
 
 
 @dataclass
@@ -168,14 +200,12 @@ def _state_fluents(names: Names, problem: Problem) -> dict[tuple[str, str], obje
     thing, value = UserType("thing"), UserType("value")
     state = Fluent("state", BoolType(), x=thing, v=value)
     problem.add_fluent(state, default_initial_value=False)
-    things = {o: Object(_ident(o), thing) for o in names.graph.objects}
+    things = {o: Object(names.thing(o), thing) for o in names.graph.objects}
     values: dict[str, Object] = {}
     for o, info in names.graph.objects.items():
         for s in info.states:
             v = names.value(o, s)
             values.setdefault(v, Object(v, value))
-    if set(values) & {t.name for t in things.values()}:
-        raise EncodeError("a state value is named like an object; rename it in symbols/aliases.toml")
     problem.add_objects(list(things.values()) + list(values.values()))
     return {(o, s): state(things[o], values[names.value(o, s)])
             for o, info in names.graph.objects.items() for s in info.states}
@@ -219,7 +249,7 @@ def encode(graph: SymbolicGraph, encoding: str, init: dict[str, str], goal: dict
         for e in graph.edges:
             ch = change_of(graph, e.src, e.dst)
             context = {o: s for o, s in graph.node(e.src).state.items() if o not in {c.obj for c in ch}}
-            name = _ident(f"{names.change(ch)}__when__{names.assignment(context) or 'always'}")
+            name = names.change(ch, context)
             a = InstantaneousAction(name)
             a.add_precondition(at[e.src])
             a.add_effect(at[e.src], False)

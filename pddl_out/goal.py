@@ -12,6 +12,8 @@ from importlib import resources
 
 from lark import Lark, Token, Transformer, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
+from sim.names import short
+
 
 class GoalError(ValueError):
     """A goal (or state) expression that cannot be used; one line, with the column."""
@@ -41,27 +43,28 @@ class _Atoms(Transformer):
     is_ = _atom
 
 
-def parse_atoms(text: str) -> list[Atom]:
-    """Syntax only: the atoms of ``text``, in order."""
+def parse_atoms(text: str, what: str = "goal") -> list[Atom]:
+    """Syntax only: the atoms of ``text``, in order; ``what`` names it in errors (goal, initial state)."""
     if not text or not text.strip():
-        raise GoalError("empty goal; write object=state pairs joined by &, e.g. bowl=s2 & stove=s1")
+        raise GoalError(f"empty {what}; write object=state pairs joined by &, e.g. bowl=s2 & stove=s1")
+    shown = short(text)
     try:
         tree = _PARSER.parse(text)
     except UnexpectedEOF:
-        raise GoalError(f"malformed goal {text!r}: it ends early at column {len(text) + 1}; "
+        raise GoalError(f"malformed {what} {shown}: it ends early at column {len(text) + 1}; "
                         "write object=state pairs joined by &") from None
     except UnexpectedToken as e:
         tok = e.token
         if tok.type == "$END":
-            raise GoalError(f"malformed goal {text!r}: it ends early at column {len(text) + 1}; "
+            raise GoalError(f"malformed {what} {shown}: it ends early at column {len(text) + 1}; "
                             "write object=state pairs joined by &") from None
-        raise GoalError(f"malformed goal {text!r} at column {tok.column}: unexpected {str(tok)!r}; "
+        raise GoalError(f"malformed {what} {shown} at column {tok.column}: unexpected {short(str(tok), 40)}; "
                         f"write object=state pairs joined by &") from None
     except UnexpectedCharacters as e:
-        raise GoalError(f"malformed goal {text!r} at column {e.column}: unexpected {text[e.pos_in_stream]!r}; "
+        raise GoalError(f"malformed {what} {shown} at column {e.column}: unexpected {text[e.pos_in_stream]!r}; "
                         "names are letters, digits, _ and -") from None
     except UnexpectedInput as e:  # pragma: no cover - other lark errors
-        raise GoalError(f"malformed goal {text!r} at column {getattr(e, 'column', '?')}") from None
+        raise GoalError(f"malformed {what} {shown} at column {getattr(e, 'column', '?')}") from None
     atoms = _Atoms().transform(tree)
     return atoms if isinstance(atoms, list) else [atoms]
 
@@ -72,9 +75,9 @@ def resolve(text: str, states: dict[str, list[str]], aliases: dict[str, dict[str
     aliases = aliases or {}
     out: dict[str, str] = {}
     where: dict[str, Atom] = {}
-    for a in parse_atoms(text):
+    for a in parse_atoms(text, what):
         if a.obj not in states:
-            raise GoalError(f"{what} {text!r} at column {a.column}: unknown object {a.obj!r}; "
+            raise GoalError(f"{what} {short(text)} at column {a.column}: unknown object {short(a.obj, 40)}; "
                             f"objects are {', '.join(states)}")
         by_alias = {alias: s for s, alias in aliases.get(a.obj, {}).items()}
         if a.value in states[a.obj]:
@@ -83,11 +86,11 @@ def resolve(text: str, states: dict[str, list[str]], aliases: dict[str, dict[str
             s = by_alias[a.value]
         else:
             valid = [f"{s} ({aliases[a.obj][s]})" if s in aliases.get(a.obj, {}) else s for s in states[a.obj]]
-            raise GoalError(f"{what} {text!r} at column {a.value_column}: {a.obj} has no state {a.value!r}; "
+            raise GoalError(f"{what} {short(text)} at column {a.value_column}: {a.obj} has no state {short(a.value, 40)}; "
                             f"its states are {', '.join(valid)}")
         if a.obj in out and out[a.obj] != s:
             first = where[a.obj]
-            raise GoalError(f"{what} {text!r} contradicts itself: {a.obj} cannot be both {first.value} "
+            raise GoalError(f"{what} {short(text)} contradicts itself: {a.obj} cannot be both {first.value} "
                             f"(column {first.column}) and {a.value} (column {a.column})")
         out[a.obj] = s
         where[a.obj] = a

@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from pddl_out.goal import GoalError, describe, resolve
+from sim.names import short
 from symbolize.graph import SymbolicGraph
 
 _FRAME = re.compile(r"^(demo_\d+):(\d+)$")
@@ -23,6 +24,8 @@ def read_image(path: str | Path, shape: tuple[int, ...] | None = None) -> np.nda
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise GoalError(f"image {path}: not a readable image")
+    if img.dtype != np.uint8:
+        raise GoalError(f"image {path} has {img.dtype} pixels; an 8-bit RGB image is needed")
     channels = 1 if img.ndim == 2 else img.shape[2]
     if shape is not None and (img.shape[:2] != tuple(shape[:2]) or channels != 3):
         raise GoalError(f"image {path} is {img.shape[1]}x{img.shape[0]} with {channels} channel(s); "
@@ -32,16 +35,33 @@ def read_image(path: str | Path, shape: tuple[int, ...] | None = None) -> np.nda
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-def companion_segmentation(path: str | Path) -> np.ndarray | None:
-    """``X.seg.npy`` or ``X.seg.png`` (16-bit instance ids) beside image ``X.png``, if present."""
+def companion_segmentation(path: str | Path, shape: tuple[int, ...] | None = None) -> np.ndarray | None:
+    """``X.seg.npy`` or ``X.seg.png`` (16-bit instance ids) beside image ``X.png``, if present;
+    ``shape`` is the image's (H, W), which the segmentation must match."""
     path = Path(path)
     stem = path.with_suffix("")
     npy, png = Path(f"{stem}.seg.npy"), Path(f"{stem}.seg.png")
     if npy.is_file():
-        return np.load(npy)
-    if png.is_file():
-        return cv2.imread(str(png), cv2.IMREAD_UNCHANGED).astype(np.int16)
-    return None
+        seg_path = npy
+        try:
+            seg = np.load(npy, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as e:
+            raise GoalError(f"segmentation {npy}: not a readable .npy array ({str(e).splitlines()[0][:80]})") from None
+    elif png.is_file():
+        seg_path = png
+        seg = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)
+        if seg is None:
+            raise GoalError(f"segmentation {png}: not a readable image")
+    else:
+        return None
+    if not isinstance(seg, np.ndarray) or seg.ndim != 2 or seg.dtype.kind not in "iu":
+        raise GoalError(f"segmentation {seg_path} is {getattr(seg, 'dtype', type(seg).__name__)} "
+                        f"{getattr(seg, 'shape', '')}; expected one channel of integer instance ids (H, W)")
+    if shape is not None and seg.shape != tuple(shape[:2]):
+        raise GoalError(f"segmentation {seg_path} is {seg.shape[1]}x{seg.shape[0]}, its image {shape[1]}x{shape[0]}")
+    if seg.size and (seg.max() >= 2 ** 15 or seg.min() < 0):
+        raise GoalError(f"segmentation {seg_path} has instance ids outside 0..32767")
+    return seg.astype(np.int16)
 
 
 def write_image(path: str | Path, rgb: np.ndarray, segmentation: np.ndarray | None = None) -> None:
@@ -106,7 +126,7 @@ class StateResolver:
         if image is None:
             image = read_image(path, shape)
         if segmentation is None and path is not None:
-            segmentation = companion_segmentation(path)
+            segmentation = companion_segmentation(path, image.shape)
         objects = self.labeler.objects
         if segmentation is not None:
             ids = self.play.segmentation_ids if self.play is not None else None
@@ -153,7 +173,7 @@ class StateResolver:
         state = self.from_text(spec, what="initial state")
         missing = [o for o in self.states if o not in state]
         if missing:
-            raise GoalError(f"initial state {spec!r} leaves out {', '.join(missing)}; it must give every object's state")
+            raise GoalError(f"initial state {short(spec)} leaves out {', '.join(missing)}; it must give every object's state")
         return state
 
     def describe(self, assignment: dict[str, str]) -> str:

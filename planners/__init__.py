@@ -14,7 +14,8 @@ from planners.astar import GraphIndex, SearchResult, astar_factored
 from planners.compare import compare, timing_png
 from planners.result import PlanResult, PlanStep
 from planners.synthetic import synthetic_graph
-from planners.solver import PLANNERS, PlannerError, check_planner, read_ipc_plan, solve, why_unsolvable
+from planners.solver import (MAX_TIMEOUT, PLANNERS, PlanFileError, PlannerError, check_planner, check_timeout,
+                             read_ipc_plan, solve, split_planners, why_unsolvable)
 
-__all__ = ["GraphIndex", "PLANNERS", "PlanResult", "PlanStep", "PlannerError", "SearchResult", "astar_factored",
+__all__ = ["GraphIndex", "MAX_TIMEOUT", "PLANNERS", "PlanFileError", "check_timeout", "split_planners", "PlanResult", "PlanStep", "PlannerError", "SearchResult", "astar_factored",
            "check_planner", "compare", "read_ipc_plan", "solve", "synthetic_graph", "timing_png", "why_unsolvable"]

@@ -26,7 +26,7 @@ def compare(graph: SymbolicGraph, queries: list[tuple[dict[str, str], dict[str, 
             if encoding == "graph" and index.node_of(init) is None:
                 continue  # an unobserved start only exists in the factored encoding
             enc = encode(graph, encoding, init, goal, aliases)
-            ref = solve(graph, encoding, init, goal, "astar", aliases, encoded=enc, index=index, validate=False)
+            ref = solve(graph, encoding, init, goal, "astar", aliases, encoded=enc, index=index)
             for planner in planners:
                 r = solve(graph, encoding, init, goal, planner, aliases, timeout, encoded=enc, index=index)
                 same = (r.solved and ref.solved and r.length == ref.length) or (not r.solved and not ref.solved

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
-STATUSES = ("solved", "unsolvable", "timeout", "error")
+STATUSES = ("solved", "unsolvable", "timeout", "error", "invalid")  # invalid: a plan that fails validation
 
 
 @dataclass
@@ -29,6 +29,7 @@ class PlanResult:
     valid: bool | None = None
     validated_by: list[str] = field(default_factory=list)
     expanded: int | None = None  # A* only
+    validate_s: float = 0.0  # replay and unified-planning's validator, after the planner's time_s
 
     @property
     def length(self) -> int | None:
@@ -45,7 +46,7 @@ class PlanResult:
     def to_dict(self) -> dict:
         return {
             "planner": self.planner, "encoding": self.encoding, "status": self.status, "length": self.length,
-            "time_s": round(self.time_s, 6),
+            "time_s": round(self.time_s, 6), "validate_s": round(self.validate_s, 6),
             "plan": [{"action": s.action, "state": s.state, "observed": s.observed, "node": s.node} for s in self.plan],
             "message": self.message,
             "init": self.init, "goal": self.goal, "valid": self.valid, "validated_by": self.validated_by,

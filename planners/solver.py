@@ -33,6 +33,43 @@ class PlannerError(ValueError):
     """An unusable planner request (unknown name, broken command template); one line."""
 
 
+#: the longest a planner may be given (a day): longer values are surely a typo and overflow timers
+MAX_TIMEOUT = 86400.0
+
+
+def check_timeout(timeout) -> float:
+    """``timeout`` in seconds if it is a number in (0, MAX_TIMEOUT], else :class:`PlannerError`."""
+    try:
+        t = float(timeout)
+    except (TypeError, ValueError):
+        raise PlannerError(f"timeout {timeout!r} is not a number of seconds") from None
+    if not (0 < t <= MAX_TIMEOUT):  # also false for nan
+        raise PlannerError(f"timeout must be more than 0 and at most {MAX_TIMEOUT:g} seconds, not {t:g}")
+    return t
+
+
+def split_planners(text: str) -> list[str]:
+    """``astar,cmd:"fd --search astar(lmcut())",pyperplan`` -> its planners: commas inside quotes
+    or brackets (Fast Downward's options) do not split."""
+    out, cur, depth, quote = [], [], 0, ""
+    for ch in text:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "([{":
+            depth += 1
+        elif ch in ")]}":
+            depth = max(0, depth - 1)
+        elif ch == "," and depth == 0:
+            out.append("".join(cur).strip())
+            cur = []
+            continue
+        cur.append(ch)
+    out.append("".join(cur).strip())
+    return [p for p in out if p]
+
+
 def _template(name: str) -> str:
     t = name[4:].strip()
     if len(t) >= 2 and t[0] == t[-1] and t[0] in "\"'":  # cmd:"..." as typed in a shell
@@ -125,41 +162,86 @@ def _run_up(name: str, enc: Encoded, timeout: float | None):
     return "error", None, f"{name} failed ({st.name.lower()}){': ' + logs if logs else ''}"
 
 
+class PlanFileError(ValueError):
+    """A plan file that is not an IPC plan (the planner's answer is then ``invalid``)."""
+
+
 def read_ipc_plan(text: str) -> list[str]:
     """Action names of an IPC plan file: one ``(name args...)`` per line, ``;`` comments; a
-    ``time:`` prefix or ``[duration]`` suffix is ignored."""
+    ``time:`` prefix or ``[duration]`` suffix is ignored.  Any other line is a
+    :class:`PlanFileError`: a planner that writes garbage has not returned a plan."""
     names = []
-    for line in text.splitlines():
-        line = line.split(";", 1)[0]
-        m = re.search(r"\(\s*([^()\s]+)[^()]*\)", line)
-        if m:
-            names.append(m.group(1))
+    for k, raw in enumerate(text.splitlines(), 1):
+        line = raw.split(";", 1)[0].strip()
+        if not line:
+            continue
+        m = re.fullmatch(r"(?:[0-9.]+\s*:\s*)?\(\s*([^()\s]+)[^()]*\)\s*(?:\[[0-9.]+\])?", line)
+        if not m:
+            raise PlanFileError(f"line {k} of the plan file is not an action: {raw.strip()[:80]!r}")
+        names.append(m.group(1))
     return names
+
+
+def _argv(template: str, paths: dict[str, Path]) -> list[str]:
+    """The command of a ``cmd:`` template: split like a shell would, then the placeholders filled
+    in; inside an argument with spaces (a script for ``sh -c``) the paths are shell-quoted, so a
+    temporary folder with spaces or quotes in its name does not break it."""
+    out = []
+    for part in shlex.split(template):
+        script = any(c.isspace() for c in part)
+        out.append(part.format(**{k: shlex.quote(str(v)) if script else str(v) for k, v in paths.items()}))
+    return out
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    """Stop ``proc`` and everything it started (it leads its own process group)."""
+    import signal
+
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 def _run_cmd(name: str, enc: Encoded, timeout: float):
     template = _template(name)
-    with tempfile.TemporaryDirectory(prefix="vis2plan-planner-") as tmp:  # a path without spaces or quotes
+    with tempfile.TemporaryDirectory(prefix="vis2plan-planner-") as tmp:
         d, p, plan = Path(tmp, "domain.pddl"), Path(tmp, "problem.pddl"), Path(tmp, "plan.txt")
         d.write_text(enc.domain_text())
         p.write_text(enc.problem_text())
-        cmd = template.format(domain=d, problem=p, plan=plan)
-        argv = shlex.split(cmd)
-        try:
-            r = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=tmp)
-        except FileNotFoundError:
-            raise PlannerError(f"planner command {argv[0]!r} not found (from template {template!r})") from None
-        except subprocess.TimeoutExpired:
-            return "timeout", None, f"planner command timed out after {timeout:g} s"
-        if plan.exists() and plan.read_text().strip():
+        argv = _argv(template, {"domain": d, "problem": p, "plan": plan})
+        # output goes to files, not pipes: a background child that keeps a pipe open would make us
+        # wait for it; and its own process group, so that stopping it stops what it started too
+        with open(Path(tmp, "stdout.txt"), "w+b") as out_f, open(Path(tmp, "stderr.txt"), "w+b") as err_f:
             try:
-                return "solved", [enc.step(n) for n in read_ipc_plan(plan.read_text())], ""
-            except EncodeError as e:
-                return "error", None, str(e)
-        if plan.exists():  # an empty plan: the goal already holds
-            return "solved", [], ""
-        tail = (r.stderr.strip() or r.stdout.strip()).splitlines()[-1:] or [""]
-        return "error", None, f"planner command exited with code {r.returncode} and wrote no plan file; {tail[0][:200]}"
+                proc = subprocess.Popen(argv, stdout=out_f, stderr=err_f, stdin=subprocess.DEVNULL, cwd=tmp,
+                                        start_new_session=True)
+            except FileNotFoundError:
+                raise PlannerError(f"planner command {argv[0]!r} not found (from template {template!r})") from None
+            except PermissionError:
+                raise PlannerError(f"planner command {argv[0]!r} is not executable (from template {template!r})") from None
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                return "timeout", None, f"planner command timed out after {timeout:g} s"
+            finally:
+                _kill_group(proc)  # on a timeout, and whatever it left running in the background
+                proc.wait()
+            out_f.seek(0)
+            err_f.seek(0)
+            out, err = out_f.read()[-4000:], err_f.read()[-4000:]
+        if plan.is_dir():
+            return "invalid", None, "the planner made a directory where its plan file goes"
+        if plan.exists():  # an empty plan says the goal already holds; replay checks that
+            try:
+                names = read_ipc_plan(plan.read_bytes().decode("utf-8"))
+                return "solved", [enc.step(n) for n in names], ""
+            except UnicodeDecodeError:
+                return "invalid", None, "the plan file is not UTF-8 text"
+            except (PlanFileError, EncodeError) as e:
+                return "invalid", None, str(e)
+        tail = (err.decode(errors="replace").strip() or out.decode(errors="replace").strip()).splitlines()[-1:] or [""]
+        return "error", None, f"planner command exited with code {proc.returncode} and wrote no plan file; {tail[0][:200]}"
 
 
 # ------------------------------------------------------------------------------------ replay
@@ -219,10 +301,15 @@ def why_unsolvable(enc: Encoded, index: GraphIndex, aliases=None) -> str:
 # ------------------------------------------------------------------------------------ solve
 def solve(graph: SymbolicGraph, encoding: str, init: dict[str, str], goal: dict[str, str], planner: str,
           aliases: dict[str, dict[str, str]] | None = None, timeout: float = 60.0,
-          encoded: Encoded | None = None, index: GraphIndex | None = None, validate: bool = True) -> PlanResult:
+          encoded: Encoded | None = None, index: GraphIndex | None = None) -> PlanResult:
     """Plan from ``init`` (full assignment) to ``goal`` (partial) with ``planner``; never raises for
-    an unsolvable goal or a failing planner (see ``status``), only for a bad request."""
+    an unsolvable goal or a failing planner (see ``status``), only for a bad request.
+
+    Every plan, whoever made it, is replayed on the graph (or factored model) and checked by
+    unified-planning's validator; only a plan that passes both is ``solved``, any other is
+    ``invalid`` with the reason in ``message``."""
     check_planner(planner)
+    timeout = check_timeout(timeout)
     enc = encoded or encode(graph, encoding, init, goal, aliases)
     index = index or GraphIndex(graph)
     result = PlanResult(planner, encoding, "error", dict(init), dict(goal))
@@ -258,16 +345,21 @@ def solve(graph: SymbolicGraph, encoding: str, init: dict[str, str], goal: dict[
         return result
     if status != "solved":
         result.message = message
+        if status == "invalid":
+            result.valid = False
         return result
+    t1 = time.perf_counter()
     result.plan, broken = replay(enc, steps, index)
-    result.validated_by = ["replay on the graph" if encoding == "graph" else "replay on the factored model"]
-    ok = broken is None
-    if validate:
-        result.validated_by.append("unified-planning sequential plan validator")
-        ok = ok and validate_up(enc, steps)
-    result.valid = ok
-    if broken:
-        result.message = broken
+    result.validated_by = ["replay on the graph" if encoding == "graph" else "replay on the factored model",
+                           "unified-planning sequential plan validator"]
+    up_ok = validate_up(enc, steps)
+    result.validate_s = time.perf_counter() - t1
+    result.valid = broken is None and up_ok
+    if not result.valid:
+        result.status = "invalid"
+        who = "the planner command" if planner.startswith("cmd:") else planner
+        result.message = f"{who}'s plan is invalid: " + (broken or "unified-planning's validator rejects it")
+        return result
     unobserved = sum(not s.observed for s in result.plan)
     if unobserved:
         result.message = (result.message + "; " if result.message else "") + \

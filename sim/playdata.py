@@ -28,10 +28,13 @@ import os
 import re
 import tempfile
 from dataclasses import dataclass
+from glob import escape as glob_escape
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from sim.names import BadNameError, check_name, short
 
 IMAGE = "obs/agentview_image"
 SEGMENTATION = "obs/agentview_segmentation"
@@ -67,6 +70,32 @@ def check_writable(path: str | os.PathLike) -> Path:
     return path
 
 
+def clean_stale_temps(path: Path) -> list[Path]:
+    """Remove ``.NAME.<pid>.*.tmp`` files beside ``path`` left by a writer that was killed (its
+    process is gone); a writer still running keeps its file.  Returns what was removed."""
+    gone = []
+    for tmp in path.parent.glob(f".{glob_escape(path.name)}.*.tmp"):
+        pid = tmp.name[len(path.name) + 2:].split(".", 1)[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        try:
+            tmp.unlink()
+            gone.append(tmp)
+        except OSError:
+            pass
+    return gone
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def _umask_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -97,7 +126,8 @@ class PlayWriter:
                  segmentation_ids: dict[str, int], gt_object_states: dict[str, list[str]],
                  gt_skills: list[str], compression: str | None = "gzip"):
         self.path = check_writable(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        clean_stale_temps(self.path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp", dir=self.path.parent)
         os.close(fd)
         self._tmp = Path(tmp)
         self._f = h5py.File(self._tmp, "w")
@@ -211,7 +241,24 @@ class PlayData:
         raw = self._data.attrs.get("segmentation_ids")
         if raw is None:
             raise PlayDataError(f"{self.path}: data.attrs has no 'segmentation_ids' (JSON {{object: id}})")
-        return {str(k): int(v) for k, v in json.loads(raw).items()}
+        try:
+            ids = json.loads(raw)
+        except (TypeError, ValueError):
+            raise PlayDataError(f"{self.path}: data.attrs['segmentation_ids'] is not JSON "
+                                "(expected {\"object\": instance id, ...})") from None
+        if not isinstance(ids, dict) or not ids:
+            raise PlayDataError(f"{self.path}: data.attrs['segmentation_ids'] must be a JSON object "
+                                f"{{\"object\": instance id}}, not {type(ids).__name__}")
+        out: dict[str, int] = {}
+        for k, v in ids.items():
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2 ** 15:
+                raise PlayDataError(f"{self.path}: segmentation id of {short(k)} is {short(str(v))}, "
+                                    "not a whole number in 0..32767")
+            try:
+                out[check_name(k)] = v
+            except BadNameError as e:
+                raise PlayDataError(f"{self.path}: segmentation_ids: {e}") from None
+        return out
 
     def __len__(self) -> int:
         return len(self.episodes)
@@ -274,6 +321,45 @@ class PlayData:
 
     def has(self, ep: str, key: str) -> bool:
         return key in self._group(ep)
+
+    def check(self, segmentation: bool = True) -> None:
+        """Raise :class:`PlayDataError` (one line) unless every episode's streams have the shapes
+        and types of the layout and the same length: RGB uint8 images, a segmentation of the
+        images' size, actions, and any proprioception present.  Reads shapes only, no pixels."""
+        shape0 = None
+        for ep in self.episodes:
+            g = self._group(ep)
+            img = g[self.image_key]
+            T = img.shape[0] if img.ndim else 0
+            if img.ndim != 4 or img.shape[3] != 3 or img.dtype != np.uint8:
+                raise PlayDataError(f"{self.path}: {ep}/{self.image_key} is {img.dtype} {img.shape}; "
+                                    "expected RGB uint8 frames (T, H, W, 3)")
+            if shape0 is None:
+                shape0 = img.shape[1:]
+            elif img.shape[1:] != shape0:
+                raise PlayDataError(f"{self.path}: {ep}'s frames are {img.shape[2]}x{img.shape[1]}, "
+                                    f"the first episode's {shape0[1]}x{shape0[0]}")
+            if T == 0:
+                raise PlayDataError(f"{self.path}: {ep} has no frames")
+            expect = {ACTIONS: (T, None)}
+            if segmentation:
+                expect[self.segmentation_key] = (T,) + img.shape[1:3]
+            expect.update({EEF_POS: (T, 3), EEF_QUAT: (T, 4), GRIPPER: (T, None)})
+            for key, shape in expect.items():
+                if key not in g:
+                    if key in (ACTIONS, self.segmentation_key):
+                        raise PlayDataError(f"{self.path}: {ep} has no '{key}' dataset")
+                    continue
+                d = g[key]
+                ok = (isinstance(d, h5py.Dataset) and d.ndim == len(shape)
+                      and all(want is None or have == want for have, want in zip(d.shape, shape))
+                      and (d.dtype.kind in "iu" if key == self.segmentation_key else d.dtype.kind in "fiu"))
+                if not ok:
+                    want = "x".join("N" if w is None else str(w) for w in shape)
+                    got = f"{d.dtype} {d.shape}" if isinstance(d, h5py.Dataset) else "a group"
+                    raise PlayDataError(f"{self.path}: {ep}/{key} is {got}; expected ({want})"
+                                        + (" integer instance ids" if key == self.segmentation_key else "")
+                                        + f", as many as the {T} frames")
 
     # -- ground truth: evaluation only
     def ground_truth(self, ep: str) -> GroundTruth:

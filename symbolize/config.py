@@ -53,6 +53,36 @@ class SymbolizeConfig:
     #: episodes whose similarity curves are plotted
     plot_episodes: int = 3
 
+    def check(self) -> None:
+        """Raise :class:`~symbolize.tracks.SymbolizeError` (one line) on a setting out of its range."""
+        import math
+
+        from symbolize.tracks import SymbolizeError
+
+        def need(name: str, ok, what: str) -> None:
+            v = getattr(self, name)
+            good = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and ok(v)
+            if not good:
+                raise SymbolizeError(f"{name.replace('_', '-')} must be {what}, not {v!r}")
+
+        need("sigma", lambda v: v > 0, "more than 0 (frames)")
+        need("nms_window", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
+        need("min_prominence", lambda v: v >= 0, "0 or more")
+        need("min_width", lambda v: v >= 0, "0 or more (frames)")
+        need("robot_weight", lambda v: v >= 0, "0 or more")
+        need("robot_speed", lambda v: v > 0, "more than 0 (m per frame)")
+        need("robot_min_still", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
+        need("max_states", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
+        need("silhouette_tolerance", lambda v: 0 <= v <= 2, "between 0 and 2")
+        need("min_silhouette", lambda v: -1 <= v <= 1, "between -1 and 1 (a silhouette score)")
+        need("min_separation", lambda v: v >= 0, "0 or more")
+        need("knn_k", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
+        need("workers", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
+        need("plot_episodes", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more")
+        need("seed", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more")
+        if self.linkage not in ("average", "complete", "single"):
+            raise SymbolizeError(f"linkage must be average, complete or single, not {self.linkage!r}")
+
     def smoothing_window(self) -> int:
         """Frames spanned by the smoothing kernel (scipy truncates at 4 sigma)."""
         return 2 * int(4.0 * self.sigma + 0.5) + 1

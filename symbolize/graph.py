@@ -81,21 +81,60 @@ class SymbolicGraph:
 
     @classmethod
     def from_dict(cls, d: dict) -> "SymbolicGraph":
+        if not isinstance(d, dict):
+            raise ValueError(f"graph.json must hold a JSON object, not {type(d).__name__}")
         if d.get("version") != GRAPH_VERSION:
             raise ValueError(f"graph.json version {d.get('version')!r} is not supported (expected {GRAPH_VERSION})")
         try:
-            return cls(
-                objects={o: ObjectInfo(list(v["states"]), v.get("silhouette")) for o, v in d["objects"].items()},
-                nodes=[Node(n["id"], dict(n["state"]), int(n.get("count", 0))) for n in d["nodes"]],
-                edges=[Edge(e["src"], e["dst"], int(e.get("count", 0)), int(e.get("episodes", 0))) for e in d["edges"]],
-                keyframes=[Keyframe(k["episode"], int(k["t"]), k["node"]) for k in d.get("keyframes", [])],
+            g = cls(
+                objects={o: ObjectInfo([str(s) for s in v["states"]], v.get("silhouette"))
+                         for o, v in d["objects"].items()},
+                nodes=[Node(str(n["id"]), dict(n["state"]), int(n.get("count", 0))) for n in d["nodes"]],
+                edges=[Edge(str(e["src"]), str(e["dst"]), int(e.get("count", 0)), int(e.get("episodes", 0)))
+                       for e in d["edges"]],
+                keyframes=[Keyframe(str(k["episode"]), int(k["t"]), str(k["node"])) for k in d.get("keyframes", [])],
             )
-        except (KeyError, TypeError) as e:
+        except (KeyError, TypeError, AttributeError, ValueError) as e:
             raise ValueError(f"graph.json is malformed: missing or bad field {e}") from None
+        g.check()
+        return g
+
+    def check(self) -> None:
+        """Raise ValueError (one line) unless names are usable and nodes, edges and keyframes agree."""
+        from sim.names import BadNameError, check_name
+
+        if not self.objects:
+            raise ValueError("graph.json is malformed: no objects")
+        try:
+            for o, info in self.objects.items():
+                check_name(o)
+                if not info.states or len(set(info.states)) != len(info.states):
+                    raise ValueError(f"graph.json is malformed: object {o!r} has no or repeated states")
+                for st in info.states:
+                    check_name(st, "state name")
+        except BadNameError as e:
+            raise ValueError(f"graph.json: {e}") from None
+        ids = [n.id for n in self.nodes]
+        if not ids or len(set(ids)) != len(ids):
+            raise ValueError("graph.json is malformed: no nodes, or a node id used twice")
+        for n in self.nodes:
+            if set(n.state) != set(self.objects) or any(n.state[o] not in self.objects[o].states for o in n.state):
+                raise ValueError(f"graph.json is malformed: node {n.id} does not give one known state per object")
+        known = set(ids)
+        for e in self.edges:
+            if e.src not in known or e.dst not in known:
+                raise ValueError(f"graph.json is malformed: edge {e.src} -> {e.dst} names an unknown node")
+        for k in self.keyframes:
+            if k.node not in known:
+                raise ValueError(f"graph.json is malformed: keyframe {k.episode}:{k.t} names an unknown node")
 
     @classmethod
     def from_json(cls, text: str) -> "SymbolicGraph":
-        return cls.from_dict(json.loads(text))
+        try:
+            d = json.loads(text)
+        except ValueError as e:
+            raise ValueError(f"graph.json is not JSON ({e})") from None
+        return cls.from_dict(d)
 
 
 def build_graph(objects: dict[str, ObjectInfo], keyframes: list[tuple[str, int, dict[str, str]]]) -> SymbolicGraph:

@@ -44,7 +44,9 @@ def check_inputs(play: PlayData, cfg: SymbolizeConfig) -> SegmentationTracks:
     """Fail fast, in one line, on inputs the stage cannot use (before any work is done)."""
     if not cfg.objects:
         raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
+    cfg.check()
     get_extractor(cfg.features)
+    play.check(segmentation=True)
     tracks = SegmentationTracks(play, list(cfg.objects))  # names, duplicates, segmentation present
     need = cfg.smoothing_window()
     for ep in play.episodes:

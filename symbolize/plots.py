@@ -153,6 +153,7 @@ def graph_png(graph: SymbolicGraph, aliases: dict[str, dict[str, str]] | None = 
 def symbol_pictures(symbols, play, aliases: dict[str, dict[str, str]] | None = None,
                     exemplars: int = 6) -> dict[str, bytes]:
     """All pictures of a symbolization: ``{file name: PNG bytes}``."""
+    from sim.names import file_part
     from symbolize.tracks import SegmentationTracks
 
     cfg = symbols.config
@@ -174,6 +175,6 @@ def symbol_pictures(symbols, play, aliases: dict[str, dict[str, str]] | None = N
                 ep, t = kfs[i].episode, kfs[i].t
                 seg = play.segmentation(ep, slice(t, t + 1))
                 crops[s].append(object_crop(play.image(ep, t), tracks.masks(ep, seg)[o][0]))
-        out[f"clusters_{o}.png"] = clusters_png(o, cl, crops, (aliases or {}).get(o))
+        out[f"clusters_{file_part(o)}.png"] = clusters_png(o, cl, crops, (aliases or {}).get(o))
     out["graph.png"] = graph_png(symbols.graph, aliases)
     return out

@@ -10,6 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sim.names import BadNameError, check_name, short
 from sim.playdata import PlayData
 
 
@@ -39,10 +40,17 @@ class SegmentationTracks:
     def __init__(self, play: PlayData, objects: list[str], robot: tuple[str, ...] = ("gripper", "robot")):
         if not objects:
             raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
+        for o in objects:
+            try:
+                check_name(o)
+            except BadNameError as e:
+                raise SymbolizeError(str(e)) from None
         ids = play.segmentation_ids
         unknown = [o for o in objects if o not in ids]
         if unknown:
-            raise SymbolizeError(f"unknown object {unknown[0]!r}; the dataset knows {', '.join(sorted(ids))}")
+            known = ", ".join(short(k, 40) if not k.isidentifier() else k for k in sorted(ids)[:20])
+            raise SymbolizeError(f"unknown object {short(unknown[0])}; the dataset knows {known}"
+                                 + (f" and {len(ids) - 20} more" if len(ids) > 20 else ""))
         if len(set(objects)) != len(objects):
             raise SymbolizeError(f"an object is named twice in {','.join(objects)}")
         for ep in play.episodes:

@@ -53,6 +53,37 @@ def _nonneg_int(text: str) -> int:
     return v
 
 
+def _timeout(text: str) -> float:
+    from planners.solver import PlannerError, check_timeout
+
+    try:
+        return check_timeout(text)
+    except PlannerError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _number(text: str) -> float:
+    """A finite number (range checks are the configs' own, so library callers get them too)."""
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def _planner_list(text: str) -> list[str]:
+    from planners.solver import split_planners
+
+    names = split_planners(text)
+    if not names:
+        raise argparse.ArgumentTypeError("expected comma-separated planners, e.g. astar,fast-downward")
+    return names
+
+
 def _int_range(text: str) -> tuple[int, int]:
     parts = text.split("-")
     try:
@@ -152,25 +183,25 @@ def _add_symbolize(sub) -> None:
     p.add_argument("--workers", type=_positive_int, default=2, help="feature-extraction processes (default 2)")
     p.add_argument("--seed", type=_nonneg_int, default=d.seed, help="random seed recorded with the run")
     g = p.add_argument_group("stable states")
-    g.add_argument("--sigma", type=float, default=d.sigma, help=f"Gaussian smoothing of S_t, frames (default {d.sigma})")
+    g.add_argument("--sigma", type=_number, default=d.sigma, help=f"Gaussian smoothing of S_t, frames (default {d.sigma})")
     g.add_argument("--nms-window", type=_positive_int, default=d.nms_window,
                    help=f"minimum frames between keyframes (default {d.nms_window})")
-    g.add_argument("--min-prominence", type=float, default=d.min_prominence,
+    g.add_argument("--min-prominence", type=_number, default=d.min_prominence,
                    help=f"minimum peak prominence of smoothed S_t (default {d.min_prominence})")
-    g.add_argument("--min-width", type=float, default=d.min_width,
+    g.add_argument("--min-width", type=_number, default=d.min_width,
                    help=f"minimum peak width in frames (default {d.min_width})")
-    g.add_argument("--robot-weight", type=float, default=d.robot_weight,
+    g.add_argument("--robot-weight", type=_number, default=d.robot_weight,
                    help=f"weight of the robot's stillness in S_t; 0 = objects only as in the paper (default {d.robot_weight})")
-    g.add_argument("--robot-speed", type=float, default=d.robot_speed,
+    g.add_argument("--robot-speed", type=_number, default=d.robot_speed,
                    help=f"robot motion (m/frame) at which its stillness falls to 1/e (default {d.robot_speed})")
     g = p.add_argument_group("object states")
     g.add_argument("--max-states", type=_positive_int, default=d.max_states,
                    help=f"largest number of states tried per object (default {d.max_states})")
-    g.add_argument("--min-silhouette", type=float, default=d.min_silhouette,
+    g.add_argument("--min-silhouette", type=_number, default=d.min_silhouette,
                    help=f"below this an object has a single state (default {d.min_silhouette})")
-    g.add_argument("--silhouette-tolerance", type=float, default=d.silhouette_tolerance,
+    g.add_argument("--silhouette-tolerance", type=_number, default=d.silhouette_tolerance,
                    help=f"take the fewest states scoring within this of the best silhouette (default {d.silhouette_tolerance})")
-    g.add_argument("--min-separation", type=float, default=d.min_separation,
+    g.add_argument("--min-separation", type=_number, default=d.min_separation,
                    help=f"least distance between two states' mean features, normalized units (default {d.min_separation})")
     g.add_argument("--knn-k", type=_positive_int, default=d.knn_k, help=f"KNN neighbours (default {d.knn_k})")
     p.add_argument("--plot-episodes", type=_nonneg_int, default=d.plot_episodes,
@@ -209,6 +240,7 @@ def cmd_symbolize(args) -> int:
     with PlayData(args.play, image_key=args.image_key, segmentation_key=args.segmentation_key) as play:
         check_inputs(play, cfg)  # before anything is created or drawn
         run = RunDir(args.out, create=True)
+        run.check_symbols_can_change()  # before the features are computed, not after
         with tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
 
             def progress(stage: str, done: int, total: int) -> None:
@@ -218,7 +250,7 @@ def cmd_symbolize(args) -> int:
             symbols = symbolize(play, cfg, None if args.no_cache else run.cache / "features", progress)
         aliases = run.aliases()
         pictures = symbol_pictures(symbols, play, aliases)
-        run.save_symbols(symbols, pictures, args.play)
+        stale = run.save_symbols(symbols, pictures, args.play)
         run.update_config("dataset", {"play": str(Path(args.play).resolve()), "image_key": args.image_key,
                                       "segmentation_key": args.segmentation_key})
     g = symbols.graph
@@ -229,6 +261,8 @@ def cmd_symbolize(args) -> int:
         sil = "single state" if info.silhouette is None else f"silhouette {info.silhouette:.2f}"
         print(f"  {o}: {len(info.states)} states ({sil})")
     print(f"  wrote {run.symbols}/ graph.json frames.npz labeler.npz and {len(pictures)} pictures")
+    if stale:
+        print(f"  the symbols changed, so what was made from the old ones is removed: {', '.join(stale)}")
     return 0
 
 
@@ -368,20 +402,15 @@ def _add_solve(sub) -> None:
     p = sub.add_parser("solve", help="plan to a goal with A* or a PDDL planner, and validate the plan",
                        description="Solve RUN's symbolic model from an initial state to a goal with one planner; "
                                    "the plan is replayed on the graph (or factored model) and checked by "
-                                   "unified-planning's plan validator. Exit status 1 if there is no plan.")
+                                   "unified-planning's plan validator. Exit status 1 if there is no valid plan "
+                                   "(status unsolvable, timeout, error, or invalid: a plan that fails validation).")
     p.add_argument("run", metavar="RUN")
     _add_state_args(p)
     p.add_argument("--planner", default="astar", help=f"default astar; one of {_planner_help()}")
     p.add_argument("--encoding", choices=["graph", "factored"], default="graph", help="default graph")
-    p.add_argument("--timeout", type=float, default=60.0, help="seconds before a planner is stopped (default 60)")
+    p.add_argument("--timeout", type=_timeout, default=60.0, help="seconds before a planner is stopped (default 60)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_solve)
-
-
-def _safe(name: str) -> str:
-    import re
-
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", name.split(":")[0])
 
 
 def cmd_solve(args) -> int:
@@ -410,9 +439,9 @@ def cmd_solve(args) -> int:
         if r.message and r.solved:
             print(f"  note: {r.message}")
     if not r.solved:
-        print(f"vis2plan solve: error: {r.status}: {r.message}", file=sys.stderr)
+        print(f"vis2plan solve: error: {r.message or r.status}", file=sys.stderr)
         return 1
-    atomic_write(run.plans / f"solve_{_safe(args.planner)}_{args.encoding}.json", _json.dumps(r.to_dict(), indent=1))
+    atomic_write(run.solve_result(args.planner, args.encoding), _json.dumps(r.to_dict(), indent=1))
     return 0
 
 
@@ -426,11 +455,12 @@ def _add_compare(sub) -> None:
     p.add_argument("--goal", action="append", default=[], help="goal expression (repeatable)")
     p.add_argument("--init", help="initial state for --goal queries (as for solve)")
     p.add_argument("--all-pairs", action="store_true", help="every ordered pair of distinct nodes")
-    p.add_argument("--planners", type=_name_list, default=["astar", "fast-downward", "fast-downward-opt", "pyperplan"],
-                   help="comma-separated planners (default astar,fast-downward,fast-downward-opt,pyperplan)")
+    p.add_argument("--planners", type=_planner_list, default=["astar", "fast-downward", "fast-downward-opt", "pyperplan"],
+                   help="comma-separated planners (default astar,fast-downward,fast-downward-opt,pyperplan); "
+                        "commas inside a cmd:\"...\" template's quotes or brackets do not split")
     p.add_argument("--encodings", type=_name_list, default=["graph", "factored"],
                    help="comma-separated encodings (default graph,factored)")
-    p.add_argument("--timeout", type=float, default=60.0, help="seconds per planner call (default 60)")
+    p.add_argument("--timeout", type=_timeout, default=60.0, help="seconds per planner call (default 60)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=cmd_compare)
 
@@ -648,6 +678,8 @@ def _add_plan(sub) -> None:
     g.add_argument("--goal-image", metavar="PNG", help="goal image")
     p.add_argument("--planner", default="astar", help=f"symbolic planner (default astar): {_planner_help()}")
     p.add_argument("--method", choices=["vis2plan", "gsr", "uvd"], default="vis2plan", help="default vis2plan")
+    p.add_argument("--timeout", type=_timeout, default=60.0,
+                   help="seconds a PDDL planner may take per symbolic query (default 60)")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.add_argument("--out", metavar="DIR", help="where plan_<method>.json / .png go (default RUN/plans)")
     p.set_defaults(func=cmd_plan)
@@ -690,7 +722,9 @@ def cmd_plan(args) -> int:
         solve_path = None
         if args.planner != "astar":
             def solve_path(node_id, g):
-                r = solve(graph, "graph", graph.node(node_id).state, g, args.planner, res.aliases)
+                r = solve(graph, "graph", graph.node(node_id).state, g, args.planner, res.aliases, args.timeout)
+                if r.status in ("timeout", "error", "invalid"):  # not "no plan": say what went wrong
+                    raise GroundingError(f"planner {args.planner}: {r.status}: {r.message}")
                 return [node_id] + [s.node for s in r.plan] if r.solved else None
         vp = grounder.plan(image, goal, current.id if current else None, solve_path)
         out = vp.to_dict(graph)
@@ -802,7 +836,7 @@ def build_loop(run, method: str, controller: str, planner: str, quiet: bool = Tr
         def solve_path(node_id, goal):
             key = (node_id, tuple(sorted(goal.items())))
             if key not in cache:  # plans are cached: a PDDL planner is called once per query
-                r = solve(graph, "graph", graph.node(node_id).state, goal, planner, res.aliases, validate=False)
+                r = solve(graph, "graph", graph.node(node_id).state, goal, planner, res.aliases)
                 cache[key] = [node_id] + [s.node for s in r.plan] if r.solved else None
             return cache[key]
     fg = gsr_graph(store, models) if method == "gsr" else uvd_graph(store, models) if method == "uvd" else None
@@ -835,8 +869,8 @@ def cmd_eval(args) -> int:
     out = {"planner": args.planner, "policy": label, "method": args.method, "seed": args.seed,
            "retry_after": loop.retry_after if args.policy == "learned" else 0,
            "views": loop.policy.views if args.policy == "learned" else 0, "tasks": res["tasks"]}
-    tag = f"{args.method}_{_safe(args.planner)}_{args.policy}"
-    atomic_write(run.eval / f"results_{tag}.json", _json.dumps(out, indent=1))
+    results_path, rollouts_path = run.eval_results(args.method, args.planner, args.policy)
+    atomic_write(results_path, _json.dumps(out, indent=1))
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]
     if sheets:  # one rollout per task: a row of six frames each
         from sim.preview import write_png
@@ -847,7 +881,7 @@ def cmd_eval(args) -> int:
             pick = frames[::step][:6]
             tiles += pick + [np.full_like(frames[0], 255)] * (6 - len(pick))
             caps += [f"{name} t={(i * step + 1) * 25}" for i in range(len(pick))] + [""] * (6 - len(pick))
-        write_png(run.eval / f"rollouts_{tag}.png", contact_sheet(tiles, caps, cols=6, scale=1))
+        write_png(rollouts_path, contact_sheet(tiles, caps, cols=6, scale=1))
     if args.json:
         print(_json.dumps(out, indent=1))
         return 0
@@ -858,7 +892,7 @@ def cmd_eval(args) -> int:
         sel = [r["success_rate"] for r in res["tasks"] if r["horizon"] == h]
         if sel:
             print(f"  {h}-horizon average success: {sum(sel) / len(sel):.2f}")
-    print(f"wrote {run.eval}/results_{tag}.json" + (f" and rollouts_{tag}.png" if sheets else ""))
+    print(f"wrote {results_path}" + (f" and {rollouts_path.name}" if sheets else ""))
     return 0
 
 
@@ -941,6 +975,10 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("VIS2PLAN_DEBUG"):
             raise
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if msg.startswith("error: "):  # never "error: error:"
+            msg = msg[len("error: "):]
+        if len(msg) > 400:  # a message that echoes huge input stays readable
+            msg = msg[:380] + f"... ({len(msg)} characters)"
         print(f"vis2plan {args.command}: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -3,7 +3,8 @@
 from grounding.visual_plan import GroundingError
 from pddl_out.encode import EncodeError
 from pddl_out.goal import GoalError
-from planners.solver import PlannerError
+from planners.solver import PlanFileError, PlannerError
+from sim.names import BadNameError
 from sim.playdata import PlayDataError
 from symbolize.tracks import SymbolizeError
 from vis2plan.rundir import RunError
@@ -11,4 +12,5 @@ from vis2plan.rundir import RunError
 #: Exceptions that mean "the input is wrong", not "the toolkit is broken".
 USER_ERRORS: tuple[type[BaseException], ...] = (PlayDataError, SymbolizeError, RunError, GoalError,
                                                 EncodeError, PlannerError, GroundingError,
-                                                FileNotFoundError, PermissionError)
+                                                PlanFileError, BadNameError, FileNotFoundError, PermissionError,
+                                                IsADirectoryError, NotADirectoryError, FileExistsError)

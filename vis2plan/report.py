@@ -14,6 +14,7 @@ import html
 import json
 import os
 from pathlib import Path
+from urllib.parse import quote
 
 from vis2plan.rundir import RunDir, atomic_write
 
@@ -42,7 +43,8 @@ window.addEventListener('load', function () {
 
 
 def _img(run: RunDir, rel: str, alt: str) -> str:
-    return f'<img src="{html.escape(rel)}" alt="{html.escape(alt)}" loading="eager">' if (run.path / rel).exists() else ""
+    # file names may hold %XX (sim.names.file_part): the URL quotes them again
+    return f'<img src="{html.escape(quote(rel))}" alt="{html.escape(alt)}" loading="eager">' if (run.path / rel).exists() else ""
 
 
 def _table(rows: list[dict], columns: list[str]) -> str:

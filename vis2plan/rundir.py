@@ -15,8 +15,9 @@ from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 import numpy as np
-import tomli_w
+import tomlkit
 
+from sim.names import BadNameError, check_name
 from symbolize.npzio import npz_bytes
 
 
@@ -26,6 +27,11 @@ class RunError(ValueError):
 
 def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     path = Path(path)
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise RunError(f"cannot write {path}: {parent} is a file, not a directory")
+    if path.is_dir():
+        raise RunError(f"cannot write {path}: it is a directory")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -56,15 +62,77 @@ def _plain(value):
     return value
 
 
+#: the files vis2plan writes in each folder of a run (globs, relative to the folder); anything else
+#: there is the user's, and a command that would replace or remove it refuses instead
+OWNED = {
+    "symbols": ("graph.json", "frames.npz", "labeler.npz", "graph.png", "similarity_*.png", "clusters_*.png"),
+    "pddl": ("domain.pddl", "problem.pddl", "operators.json"),
+    "models": ("*.pt", "metrics.json", "loss_curves.png"),
+    "plans": ("plan_*.json", "plan_*.png", "solve_*.json", "compare.json", "compare.png", "tasks/*/*"),
+    "eval": ("results_*.json", "rollouts_*.png"),
+}
+#: what is made from the symbols, so stale when they change (folders, then config.toml sections)
+DEPENDS_ON_SYMBOLS = (("pddl", "models", "plans", "eval"), ("export", "train", "train_policy", "eval"))
+#: what a run directory may hold besides its folders (a new run may be made in a folder with these)
+_RUN_MARKERS = ("config.toml", "symbols")
+
+
+def _owned(folder: str, rel: str) -> bool:
+    from fnmatch import fnmatchcase
+
+    parts = Path(rel).parts
+    return any(fnmatchcase(rel, g) and len(Path(g).parts) == len(parts) for g in OWNED.get(folder, ()))
+
+
+def _files_under(root: Path) -> list[str]:
+    """Every file below ``root`` (relative, sorted); hidden staging leftovers are skipped."""
+    if not root.is_dir():
+        return []
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*")
+                  if (p.is_file() or p.is_symlink()) and not p.name.startswith("."))
+
+
+def _check_rel(rel: str) -> None:
+    """A file name for inside a run folder: relative, no ``..``, no empty or hidden part."""
+    parts = Path(rel).parts
+    if (not parts or Path(rel).is_absolute() or any(p in ("", ".", "..") or p.startswith(".") for p in parts)
+            or "\x00" in rel):
+        raise RunError(f"refusing to write {rel!r}: not a plain file name inside the run directory")
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return (text.splitlines()[0][:120] if text else type(e).__name__)
+
+
+def planner_tag(planner: str) -> str:
+    """A planner's name as part of a file name: ``astar``; ``cmd-1a2b3c4d`` for a ``cmd:`` template
+    (a hash of it, so two templates do not share one file)."""
+    import hashlib
+    import re
+
+    if planner.startswith("cmd:"):
+        return "cmd-" + hashlib.sha1(planner[4:].strip().encode()).hexdigest()[:8]
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", planner)
+
+
 class RunDir:
-    """A run directory; ``create=True`` makes it if missing."""
+    """A run directory; ``create=True`` makes it if missing (and refuses a folder of other files)."""
 
     def __init__(self, path: str | os.PathLike, create: bool = False):
         self.path = Path(path)
         if create:
-            if self.path.exists() and not self.path.is_dir():
-                raise RunError(f"run directory {self.path} is a file")
-            self.path.mkdir(parents=True, exist_ok=True)
+            for parent in [self.path, *self.path.parents]:
+                if parent.exists() and not parent.is_dir():
+                    raise RunError(f"cannot make run directory {self.path}: {parent} is a file")
+            if self.path.is_dir() and any(self.path.iterdir()) and \
+                    not any((self.path / m).exists() for m in _RUN_MARKERS):
+                raise RunError(f"{self.path} holds other files and is not a run directory; "
+                               "choose a new or empty directory")
+            try:
+                self.path.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise RunError(f"cannot make run directory {self.path}: {e.strerror}") from None
         elif not self.path.is_dir():
             raise RunError(f"run directory {self.path} does not exist")
 
@@ -107,20 +175,69 @@ class RunDir:
             raise RunError(f"{self.config_path}: not valid TOML ({e})") from None
 
     def update_config(self, section: str, settings) -> None:
-        """Record a stage's settings (a dataclass or dict) under ``[section]``."""
-        cfg = self.config()
-        cfg[section] = _plain(settings)
-        atomic_write(self.config_path, tomli_w.dumps(cfg))
+        """Record a stage's settings (a dataclass or dict) under ``[section]``; the rest of the
+        file, a user's comments included, is kept as it is (tomlkit edits it in place)."""
+        self.config()  # a damaged file is reported, not overwritten
+        doc = tomlkit.parse(self.config_path.read_text()) if self.config_path.exists() else tomlkit.document()
+        doc[section] = _plain(settings)
+        atomic_write(self.config_path, tomlkit.dumps(doc))
+
+    def drop_config(self, *sections: str) -> list[str]:
+        """Remove ``[section]``s (settings of artifacts that were removed); returns those removed."""
+        if not self.config_path.exists():
+            return []
+        doc = tomlkit.parse(self.config_path.read_text())
+        gone = [s for s in sections if s in doc]
+        for s in gone:
+            del doc[s]
+        if gone:
+            atomic_write(self.config_path, tomlkit.dumps(doc))
+        return gone
+
+    # ------------------------------------------------------------------ user files
+    def foreign_files(self, name: str, keep: tuple[str, ...] = ()) -> list[str]:
+        """Files in ``RUN/name/`` that vis2plan did not write (and are not in ``keep``)."""
+        return [f for f in _files_under(self.path / name) if f not in keep and not _owned(name, f)]
+
+    def _refuse_foreign(self, name: str, keep: tuple[str, ...] = ()) -> None:
+        foreign = self.foreign_files(name, keep)
+        if foreign:
+            more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+            raise RunError(f"{self.path / name} holds files vis2plan did not write ({', '.join(foreign[:3])}{more}); "
+                           "move them elsewhere first")
+
+    def check_symbols_can_change(self) -> None:
+        """Refuse (one line) before any work when new symbols could not remove the artifacts made
+        from the old ones, because a folder of them holds user files."""
+        for name in DEPENDS_ON_SYMBOLS[0]:
+            self._refuse_foreign(name)
+
+    def invalidate(self, folders: tuple[str, ...], sections: tuple[str, ...]) -> list[str]:
+        """Remove what vis2plan wrote in ``folders`` and the config ``sections`` (stale artifacts);
+        refuses, removing nothing, when one of the folders holds user files.  Returns what went."""
+        for name in folders:
+            self._refuse_foreign(name)
+        gone = []
+        for name in folders:
+            if (self.path / name).exists():
+                shutil.rmtree(self.path / name)
+                gone.append(f"{name}/")
+        return gone + [f"[{s}] in config.toml" for s in self.drop_config(*sections)]
 
     # ------------------------------------------------------------------ staged folders
     def replace_folder(self, name: str, files: dict[str, bytes | str], keep: tuple[str, ...] = ()) -> Path:
         """Write ``files`` as the new content of ``RUN/name/``, swapped in whole; files named in
         ``keep`` (user-written, like aliases.toml) are carried over from the old folder."""
         final = self.path / name
+        for rel in files:
+            _check_rel(rel)
+        self._refuse_foreign(name, keep)
         stage = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=self.path))
         try:
             for rel, data in files.items():
                 p = stage / rel
+                if stage.resolve() not in p.resolve().parents:  # belt and braces for _check_rel
+                    raise RunError(f"refusing to write {rel!r} outside {final}")
                 p.parent.mkdir(parents=True, exist_ok=True)
                 p.write_bytes(data.encode() if isinstance(data, str) else data)
             for rel in keep:
@@ -141,7 +258,10 @@ class RunDir:
         return final
 
     # ------------------------------------------------------------------ symbols
-    def save_symbols(self, symbols, pictures: dict[str, bytes], play_path: str) -> Path:
+    def save_symbols(self, symbols, pictures: dict[str, bytes], play_path: str) -> list[str]:
+        """Write ``RUN/symbols/``; when the graph or the frame labels differ from those already
+        there, what was made from the old ones (PDDL, models, plans, results) is removed.
+        Returns what was removed as stale (nothing when the symbols are the same)."""
         frames = {"objects": np.array(symbols.objects), **symbols.frame_labels}
         files: dict[str, bytes | str] = {
             "graph.json": symbols.graph.to_json(),
@@ -149,11 +269,19 @@ class RunDir:
             "labeler.npz": symbols.labeler.to_bytes(),
         }
         files.update(pictures)
-        out = self.replace_folder("symbols", files, keep=("aliases.toml",))
+        old = {f: (self.symbols / f).read_bytes() for f in ("graph.json", "frames.npz") if (self.symbols / f).is_file()}
+        same = all(old.get(f) == (files[f].encode() if isinstance(files[f], str) else files[f])
+                   for f in ("graph.json", "frames.npz"))
+        folders, sections = DEPENDS_ON_SYMBOLS
+        if not same:  # refuse before anything is written when a dependent folder holds user files
+            for name in folders:
+                self._refuse_foreign(name)
+        self.replace_folder("symbols", files, keep=("aliases.toml",))
+        gone = [] if same else self.invalidate(folders, sections)
         settings = _plain(symbols.config)
         settings["play"] = str(Path(play_path).resolve())
         self.update_config("symbolize", settings)
-        return out
+        return gone
 
     def require_symbols(self) -> None:
         if not (self.symbols / "graph.json").exists():
@@ -172,19 +300,42 @@ class RunDir:
         from symbolize.labeler import Labeler
 
         self.require_symbols()
-        return Labeler.from_file(self.symbols / "labeler.npz")
+        f = self.symbols / "labeler.npz"
+        try:
+            return Labeler.from_file(f)
+        except Exception as e:  # a damaged, truncated or foreign file: say which, never a traceback
+            raise RunError(f"{f}: cannot be read ({_first_line(e)}); run vis2plan symbolize again") from None
 
     def frame_labels(self) -> tuple[list[str], dict[str, np.ndarray]]:
         self.require_symbols()
-        with np.load(self.symbols / "frames.npz") as z:
-            objects = [str(o) for o in z["objects"]]
-            return objects, {k: z[k] for k in z.files if k != "objects"}
+        f = self.symbols / "frames.npz"
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                objects = [str(o) for o in z["objects"]]
+                labels = {k: np.asarray(z[k]) for k in z.files if k != "objects"}
+        except Exception as e:  # as for labeler.npz
+            raise RunError(f"{f}: cannot be read ({_first_line(e)}); run vis2plan symbolize again") from None
+        bad = [k for k, v in labels.items() if v.ndim != 2 or v.shape[1] != len(objects) or v.dtype.kind not in "iu"]
+        if bad:
+            raise RunError(f"{f}: the labels of {bad[0]} are not (frames, {len(objects)}) integers; "
+                           "run vis2plan symbolize again")
+        return objects, labels
 
     def play_path(self) -> Path:
         p = self.config().get("symbolize", {}).get("play")
         if not p:
             raise RunError(f"{self.config_path} does not say which play.h5 was symbolized")
         return Path(p)
+
+    # ------------------------------------------------------------------ results
+    def solve_result(self, planner: str, encoding: str) -> Path:
+        """``plans/solve_<planner>_<encoding>.json``; each ``cmd:`` template gets its own file."""
+        return self.plans / f"solve_{planner_tag(planner)}_{encoding}.json"
+
+    def eval_results(self, method: str, planner: str, controller: str) -> tuple[Path, Path]:
+        """``eval/results_<tag>.json`` and ``eval/rollouts_<tag>.png`` of one eval setting."""
+        tag = f"{method}_{planner_tag(planner)}_{controller}"
+        return self.eval / f"results_{tag}.json", self.eval / f"rollouts_{tag}.png"
 
     # ------------------------------------------------------------------ models
     def model_path(self, name: str) -> Path:
@@ -219,5 +370,10 @@ class RunDir:
         for obj, states in raw.items():
             if not isinstance(states, dict) or not all(isinstance(v, str) for v in states.values()):
                 raise RunError(f"{f}: '{obj}' must map states to names, e.g. {obj}.s0 = \"on_table\"")
+            for state, alias in states.items():
+                try:
+                    check_name(alias, f"alias of {obj}.{state}")
+                except BadNameError as e:
+                    raise RunError(f"{f}: {e}") from None
             out[obj] = dict(states)
         return out

@@ -106,3 +106,28 @@ def test_plan_bad_inputs(trained, capsys, tmp_path):
     (bare / "config.toml").write_text((run.path / "config.toml").read_text())
     assert main(["plan", str(bare), "--from", "demo_0:0", "--goal", "bowl=s0"]) == 2
     assert "no trained predictor" in capsys.readouterr().err
+
+
+def test_plan_never_grounds_an_invalid_or_late_plan(trained, capsys, tmp_path):
+    """A planner that writes a wrong plan, or hangs past --timeout, fails the plan command in one
+    line (no visual plan to a state that is not the goal, no minutes of waiting)."""
+    import sys
+    import time
+
+    run, play, store, models = trained
+    g = run.graph()
+    kf = g.keyframes[0]
+    target = next(n for n in reversed(g.nodes) if n.id != kf.node)
+    goal = " & ".join(f"{o}={s}" for o, s in target.state.items())
+    script = tmp_path / "planner.py"
+    for body, needle in (("open(sys.argv[3], 'w').write('')\n", "invalid"),
+                         ("import time; time.sleep(60)\n", "timed out")):
+        script.write_text("import sys\n" + body)
+        planner = f"cmd:{sys.executable} {script} {{domain}} {{problem}} {{plan}}"
+        capsys.readouterr()
+        t0 = time.perf_counter()
+        code = main(["plan", str(run.path), "--from", f"{kf.episode}:{kf.t}", "--goal", goal, "--planner", planner,
+                     "--timeout", "1", "--out", str(tmp_path / "out")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and needle in err[0] and time.perf_counter() - t0 < 30
+        assert not (tmp_path / "out").exists()

@@ -1,4 +1,5 @@
 import json
+import os
 import sys
 
 import pytest
@@ -99,7 +100,7 @@ def test_command_planners_failing_timing_out_or_missing(graph, tmp_path):
     fake = tmp_path / "fake_planner.sh"
     fake.write_text('echo "(fly)" > "$3"\n')
     r = solve(graph, "graph", init, goal, f"cmd:sh {fake} {{domain}} {{problem}} {{plan}}")
-    assert r.status == "error" and "'fly'" in r.message
+    assert r.status == "invalid" and "'fly'" in r.message and r.valid is False
     with pytest.raises(PlannerError, match="not found"):
         solve(graph, "graph", init, goal, "cmd:no-such-planner-xyz {domain} {problem} {plan}")
 
@@ -142,3 +143,67 @@ def test_solve_and_compare_commands(small_symbols, capsys):
         assert {"planner", "encoding", "init", "goal", "status", "length", "time_s", "valid", "same_as_astar"} <= set(r)
         assert r["valid"] and r["same_as_astar"]
     assert (run.plans / "compare.png").stat().st_size > 5000
+
+
+def _leftovers(marker: str) -> list:
+    import psutil
+
+    out = []
+    for p in psutil.process_iter(["cmdline"]):
+        try:
+            if marker in " ".join(p.info["cmdline"] or []) and p.status() != psutil.STATUS_ZOMBIE:
+                out.append(p)
+        except psutil.Error:
+            pass
+    return out
+
+
+def test_no_planner_process_outlives_its_timeout(graph):
+    import time
+
+    init, goal = _far_pair(graph)
+    # sh starts a background sleep and waits on another: both must go when the planner is stopped
+    marker = f"{300 + os.getpid() % 97}.{time.time_ns() % 10 ** 6}"
+    t0 = time.perf_counter()
+    r = solve(graph, "graph", init, goal,
+              f"cmd:sh -c 'sleep {marker} & sleep {marker}; true {{domain}} {{problem}} {{plan}}'", timeout=1)
+    assert r.status == "timeout" and time.perf_counter() - t0 < 10
+    time.sleep(0.2)
+    assert _leftovers(marker) == []
+    # a planner that finishes but leaves a background child behind: the child goes too
+    marker2 = marker + "1"
+    r = solve(graph, "graph", init, goal, f"cmd:sh -c 'sleep {marker2} & exit 3; {{domain}} {{problem}} {{plan}}'")
+    assert r.status == "error"
+    time.sleep(0.2)
+    assert _leftovers(marker2) == []
+
+
+def test_up_planners_leave_no_child_processes(graph):
+    import psutil
+
+    def live():
+        return {c.pid for c in psutil.Process().children(recursive=True) if c.status() != psutil.STATUS_ZOMBIE}
+
+    before = live()  # e.g. multiprocessing's resource tracker, from earlier tests
+    init, goal = _far_pair(graph)
+    for planner in ("fast-downward", "pyperplan"):
+        r = solve(graph, "graph", init, goal, planner, timeout=30)
+        assert r.solved and r.valid
+    assert live() - before == set()
+
+
+def test_plan_files_are_read_strictly():
+    from planners import PlanFileError
+
+    assert read_ipc_plan("; only a comment\n\n") == []
+    for bad in ("hello world\n", "(a) (b)\n", "(a)\nnot an action\n"):
+        with pytest.raises(PlanFileError, match="not an action"):
+            read_ipc_plan(bad)
+
+
+def test_planner_lists_split_outside_quotes_and_brackets():
+    from planners import split_planners
+
+    fd = 'cmd:"python fd.py {domain} {problem} --search lazy_greedy([ff()], preferred=[ff()]) {plan}"'
+    assert split_planners(f"astar,{fd}, pyperplan") == ["astar", fd, "pyperplan"]
+    assert split_planners("astar,,fast-downward") == ["astar", "fast-downward"]

@@ -46,9 +46,9 @@ def main() -> None:
     models = run.grounding_models()
     held_out = set(models.metrics["reachability"]["val_episodes"])
     with PlayData(run.play_path()) as play:
-        from vis2plan.cli import _frame_store
+        from vis2plan.context import RunContext
 
-        store = _frame_store(run, play, quiet=True)
+        store = RunContext(run).frame_store()
         index = GraphIndex(graph)
         node_gt = node_ground_truth(graph, play)
         qs = queries(graph, index, held_out, args.queries, args.seed)

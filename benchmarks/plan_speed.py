@@ -35,9 +35,9 @@ def main() -> None:
     models = run.grounding_models()
     held_out = set(models.metrics["reachability"]["val_episodes"])
     with PlayData(run.play_path()) as play:
-        from vis2plan.cli import _frame_store
+        from vis2plan.context import RunContext
 
-        store = _frame_store(run, play, quiet=True)
+        store = RunContext(run).frame_store()
         qs = queries(graph, GraphIndex(graph), held_out, args.queries, args.seed)
         t0 = time.perf_counter()
         from grounding.data import keyframe_occlusion

@@ -23,7 +23,7 @@ import numpy as np
 from common import DEFAULT_RUN, trained_run
 from grounding.closed_loop import evaluate
 from sim import select_tasks
-from vis2plan.cli import build_loop
+from vis2plan.context import RunContext
 
 # name: (method, controller, planner, retry after N steps without progress; None: the loop's default)
 ROWS = {
@@ -44,11 +44,10 @@ def evaluate_row(job):
     import torch
 
     torch.set_num_threads(1)
-    from vis2plan.rundir import RunDir
 
     method, controller, planner, retry = ROWS[name]
     t0 = time.perf_counter()
-    loop = build_loop(RunDir(run_path), method, controller, planner, retry_after=retry, views=views)
+    loop = RunContext(run_path).closed_loop(method, controller, planner, retry_after=retry, views=views)
     res = evaluate(loop, select_tasks(tasks_spec), trials, seed, keep_rollout=False)
     return name, res["tasks"], time.perf_counter() - t0
 

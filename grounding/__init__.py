@@ -11,12 +11,31 @@ Public API::
     GroundingError                                      bad input, one line
 """
 
-from grounding.baselines import FrameGraph, FramePlan, gsr_graph, uvd_graph, uvd_subgoals
-from grounding.data import FrameStore, downsample, node_targets, split_episodes
-from grounding.train import TrainConfig, Trained, loss_curves_png, save_bytes, train_predictor, train_reachability
-from grounding.visual_plan import Grounder, GroundingError, Models, Subgoal, VisualPlan, strip_png
+from sim.lazy import lazy_exports
 
-__all__ = ["FrameGraph", "FramePlan", "FrameStore", "Grounder", "GroundingError", "Models", "Subgoal",
-           "TrainConfig", "Trained", "VisualPlan", "downsample", "gsr_graph", "loss_curves_png", "node_targets",
-           "save_bytes", "split_episodes", "strip_png", "train_predictor", "train_reachability", "uvd_graph",
-           "uvd_subgoals"]
+#: public name -> the module that defines it, imported on first use (see sim.lazy)
+_EXPORTS = {
+    "FrameGraph": "grounding.baselines",
+    "FramePlan": "grounding.baselines",
+    "FrameStore": "grounding.data",
+    "Grounder": "grounding.visual_plan",
+    "GroundingError": "grounding.visual_plan",
+    "Models": "grounding.visual_plan",
+    "Subgoal": "grounding.visual_plan",
+    "TrainConfig": "grounding.config",
+    "Trained": "grounding.train",
+    "VisualPlan": "grounding.visual_plan",
+    "downsample": "grounding.data",
+    "gsr_graph": "grounding.baselines",
+    "loss_curves_png": "grounding.train",
+    "node_targets": "grounding.data",
+    "save_bytes": "grounding.train",
+    "split_episodes": "grounding.data",
+    "strip_png": "grounding.visual_plan",
+    "train_predictor": "grounding.train",
+    "train_reachability": "grounding.train",
+    "uvd_graph": "grounding.baselines",
+    "uvd_subgoals": "grounding.baselines",
+}
+__getattr__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

@@ -150,3 +150,25 @@ def uvd_graph(store: FrameStore, models: Models, exclude: set[str] | None = None
     if not picks:
         raise GroundingError("no frames to build the UVD graph from")
     return FrameGraph(store, models, np.concatenate(picks), k)
+
+
+def goal_frame(grounder, image: np.ndarray, play, goal: dict[str, str]) -> np.ndarray:
+    """A goal image for the frame-graph baselines, which need one: of the keyframes showing
+    ``goal``, the one R rates most reachable from ``image``."""
+    graph = grounder.graph
+    nodes = {n.id for n in graph.nodes if all(n.state[o] == s for o, s in goal.items())}
+    pool = [k for k in graph.keyframes if k.node in nodes]
+    if not pool:
+        raise GroundingError(f"no dataset frame shows {', '.join(f'{o}={s}' for o, s in goal.items())} "
+                             "to serve as the goal image")
+    r = [grounder.reachability(image, play.image(k.episode, k.t)) for k in pool]
+    k = pool[int(np.argmax(r))]
+    return play.image(k.episode, k.t)
+
+
+def frame_plan_dict(fp: FramePlan, delta: float, node_at) -> dict:
+    """The JSON form of a baseline's plan; ``node_at(episode, t)`` names each subgoal's node (None
+    when the frame hides an object)."""
+    return {"symbolic": [], "subgoals": [{"node": node_at(s.episode, s.t), "episode": s.episode, "t": s.t,
+                                          "reachability": round(s.reachability, 4)} for s in fp.subgoals],
+            "delta": round(delta, 4), "time_s": round(fp.time_s, 6)}

@@ -27,6 +27,8 @@ from sim.skills import SKILLS, goto, hold, run_skill, skill_effect
 from sim.tasks import Task, TaskProgress
 
 BUDGET = {"short": 400, "long": 1400}
+#: steps between the frames kept of a trial's rollout (the eval contact sheet's captions use it)
+RECORD_EVERY = 25
 RETRY_AFTER = 160  # steps without a new labelled state before the learned controller withdraws and retries
 RETRY_JITTER = np.array([0.06, 0.05, 0.03])  # m: how far from home each retry may start (x, y, z)
 METHODS = ("vis2plan", "gsr", "uvd", "direct")
@@ -298,7 +300,7 @@ def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, pr
         results = []
         for k in range(trials):
             s = trial_seed(seed, ti, k)
-            loop.record_every = 25 if (keep_rollout and k == 0) else 0
+            loop.record_every = RECORD_EVERY if (keep_rollout and k == 0) else 0
             try:
                 r = loop.run(task, s, make_goal_images(task, s, goal_env))
             except GroundingError as e:  # e.g. a goal the data never showed: a failed trial, said why

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import io
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import cv2
@@ -27,59 +27,12 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from grounding.config import DEFAULT_VIEWS, PolicyConfig  # noqa: F401  (re-exported: their home before)
 from grounding.data import FrameStore, downsample, remove_robot, split_episodes
 from grounding.nets import ConvEncoder, random_shift, to_tensor
 from sim.kitchen import ACTION_HIGH
 
 PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
-#: views of the images the closed loop averages the policy's chunk over (``Policy(views=...)``)
-DEFAULT_VIEWS = 8
-
-
-@dataclass
-class PolicyConfig:
-    """Settings of the goal-conditioned policy and its training."""
-
-    image_size: int = 48
-    width: int = 16
-    chunk: int = 16  # actions predicted
-    execute: int = 8  # actions executed before the policy is asked again
-    #: "regression" (default: with this data and CPU budget it reached far higher success than
-    #: flow matching, see the closing notes) or "flow" (flow matching, as the paper's AdaFlow)
-    head: str = "regression"
-    flow_steps: int = 10  # Euler steps when sampling the flow
-    horizon_min: int = 10
-    horizon_max: int = 120
-    #: share of training goals that are the next keyframe (the end of the transition under way),
-    #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
-    keyframe_goals: float = 0.7
-    steps: int = 24000  # at 12000 the training loss was still falling; 24000 take ~11 min on 2 cores
-    batch: int = 128
-    lr: float = 1e-3
-    shift: int = 3
-    val_fraction: float = 0.15
-    seed: int = 0
-    threads: int = 2
-    objects: list[str] = field(default_factory=lambda: ["bowl", "pan", "stove"])
-    use_images: bool = True  # False: proprioception and object boxes only (an ablation)
-    #: "position": the chunk is the end effector's future positions relative to now (plus rotation
-    #: and gripper commands), executed by moving toward each in turn; "delta": the raw actions
-    action_space: str = "position"
-    #: paint the robot out of goal images (training and execution): a goal then says where the
-    #: objects should be, not where the gripper was when the frame was recorded, so the policy
-    #: cannot take the shortcut of flying to the goal's gripper position before grasping
-    robot_free_goals: bool = True
-    #: a close-up of the gripper (``crop_window`` pixels of the full frame around the robot's
-    #: mask, at ``crop_size``) beside the whole scene: grasping a handle or pushing a knob lever is
-    #: decided by a few pixels that the scene image at ``image_size`` averages away (a stand-in for
-    #: the wrist camera of LIBERO's robots); 0 turns it off
-    crop_size: int = 32
-    crop_window: int = 40
-    #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
-    #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
-    keypoints: int = 0
-
-
 class PolicyNet(nn.Module):
     def __init__(self, cfg: PolicyConfig, box_dim: int):
         super().__init__()

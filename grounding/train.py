@@ -12,35 +12,12 @@ import torch
 import torch.nn.functional as F
 from sklearn.metrics import roc_auc_score
 
+from grounding.config import TrainConfig  # noqa: F401  (re-exported: its home before)
 from grounding.data import FrameStore, node_targets, split_episodes
 from grounding.nets import Predictor, Reachability, nce_binary_loss, random_shift, to_tensor
 from symbolize.graph import SymbolicGraph
 
 Progress = Callable[[str, int, int, float], None]  # (what, step, total, loss)
-
-
-@dataclass
-class TrainConfig:
-    """Settings of ``vis2plan train`` (predictor and reachability)."""
-
-    image_size: int = 48
-    width: int = 16  # channels of the first conv layer
-    embed_dim: int = 64  # dimension of phi and psi
-    predictor_steps: int = 1500
-    reach_steps: int = 3000
-    batch: int = 256
-    lr: float = 1e-3
-    #: positives are future frames t + k, k ~ Geometric(1 - gamma): mean 1 / (1 - gamma) frames
-    gamma: float = 0.97
-    shift: int = 2  # pixels of random-shift augmentation
-    val_fraction: float = 0.15
-    rest_window: int = 3  # frames around a keyframe that count as resting in its node
-    delta_quantile: float = 0.05  # the low quantile recorded beside delta = min R over positives
-    #: largest gradient norm of a reachability update (0: no clipping); without it a run could
-    #: collapse at the learning rate's peak to R = 0 everywhere (held-out AUC 0.44 on the test data)
-    reach_grad_clip: float = 1.0
-    seed: int = 0
-    threads: int = 2
 
 
 @dataclass

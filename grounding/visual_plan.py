@@ -73,11 +73,21 @@ class VisualPlan:
     candidates: list[tuple[str, float]] = field(default_factory=list)  # C's top-k (node, probability)
     current_node: str | None = None
 
-    def to_dict(self, graph: SymbolicGraph | None = None) -> dict:
-        symbolic = []
+    def to_dict(self, graph: SymbolicGraph | None = None, aliases: dict | None = None) -> dict:
+        """The JSON form; with ``graph``, each symbolic step's action is named as in the PDDL
+        (``bowl_s0_to_s1``) and carries its state."""
+        names = None
+        if graph is not None:
+            from pddl_out.encoding import Names
+            from pddl_out.factored import change_of
+
+            names = Names(graph, aliases or {})
+        symbolic, prev = [], self.current_node
         for n in self.nodes:
             st = graph.node(n).state if graph is not None else {}
-            symbolic.append({"action": n, "state": st, "observed": True, "node": n})
+            action = names.change(change_of(graph, prev, n)) if names is not None and prev else n
+            symbolic.append({"action": action, "state": st, "observed": True, "node": n})
+            prev = n
         return {"symbolic": symbolic,
                 "subgoals": [{"node": s.node, "episode": s.episode, "t": s.t, "reachability": round(s.reachability, 4)}
                              for s in self.subgoals],

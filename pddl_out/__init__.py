@@ -10,12 +10,27 @@ Public API::
     GoalError, EncodeError              bad input, one-line messages
 """
 
-from pddl_out.encode import ENCODINGS, EncodeError, Encoded, Names, Step, encode, explain_rows
-from pddl_out.factored import Change, FactoredModel, Operator, factored_model
-from pddl_out.goal import GoalError, describe
-from pddl_out.goal import resolve as parse_goal
-from pddl_out.states import StateResolver, read_image, write_image
+from sim.lazy import lazy_exports
 
-__all__ = ["ENCODINGS", "Change", "EncodeError", "Encoded", "FactoredModel", "GoalError", "Names", "Operator",
-           "StateResolver", "Step", "describe", "encode", "explain_rows", "factored_model", "parse_goal",
-           "read_image", "write_image"]
+#: public name -> the module that defines it, imported on first use (see sim.lazy)
+_EXPORTS = {
+    "Change": "pddl_out.factored",
+    "ENCODINGS": "pddl_out.encoding",
+    "EncodeError": "pddl_out.encoding",
+    "Encoded": "pddl_out.encoding",
+    "FactoredModel": "pddl_out.factored",
+    "GoalError": "pddl_out.goal",
+    "Names": "pddl_out.encoding",
+    "Operator": "pddl_out.factored",
+    "StateResolver": "pddl_out.states",
+    "Step": "pddl_out.encoding",
+    "describe": "pddl_out.goal",
+    "encode": "pddl_out.encoding",
+    "explain_rows": "pddl_out.encoding",
+    "factored_model": "pddl_out.factored",
+    "parse_goal": "pddl_out.goal",
+    "read_image": "pddl_out.states",
+    "write_image": "pddl_out.states",
+}
+__getattr__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib import resources
 
-from lark import Lark, Token, Transformer, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark import Lark, Transformer, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from sim.names import short
 
@@ -105,3 +105,7 @@ def describe(assignment: dict[str, str], aliases: dict[str, dict[str, str]] | No
         a = aliases.get(o, {}).get(s)
         parts.append(f"{o}={s}" + (f" ({a})" if a else ""))
     return " & ".join(parts)
+
+
+#: the name the package exports (``pddl_out.parse_goal``)
+parse_goal = resolve

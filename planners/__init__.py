@@ -10,12 +10,28 @@ Public API::
     timing_png(rows)                                  the comparison plot (PNG bytes)
 """
 
-from planners.astar import GraphIndex, SearchResult, astar_factored
-from planners.compare import compare, timing_png
-from planners.result import PlanResult, PlanStep
-from planners.synthetic import synthetic_graph
-from planners.solver import (MAX_TIMEOUT, PLANNERS, PlanFileError, PlannerError, check_planner, check_timeout,
-                             read_ipc_plan, solve, split_planners, why_unsolvable)
+from sim.lazy import lazy_exports
 
-__all__ = ["GraphIndex", "MAX_TIMEOUT", "PLANNERS", "PlanFileError", "check_timeout", "split_planners", "PlanResult", "PlanStep", "PlannerError", "SearchResult", "astar_factored",
-           "check_planner", "compare", "read_ipc_plan", "solve", "synthetic_graph", "timing_png", "why_unsolvable"]
+#: public name -> the module that defines it, imported on first use (see sim.lazy)
+_EXPORTS = {
+    "GraphIndex": "planners.astar",
+    "MAX_TIMEOUT": "planners.solver",
+    "PLANNERS": "planners.solver",
+    "PlanFileError": "planners.solver",
+    "PlanResult": "planners.result",
+    "PlanStep": "planners.result",
+    "PlannerError": "planners.solver",
+    "SearchResult": "planners.astar",
+    "astar_factored": "planners.astar",
+    "check_planner": "planners.solver",
+    "check_timeout": "planners.solver",
+    "compare": "planners.comparison",
+    "read_ipc_plan": "planners.solver",
+    "solve": "planners.solver",
+    "split_planners": "planners.solver",
+    "synthetic_graph": "planners.synthetic",
+    "timing_png": "planners.comparison",
+    "why_unsolvable": "planners.solver",
+}
+__getattr__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pddl_out.encode import Encoded, EncodeError, Step, encode
+from pddl_out.encoding import Encoded, EncodeError, Step, encode
 from pddl_out.goal import describe
 from planners.astar import GraphIndex, astar_factored
 from planners.result import PlanResult, PlanStep

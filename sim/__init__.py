@@ -9,18 +9,34 @@ Public API::
     TASKS, Task, select_tasks, TaskProgress, satisfied   evaluation tasks and their checks
 """
 
-from sim.generate import PlayConfig, generate_play
-from sim.kitchen import ACTION_HIGH, ACTION_LOW, SEGMENTATION_IDS, TASK_OBJECTS, KitchenEnv
-from sim.operator import EpisodeFailed, OperatorConfig, PlayOperator
-from sim.playdata import GroundTruth, PlayData, PlayDataError, PlayWriter
-from sim.predicates import OBJECT_STATES
-from sim.preview import contact_sheet, episode_preview, write_png
-from sim.skills import SKILLS
-from sim.tasks import TASKS, Task, TaskProgress, satisfied, select_tasks
+from sim.lazy import lazy_exports
 
-__all__ = [
-    "ACTION_HIGH", "ACTION_LOW", "OBJECT_STATES", "SEGMENTATION_IDS", "SKILLS", "TASKS", "TASK_OBJECTS",
-    "EpisodeFailed", "GroundTruth", "KitchenEnv", "OperatorConfig", "PlayConfig", "PlayData",
-    "PlayDataError", "PlayOperator", "PlayWriter", "Task", "TaskProgress", "contact_sheet",
-    "episode_preview", "generate_play", "satisfied", "select_tasks", "write_png",
-]
+#: public name -> the module that defines it, imported on first use (see sim.lazy)
+_EXPORTS = {
+    "ACTION_HIGH": "sim.kitchen",
+    "ACTION_LOW": "sim.kitchen",
+    "EpisodeFailed": "sim.operator",
+    "GroundTruth": "sim.playdata",
+    "KitchenEnv": "sim.kitchen",
+    "OBJECT_STATES": "sim.predicates",
+    "OperatorConfig": "sim.play_config",
+    "PlayConfig": "sim.play_config",
+    "PlayData": "sim.playdata",
+    "PlayDataError": "sim.playdata",
+    "PlayOperator": "sim.operator",
+    "PlayWriter": "sim.playdata",
+    "SEGMENTATION_IDS": "sim.kitchen",
+    "SKILLS": "sim.skills",
+    "TASKS": "sim.tasks",
+    "TASK_OBJECTS": "sim.kitchen",
+    "Task": "sim.tasks",
+    "TaskProgress": "sim.tasks",
+    "contact_sheet": "sim.preview",
+    "episode_preview": "sim.preview",
+    "generate_play": "sim.generate",
+    "satisfied": "sim.tasks",
+    "select_tasks": "sim.tasks",
+    "write_png": "sim.preview",
+}
+__getattr__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

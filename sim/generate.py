@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -12,23 +12,13 @@ import numpy as np
 
 from sim.kitchen import SEGMENTATION_IDS, TASK_OBJECTS
 from sim.operator import Episode, EpisodeFailed, OperatorConfig, PlayOperator
+from sim.play_config import PlayConfig
 from sim.playdata import PlayDataError, PlayWriter
 from sim.predicates import OBJECT_STATES
 from sim.skills import SKILLS
 
 ENV_NAME = "Vis2PlanKitchen-v1"
 MAX_ATTEMPTS = 25  # per episode, before generation gives up
-
-
-@dataclass
-class PlayConfig:
-    """Settings of ``vis2plan play``."""
-
-    episodes: int = 40
-    seed: int = 0
-    image_size: int = 128
-    workers: int = 1
-    operator: OperatorConfig = field(default_factory=OperatorConfig)
 
 
 def episode_seed(seed: int, index: int, attempt: int) -> int:

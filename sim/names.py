@@ -3,7 +3,7 @@
 Object names come from a dataset's ``segmentation_ids`` and state aliases from a user's
 ``aliases.toml``; both reach file names (pictures), PDDL names, messages and tables.  This module
 is the one place that says which names are accepted (:func:`check_name`) and how a name becomes a
-file name (:func:`file_part`); PDDL names are made unique in :class:`pddl_out.encode.Names`.
+file name (:func:`file_part`); PDDL names are made unique in :class:`pddl_out.encoding.Names`.
 """
 
 from __future__ import annotations

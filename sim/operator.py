@@ -14,28 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim import predicates
+from sim.play_config import OperatorConfig  # noqa: F401  (re-exported: its home before)
 from sim.kitchen import TASK_OBJECTS, KitchenEnv
 from sim.skills import SKILLS, feasible_skills, fumble, run_skill, skill_effect
 
 _OPEN = 1.0
-
-
-@dataclass
-class OperatorConfig:
-    """How the play operator behaves (defaults follow the paper's play data)."""
-
-    min_skills: int = 5
-    max_skills: int = 15
-    min_pause_s: float = 0.5
-    max_pause_s: float = 3.0
-    hover_prob: float = 0.35  # chance that a pause is spent hovering idly instead of holding still
-    rest_jitter: float = 0.0003  # std (m) of the hand's tremor while pausing
-    settle_steps: int = 3  # steps after a sub-skill before its predicate is checked
-    #: chance that a sub-skill is first fumbled (see :func:`sim.skills.fumble`) and then tried
-    #: again: slips and their repair are part of real play data. Off by default: with 0.25 the
-    #: learned policy recovered from more missed grasps on long tasks but pushed the knob worse
-    #: (see the closing note of the policy issue), so the default data stay as they were measured
-    fumble_prob: float = 0.0
 
 
 class EpisodeFailed(RuntimeError):

@@ -36,17 +36,8 @@ import numpy as np
 
 from sim.names import BadNameError, check_name, short
 
-IMAGE = "obs/agentview_image"
-SEGMENTATION = "obs/agentview_segmentation"
-EEF_POS = "obs/robot0_eef_pos"
-EEF_QUAT = "obs/robot0_eef_quat"
-GRIPPER = "obs/robot0_gripper_qpos"
-ACTIONS = "actions"
-STATES = "states"
-GT_GROUP = "gt"
-GT_OBJECT_STATES = "gt/object_states"
-GT_SKILL = "gt/skill"
-REQUIRED = (IMAGE, SEGMENTATION, ACTIONS)
+from sim.layout import (ACTIONS, EEF_POS, EEF_QUAT, GRIPPER, GT_GROUP, GT_OBJECT_STATES, GT_SKILL,  # noqa: F401
+                        IMAGE, REQUIRED, SEGMENTATION, STATES)
 
 _DEMO = re.compile(r"^demo_(\d+)$")
 

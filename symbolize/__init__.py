@@ -10,13 +10,25 @@ Public API::
     SymbolizeError             bad input, with a one-line message
 """
 
-from symbolize.config import SymbolizeConfig
-from symbolize.graph import Edge, Keyframe, Node, ObjectInfo, SymbolicGraph, build_graph
-from symbolize.labeler import Labeler
-from symbolize.pipeline import Symbols, check_inputs, symbolize
-from symbolize.plots import symbol_pictures
-from symbolize.tracks import SegmentationTracks, SymbolizeError, TrackSource
+from sim.lazy import lazy_exports
 
-__all__ = ["Edge", "Keyframe", "Labeler", "Node", "ObjectInfo", "SegmentationTracks", "SymbolicGraph",
-           "SymbolizeConfig", "SymbolizeError", "Symbols", "TrackSource", "build_graph", "check_inputs",
-           "symbol_pictures", "symbolize"]
+#: public name -> the module that defines it, imported on first use (see sim.lazy)
+_EXPORTS = {
+    "Edge": "symbolize.graph",
+    "Keyframe": "symbolize.graph",
+    "Labeler": "symbolize.labeler",
+    "Node": "symbolize.graph",
+    "ObjectInfo": "symbolize.graph",
+    "SegmentationTracks": "symbolize.tracks",
+    "SymbolicGraph": "symbolize.graph",
+    "SymbolizeConfig": "symbolize.config",
+    "SymbolizeError": "symbolize.tracks",
+    "Symbols": "symbolize.pipeline",
+    "TrackSource": "symbolize.tracks",
+    "build_graph": "symbolize.graph",
+    "check_inputs": "symbolize.pipeline",
+    "symbol_pictures": "symbolize.plots",
+    "symbolize": "symbolize.pipeline",
+}
+__getattr__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

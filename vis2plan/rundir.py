@@ -14,11 +14,9 @@ import tomllib
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
-import numpy as np
 import tomlkit
 
 from sim.names import BadNameError, check_name
-from symbolize.npzio import npz_bytes
 
 
 class RunError(ValueError):
@@ -57,7 +55,7 @@ def _plain(value):
         return [_plain(v) for v in value]
     if isinstance(value, Path):
         return str(value)
-    if isinstance(value, np.generic):
+    if type(value).__module__ == "numpy" and hasattr(value, "item"):  # a numpy scalar
         return value.item()
     return value
 
@@ -262,6 +260,10 @@ class RunDir:
         """Write ``RUN/symbols/``; when the graph or the frame labels differ from those already
         there, what was made from the old ones (PDDL, models, plans, results) is removed.
         Returns what was removed as stale (nothing when the symbols are the same)."""
+        import numpy as np
+
+        from symbolize.npzio import npz_bytes
+
         frames = {"objects": np.array(symbols.objects), **symbols.frame_labels}
         files: dict[str, bytes | str] = {
             "graph.json": symbols.graph.to_json(),
@@ -306,7 +308,10 @@ class RunDir:
         except Exception as e:  # a damaged, truncated or foreign file: say which, never a traceback
             raise RunError(f"{f}: cannot be read ({_first_line(e)}); run vis2plan symbolize again") from None
 
-    def frame_labels(self) -> tuple[list[str], dict[str, np.ndarray]]:
+    def frame_labels(self) -> tuple[list[str], dict]:
+        """``(objects, {episode: (T, K) state indices})`` from ``symbols/frames.npz``."""
+        import numpy as np
+
         self.require_symbols()
         f = self.symbols / "frames.npz"
         try:

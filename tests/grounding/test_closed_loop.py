@@ -8,7 +8,8 @@ import pytest
 from grounding import GroundingError
 from grounding.closed_loop import make_goal_images
 from sim import TASKS
-from vis2plan.cli import build_loop, main
+from vis2plan.cli import main
+from vis2plan.context import RunContext
 from vis2plan.rundir import RunDir
 
 
@@ -34,7 +35,7 @@ def test_goal_images_show_the_task_subgoals_in_order():
 
 def _reachable_short_task(run):
     g = run.graph()
-    loop = build_loop(run, "vis2plan", "oracle", "astar")
+    loop = RunContext(run).closed_loop("vis2plan", "oracle", "astar")
     for name in ("turn_on_stove", "bowl_on_shelf", "bowl_on_stove", "pan_on_stove"):
         try:
             loop.goal_state(make_goal_images(TASKS[name], 1)[-1])
@@ -52,7 +53,7 @@ def test_oracle_reaches_a_short_goal(run_with_policy):
 
 def test_same_seed_same_rollout(run_with_policy):
     loop, task = _reachable_short_task(run_with_policy)
-    learned = build_loop(run_with_policy, "vis2plan", "learned", "astar")
+    learned = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar")
     goals = make_goal_images(task, 2)
     a = learned.run(task, 2, goals)
     sa = learned.env.get_state().copy()
@@ -62,7 +63,7 @@ def test_same_seed_same_rollout(run_with_policy):
 
 
 def test_a_goal_image_with_no_observed_state(run_with_policy):
-    loop = build_loop(run_with_policy, "vis2plan", "oracle", "astar")
+    loop = RunContext(run_with_policy).closed_loop("vis2plan", "oracle", "astar")
     g = run_with_policy.graph()
     bad = None
     for name, task in TASKS.items():
@@ -102,7 +103,7 @@ def test_withdrawal_opens_the_hand_and_goes_back_near_home(run_with_policy):
     from grounding.closed_loop import RETRY_JITTER
     from sim.kitchen import HOME_POS
 
-    loop = build_loop(run_with_policy, "vis2plan", "learned", "astar")
+    loop = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar")
     env = loop.env
     env.reset(5)
     for _ in range(15):  # down to the table with the fingers shut, as after a missed grasp
@@ -122,7 +123,7 @@ def test_withdrawal_opens_the_hand_and_goes_back_near_home(run_with_policy):
 
 def test_a_stuck_policy_withdraws_and_retries(run_with_policy, monkeypatch):
     _, task = _reachable_short_task(run_with_policy)
-    learned = build_loop(run_with_policy, "vis2plan", "learned", "astar", retry_after=40)
+    learned = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar", retry_after=40)
     still = [np.array([0, 0, 0, 0, 0, 0, -1.0])] * 8  # a policy that never moves
     monkeypatch.setattr(learned.policy, "actions", lambda *a, **k: still)
     goals = make_goal_images(task, 2)

@@ -62,8 +62,8 @@ def test_goal_images_with_and_without_segmentation(small_symbols, small_play, tm
         rgb, seg = play.image(kf.episode, kf.t), play.segmentation(kf.episode, slice(kf.t, kf.t + 1))[0]
     write_image(tmp_path / "with_seg.png", rgb, seg)
     write_image(tmp_path / "plain.png", rgb)
-    from vis2plan.cli import _load_resolver
-    res = _load_resolver(run)
+    from vis2plan.context import RunContext
+    res = RunContext(run).resolver
     assert res.from_image(tmp_path / "with_seg.png") == expected
     assert res.from_image(tmp_path / "plain.png") == expected  # masks learned from the dataset
     assert main(["export", str(small_symbols), "--goal-image", str(tmp_path / "plain.png"),

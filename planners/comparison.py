@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 from typing import Callable
 
-from pddl_out.encode import encode
+from pddl_out.encoding import encode
 from pddl_out.goal import describe
 from planners.astar import GraphIndex
 from planners.solver import check_planner, solve

@@ -1,0 +1,77 @@
+"""Settings of the learned modules (light: no torch, so the CLI can show their defaults)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class TrainConfig:
+    """Settings of ``vis2plan train`` (predictor and reachability)."""
+
+    image_size: int = 48
+    width: int = 16  # channels of the first conv layer
+    embed_dim: int = 64  # dimension of phi and psi
+    predictor_steps: int = 1500
+    reach_steps: int = 3000
+    batch: int = 256
+    lr: float = 1e-3
+    #: positives are future frames t + k, k ~ Geometric(1 - gamma): mean 1 / (1 - gamma) frames
+    gamma: float = 0.97
+    shift: int = 2  # pixels of random-shift augmentation
+    val_fraction: float = 0.15
+    rest_window: int = 3  # frames around a keyframe that count as resting in its node
+    delta_quantile: float = 0.05  # the low quantile recorded beside delta = min R over positives
+    #: largest gradient norm of a reachability update (0: no clipping); without it a run could
+    #: collapse at the learning rate's peak to R = 0 everywhere (held-out AUC 0.44 on the test data)
+    reach_grad_clip: float = 1.0
+    seed: int = 0
+    threads: int = 2
+
+
+#: views of the images the closed loop averages the policy's chunk over (``Policy(views=...)``)
+DEFAULT_VIEWS = 8
+
+
+@dataclass
+class PolicyConfig:
+    """Settings of the goal-conditioned policy and its training."""
+
+    image_size: int = 48
+    width: int = 16
+    chunk: int = 16  # actions predicted
+    execute: int = 8  # actions executed before the policy is asked again
+    #: "regression" (default: with this data and CPU budget it reached far higher success than
+    #: flow matching, see the closing notes) or "flow" (flow matching, as the paper's AdaFlow)
+    head: str = "regression"
+    flow_steps: int = 10  # Euler steps when sampling the flow
+    horizon_min: int = 10
+    horizon_max: int = 120
+    #: share of training goals that are the next keyframe (the end of the transition under way),
+    #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
+    keyframe_goals: float = 0.7
+    steps: int = 24000  # at 12000 the training loss was still falling; 24000 take ~11 min on 2 cores
+    batch: int = 128
+    lr: float = 1e-3
+    shift: int = 3
+    val_fraction: float = 0.15
+    seed: int = 0
+    threads: int = 2
+    objects: list[str] = field(default_factory=lambda: ["bowl", "pan", "stove"])
+    use_images: bool = True  # False: proprioception and object boxes only (an ablation)
+    #: "position": the chunk is the end effector's future positions relative to now (plus rotation
+    #: and gripper commands), executed by moving toward each in turn; "delta": the raw actions
+    action_space: str = "position"
+    #: paint the robot out of goal images (training and execution): a goal then says where the
+    #: objects should be, not where the gripper was when the frame was recorded, so the policy
+    #: cannot take the shortcut of flying to the goal's gripper position before grasping
+    robot_free_goals: bool = True
+    #: a close-up of the gripper (``crop_window`` pixels of the full frame around the robot's
+    #: mask, at ``crop_size``) beside the whole scene: grasping a handle or pushing a knob lever is
+    #: decided by a few pixels that the scene image at ``image_size`` averages away (a stand-in for
+    #: the wrist camera of LIBERO's robots); 0 turns it off
+    crop_size: int = 32
+    crop_window: int = 40
+    #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
+    #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
+    keypoints: int = 0

@@ -1,0 +1,17 @@
+"""The dataset keys of the ``play.h5`` layout (robomimic / LIBERO style), spelled once.
+
+A light module (no h5py), so the command line can show them as defaults; :mod:`sim.playdata`
+reads and writes the layout.
+"""
+
+IMAGE = "obs/agentview_image"
+SEGMENTATION = "obs/agentview_segmentation"
+EEF_POS = "obs/robot0_eef_pos"
+EEF_QUAT = "obs/robot0_eef_quat"
+GRIPPER = "obs/robot0_gripper_qpos"
+ACTIONS = "actions"
+STATES = "states"
+GT_GROUP = "gt"
+GT_OBJECT_STATES = "gt/object_states"
+GT_SKILL = "gt/skill"
+REQUIRED = (IMAGE, SEGMENTATION, ACTIONS)

@@ -1,0 +1,30 @@
+"""The command line starts light: parsing arguments imports no heavy library."""
+
+import subprocess
+import sys
+
+HEAVY = ("torch", "sklearn", "mujoco", "matplotlib", "unified_planning", "cv2", "h5py")
+
+
+def test_parsing_arguments_imports_no_heavy_library():
+    code = ("import sys\n"
+            "from vis2plan.cli import build_parser\n"
+            "p = build_parser()\n"
+            "for argv in (['play'], ['symbolize', 'x.h5', '--objects', 'a', '--out', 'r'], ['graph', 'r'],\n"
+            "             ['export', 'r', '--goal', 'a=s0'], ['solve', 'r', '--goal', 'a=s0'], ['compare', 'r'],\n"
+            "             ['train', 'r'], ['plan', 'r', '--from', 'demo_0:1', '--goal', 'a=s0'], ['eval', 'r'],\n"
+            "             ['demo'], ['report', 'r']):\n"
+            "    p.parse_args(argv)\n"
+            f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_a_missing_run_is_one_line_without_heavy_imports():
+    code = ("import sys\n"
+            "from vis2plan.cli import main\n"
+            "rc = main(['export', '/no/such/run', '--goal', 'a=s0'])\n"
+            f"print(rc, sorted(m for m in {HEAVY!r} if m in sys.modules))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "2 []"
+    assert r.stderr.strip() == "vis2plan export: error: run directory /no/such/run does not exist"

@@ -1,0 +1,106 @@
+"""What the commands share: argument types, the goal/initial-state options, tables."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    return v
+
+
+def probability(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number between 0 and 1, got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {v:g}")
+    return v
+
+
+def nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {v}")
+    return v
+
+
+def timeout(text: str) -> float:
+    from planners.solver import PlannerError, check_timeout
+
+    try:
+        return check_timeout(text)
+    except PlannerError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def number(text: str) -> float:
+    """A finite number (range checks are the configs' own, so library callers get them too)."""
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def planner_list(text: str) -> list[str]:
+    from planners.solver import split_planners
+
+    names = split_planners(text)
+    if not names:
+        raise argparse.ArgumentTypeError("expected comma-separated planners, e.g. astar,fast-downward")
+    return names
+
+
+def int_range(text: str) -> tuple[int, int]:
+    parts = text.split("-")
+    try:
+        lo, hi = (int(parts[0]), int(parts[-1])) if len(parts) in (1, 2) else (None, None)
+    except ValueError:
+        lo = hi = None
+    if lo is None or lo < 1 or hi < lo:
+        raise argparse.ArgumentTypeError(f"expected MIN-MAX with 1 <= MIN <= MAX, got {text!r}")
+    return lo, hi
+
+
+def name_list(text: str) -> list[str]:
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("expected comma-separated names, e.g. bowl,pan,stove")
+    return names
+
+
+def add_state_args(p, goal_required: bool = True) -> None:
+    g = p.add_mutually_exclusive_group(required=goal_required)
+    g.add_argument("--goal", help='goal expression, e.g. "bowl=s2 & stove=s1" or "bowl is on_stove and stove is on"')
+    g.add_argument("--goal-image", metavar="PNG",
+                   help="goal as an image of the scene; its states are predicted with the run's labeler "
+                        "(masks from X.seg.png beside it, else learned from the play data)")
+    p.add_argument("--init", help="initial state: a node (n3), a dataset frame (demo_0:118), an image (PNG) "
+                                  "or a full assignment; default: where the data starts")
+
+
+def planner_help() -> str:
+    return ('astar (in-process), fast-downward (LAMA-first), fast-downward-opt (A*, LM-cut), pyperplan, '
+            'or cmd:"TEMPLATE" with {domain} {problem} {plan} placeholders')
+
+
+def print_table(rows: list[dict], columns: list[str]) -> None:
+    widths = {c: max(len(c), *(len(str(r[c])) for r in rows)) if rows else len(c) for c in columns}
+    print("  ".join(c.ljust(widths[c]) for c in columns))
+    for r in rows:
+        print("  ".join(str(r[c]).ljust(widths[c]) for c in columns))

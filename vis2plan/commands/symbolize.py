@@ -1,0 +1,106 @@
+"""``vis2plan symbolize``."""
+
+from __future__ import annotations
+
+import sys
+
+from vis2plan.commands.common import name_list, nonneg_int, number, positive_int
+
+
+def add_parser(sub) -> None:
+    from sim.layout import IMAGE, SEGMENTATION
+    from symbolize.config import SymbolizeConfig
+
+    d = SymbolizeConfig()
+    p = sub.add_parser(
+        "symbolize", help="find stable states, object states and the symbolic transition graph",
+        description="Stage 1 of Vis2Plan on unlabeled play data: object-centric features per frame, "
+                    "temporal similarity S_t with Gaussian smoothing and peak picking (keyframes = stable "
+                    "states), agglomerative clustering of each object's keyframe features (k by silhouette), "
+                    "KNN labels for every frame, and the graph of observed transitions. Writes RUN/config.toml "
+                    "and RUN/symbols/ (graph.json, frames.npz, labeler.npz, pictures). Never reads gt/.")
+    p.add_argument("play", metavar="PLAY.h5", help="play data in the robomimic/LIBERO layout")
+    p.add_argument("--objects", required=True, type=name_list,
+                   help="comma-separated task objects, named as in the dataset's segmentation_ids")
+    p.add_argument("--out", required=True, metavar="RUN", help="run directory (created if missing)")
+    p.add_argument("--features", default=d.features,
+                   help="feature extractor: embedded (default, offline) or siglip2:PATH (local checkpoint)")
+    p.add_argument("--workers", type=positive_int, default=2, help="feature-extraction processes (default 2)")
+    p.add_argument("--seed", type=nonneg_int, default=d.seed, help="random seed recorded with the run")
+    g = p.add_argument_group("stable states")
+    g.add_argument("--sigma", type=number, default=d.sigma, help=f"Gaussian smoothing of S_t, frames (default {d.sigma})")
+    g.add_argument("--nms-window", type=positive_int, default=d.nms_window,
+                   help=f"minimum frames between keyframes (default {d.nms_window})")
+    g.add_argument("--min-prominence", type=number, default=d.min_prominence,
+                   help=f"minimum peak prominence of smoothed S_t (default {d.min_prominence})")
+    g.add_argument("--min-width", type=number, default=d.min_width,
+                   help=f"minimum peak width in frames (default {d.min_width})")
+    g.add_argument("--robot-weight", type=number, default=d.robot_weight,
+                   help=f"weight of the robot's stillness in S_t; 0 = objects only as in the paper (default {d.robot_weight})")
+    g.add_argument("--robot-speed", type=number, default=d.robot_speed,
+                   help=f"robot motion (m/frame) at which its stillness falls to 1/e (default {d.robot_speed})")
+    g = p.add_argument_group("object states")
+    g.add_argument("--max-states", type=positive_int, default=d.max_states,
+                   help=f"largest number of states tried per object (default {d.max_states})")
+    g.add_argument("--min-silhouette", type=number, default=d.min_silhouette,
+                   help=f"below this an object has a single state (default {d.min_silhouette})")
+    g.add_argument("--silhouette-tolerance", type=number, default=d.silhouette_tolerance,
+                   help=f"take the fewest states scoring within this of the best silhouette (default {d.silhouette_tolerance})")
+    g.add_argument("--min-separation", type=number, default=d.min_separation,
+                   help=f"least distance between two states' mean features, normalized units (default {d.min_separation})")
+    g.add_argument("--knn-k", type=positive_int, default=d.knn_k, help=f"KNN neighbours (default {d.knn_k})")
+    p.add_argument("--plot-episodes", type=nonneg_int, default=d.plot_episodes,
+                   help=f"episodes whose similarity curves are drawn (default {d.plot_episodes})")
+    p.add_argument("--no-cache", action="store_true", help="recompute features even if RUN/cache has them")
+    p.add_argument("--image-key", default=IMAGE, help=f"dataset key of the RGB frames inside each demo (default {IMAGE})")
+    p.add_argument("--segmentation-key", default=SEGMENTATION,
+                   help=f"dataset key of the instance segmentation (default {SEGMENTATION})")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from sim.playdata import PlayData
+    from symbolize.config import SymbolizeConfig
+
+    cfg = SymbolizeConfig(objects=args.objects, features=args.features, sigma=args.sigma,
+                          nms_window=args.nms_window, min_prominence=args.min_prominence,
+                          min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
+                          max_states=args.max_states, min_silhouette=args.min_silhouette,
+                          min_separation=args.min_separation,
+                          silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,
+                          seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes)
+    cfg.check()
+    with PlayData(args.play, image_key=args.image_key, segmentation_key=args.segmentation_key) as play:
+        from tqdm import tqdm  # the heavy imports come after the cheap checks
+
+        from symbolize import check_inputs, symbol_pictures, symbolize
+        from vis2plan.rundir import RunDir
+
+        check_inputs(play, cfg)  # before anything is created or drawn
+        run = RunDir(args.out, create=True)
+        run.check_symbols_can_change()  # before the features are computed, not after
+        with tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
+
+            def progress(stage: str, done: int, total: int) -> None:
+                bar.set_description(stage)
+                bar.update(1)
+
+            symbols = symbolize(play, cfg, None if args.no_cache else run.cache / "features", progress)
+        aliases = run.aliases()
+        pictures = symbol_pictures(symbols, play, aliases)
+        stale = run.save_symbols(symbols, pictures, args.play)
+        run.update_config("dataset", {"play": str(Path(args.play).resolve()), "image_key": args.image_key,
+                                      "segmentation_key": args.segmentation_key})
+    g = symbols.graph
+    t = symbols.timings
+    print(f"{run.path}: {len(g.keyframes)} keyframes, {len(g.nodes)} nodes, {len(g.edges)} edges "
+          f"from {t['frames']} frames ({t['frames'] / max(t['features_s'], 1e-9):.0f} frames/s features)")
+    for o, info in g.objects.items():
+        sil = "single state" if info.silhouette is None else f"silhouette {info.silhouette:.2f}"
+        print(f"  {o}: {len(info.states)} states ({sil})")
+    print(f"  wrote {run.symbols}/ graph.json frames.npz labeler.npz and {len(pictures)} pictures")
+    if stale:
+        print(f"  the symbols changed, so what was made from the old ones is removed: {', '.join(stale)}")
+    return 0

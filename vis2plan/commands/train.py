@@ -1,0 +1,121 @@
+"""``vis2plan train``."""
+
+from __future__ import annotations
+
+import sys
+
+from vis2plan.commands.common import name_list, nonneg_int, positive_int
+from vis2plan.rundir import RunError
+
+MODULES = ("predictor", "reachability", "policy")
+
+
+def add_parser(sub) -> None:
+    from grounding.config import PolicyConfig, TrainConfig
+
+    d, dp = TrainConfig(), PolicyConfig()
+    p = sub.add_parser("train", help="train the next-state predictor and the reachability network",
+                       description="Stage 2: train C(O_t), the next-symbolic-state predictor (cross-entropy on the "
+                                   "frames of observed transitions), R(s, g) = phi(s)^T psi(g) (contrastive RL, "
+                                   "NCE-binary) and the goal-conditioned policy (hindsight goals, 16-action chunks, "
+                                   "a regression head or, with --head flow, flow matching) on RUN's play data and symbols. Reports held-out metrics; writes "
+                                   "RUN/models/*.pt, metrics.json and loss_curves.png.")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--what", type=name_list, default=list(MODULES),
+                   help=f"comma-separated modules to train (default {','.join(MODULES)})")
+    p.add_argument("--steps", type=positive_int,
+                   help=f"training steps of each module (default predictor {d.predictor_steps}, "
+                        f"reachability {d.reach_steps}, policy {dp.steps})")
+    p.add_argument("--head", choices=["flow", "regression"], default=dp.head,
+                   help=f"the policy's action head (default {dp.head})")
+    p.add_argument("--keep-robot-in-goals", action="store_true",
+                   help="train the policy on goal images with the robot in them (an ablation; by default "
+                        "the robot is painted out of goals, so they show only where the objects should be)")
+    p.add_argument("--keypoints", type=nonneg_int, default=dp.keypoints,
+                   help=f"learned keypoints (a spatial softmax) in the policy's image encoders (default "
+                        f"{dp.keypoints}: none; 16 grasped the bowl better on short tasks but did worse on long ones)")
+    p.add_argument("--batch", type=positive_int,
+                   help=f"batch size of every module trained (default predictor and reachability {d.batch}, "
+                        f"policy {dp.batch})")
+    p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
+    p.add_argument("--threads", type=positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from vis2plan.context import RunContext
+
+    ctx = RunContext(args.run)  # a missing run is said before the heavy imports
+
+    import json as _json
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from grounding import TrainConfig, loss_curves_png, save_bytes, train_predictor, train_reachability
+    from vis2plan.rundir import atomic_write
+
+    unknown = [w for w in args.what if w not in MODULES]
+    if unknown:
+        raise RunError(f"unknown module {unknown[0]!r} for --what; modules are {', '.join(MODULES)}")
+    run, graph, play = ctx.run, ctx.graph, ctx.play
+    batch = {"batch": args.batch} if args.batch else {}
+    cfg = TrainConfig(seed=args.seed, threads=args.threads, **batch)
+    if args.steps:
+        cfg = replace(cfg, predictor_steps=args.steps, reach_steps=args.steps)
+    store = ctx.frame_store(quiet=False)
+    metrics_path = run.models / "metrics.json"
+    metrics = _json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
+    curves = {}
+    from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_policy
+
+    pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
+                        objects=list(graph.objects), image_size=store.size,
+                        robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints)
+    if args.steps:
+        pcfg = replace(pcfg, steps=args.steps)
+    for what in args.what:
+        total = {"predictor": cfg.predictor_steps, "reachability": cfg.reach_steps, "policy": pcfg.steps}[what]
+        with tqdm(total=total, desc=what, unit="step", file=sys.stderr) as bar:
+            def progress(name, step, n, loss):
+                bar.update(step - bar.n)
+                bar.set_postfix(loss=f"{loss:.4f}")
+
+            if what == "predictor":
+                tr = train_predictor(store, graph, cfg, progress)
+                blob = save_bytes("predictor", tr, cfg, {"node_ids": [n.id for n in graph.nodes]})
+            elif what == "reachability":
+                tr = train_reachability(store, cfg, progress)
+                blob = save_bytes("reachability", tr, cfg)
+            else:
+                goals = ctx.frame_store(quiet=False, robot_free=True) if pcfg.robot_free_goals else None
+                crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
+                data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop)
+                tr = train_policy(data, pcfg, progress)
+                blob = policy_bytes(tr)
+        atomic_write(run.model_path(what), blob)
+        metrics[what] = tr.metrics
+        curves[what] = tr.losses
+        m = tr.metrics
+        if what == "policy":
+            print(f"policy ({pcfg.head} head): held-out mean absolute error of the executed actions "
+                  f"{m.get('val_mae', float('nan')):.3f} (normalized units) ({m['train_s']:.0f} s)")
+        elif what == "predictor":
+            print(f"predictor: held-out top-1 {m.get('top1', float('nan')):.3f}, top-3 {m.get('top3', float('nan')):.3f} "
+                  f"on {m.get('val_frames', 0)} frames of {len(m.get('val_episodes', []))} episodes "
+                  f"({m['train_s']:.0f} s)")
+        else:
+            print(f"reachability: held-out ROC AUC {m.get('val_auc', float('nan')):.3f}; delta = min R over positives "
+                  f"{m['delta']:.3f}, {m['delta_q']:.0%} quantile {m['delta_quantile']:.3f} ({m['train_s']:.0f} s)")
+    atomic_write(metrics_path, _json.dumps(metrics, indent=1))
+    old = {}
+    for name in MODULES:
+        if name not in curves and run.model_path(name).exists():
+            old[name] = run.load_checkpoint(name).get("losses", [])
+    atomic_write(run.models / "loss_curves.png", loss_curves_png({**old, **curves}))
+    if {"predictor", "reachability"} & set(args.what):  # only what was trained is recorded
+        run.update_config("train", cfg)
+    if "policy" in args.what:
+        run.update_config("train_policy", pcfg)
+    print(f"wrote {run.models}/ " + " ".join(f"{w}.pt" for w in args.what) + " metrics.json loss_curves.png")
+    return 0

@@ -1,0 +1,150 @@
+"""The run context: the one place that opens a run and builds its parts.
+
+Commands, the demo, benchmarks and tests all get a run's graph, resolver, play data, models,
+frame store, grounder and closed loop from here, so none of them imports the command line::
+
+    ctx = RunContext("runs/k")
+    loop = ctx.closed_loop("vis2plan", "learned", "astar")
+
+Parts are built on first use and kept (a context is cheap to make and holds one run).
+"""
+
+from __future__ import annotations
+
+import sys
+from functools import cached_property
+from pathlib import Path
+
+from vis2plan.rundir import RunDir, RunError
+
+
+class RunContext:
+    """A run directory and the parts built from it."""
+
+    def __init__(self, run: str | Path | RunDir):
+        self.run = run if isinstance(run, RunDir) else RunDir(run)
+
+    # ------------------------------------------------------------------ symbols
+    @cached_property
+    def graph(self):
+        return self.run.graph()
+
+    @cached_property
+    def aliases(self) -> dict[str, dict[str, str]]:
+        return self.run.aliases()
+
+    @cached_property
+    def play(self):
+        """The run's play data (a :class:`RunError` that says so when it was moved or deleted)."""
+        from sim.layout import IMAGE, SEGMENTATION
+        from sim.playdata import PlayData
+
+        path = self.run.play_path()
+        if not path.exists():
+            raise RunError(f"the run's play data {path} is missing (moved or deleted?)")
+        keys = self.run.config().get("dataset", {})
+        return PlayData(path, image_key=keys.get("image_key", IMAGE),
+                        segmentation_key=keys.get("segmentation_key", SEGMENTATION))
+
+    def play_or_none(self):
+        """The play data, or None when it cannot be opened (only images need it)."""
+        from sim import PlayDataError
+
+        try:
+            return self.play
+        except (RunError, PlayDataError):
+            return None
+
+    @cached_property
+    def resolver(self):
+        """Goals and initial states from text, nodes, dataset frames or images."""
+        from pddl_out import StateResolver
+
+        return StateResolver(self.graph, self.aliases, self.run.labeler(), self.run.frame_labels(),
+                             self.play_or_none())
+
+    # ------------------------------------------------------------------ learned parts
+    @cached_property
+    def models(self):
+        """C (next-state predictor) and R (reachability) with its threshold delta."""
+        return self.run.grounding_models()
+
+    @cached_property
+    def image_size(self) -> int:
+        """The learned modules' image size: the trained ones' if any, else the configs' default."""
+        from grounding.config import TrainConfig
+
+        return int(self.run.config().get("train", {}).get("image_size", TrainConfig.image_size))
+
+    def frame_store(self, quiet: bool = True, robot_free: bool = False):
+        """Every dataset frame at the learned modules' image size (``robot_free``: robot painted out)."""
+        from tqdm import tqdm
+
+        from grounding import FrameStore
+        from grounding.policy import robot_ids
+
+        key = ("_store_free" if robot_free else "_store")
+        if key not in self.__dict__:
+            play = self.play
+            ids = robot_ids(play.segmentation_ids) if robot_free else None
+            desc = "goal scenes (robot painted out)" if robot_free else "frames"
+            with tqdm(total=len(play.episodes), desc=desc, unit="ep", file=sys.stderr, disable=quiet) as bar:
+                self.__dict__[key] = FrameStore.load(play, self.image_size, self.run.cache,
+                                                     progress=lambda k, n: bar.update(1), robot_ids=ids)
+        return self.__dict__[key]
+
+    def grounder(self, quiet: bool = True):
+        """Stage 3's grounder: symbolic plans to dataset images by beam search on R."""
+        from grounding import Grounder
+        from grounding.data import keyframe_occlusion
+
+        if "_grounder" not in self.__dict__:
+            self.__dict__["_grounder"] = Grounder(self.graph, self.frame_store(quiet), self.models,
+                                                  occlusion=keyframe_occlusion(self.play, self.graph))
+        return self.__dict__["_grounder"]
+
+    def solve_path(self, planner: str, timeout: float = 60.0, cache: bool = True, strict: bool = False):
+        """``solve_path(node_id, goal) -> [node ids] | None`` with a PDDL planner (None for A*,
+        which the grounder runs itself).  Every plan is validated by :func:`planners.solve`;
+        ``strict`` turns a planner that fails (timeout, error, invalid plan) into a
+        :class:`GroundingError` instead of "no plan"."""
+        if planner == "astar":
+            return None
+        from grounding import GroundingError
+        from planners import solve
+
+        graph, aliases, memo = self.graph, self.aliases, {}
+
+        def solve_path(node_id, goal):
+            key = (node_id, tuple(sorted(goal.items())))
+            if not cache or key not in memo:  # a PDDL planner is called once per query
+                r = solve(graph, "graph", graph.node(node_id).state, goal, planner, aliases, timeout)
+                if strict and r.status in ("timeout", "error", "invalid"):
+                    raise GroundingError(f"planner {planner}: {r.status}: {r.message}")
+                memo[key] = [node_id] + [s.node for s in r.plan] if r.solved else None
+            return memo[key]
+
+        return solve_path
+
+    def policy(self, views: int | None = None):
+        from grounding.policy import DEFAULT_VIEWS, Policy
+
+        return Policy(self.run.load_checkpoint("policy"), views=DEFAULT_VIEWS if views is None else views)
+
+    def closed_loop(self, method: str, controller: str, planner: str, quiet: bool = True,
+                    retry_after: int | None = None, views: int | None = None, timeout: float = 60.0):
+        """A ClosedLoop for this run (eval, demo and the success benchmark); ``retry_after`` and
+        ``views`` (the policy's test-time augmentation) None keep the defaults."""
+        from grounding import gsr_graph, uvd_graph
+        from grounding.closed_loop import RETRY_AFTER, ClosedLoop
+
+        graph, play = self.graph, self.play
+        resolver = self.resolver
+        policy = self.policy(views) if controller == "learned" else None
+        store = self.frame_store(quiet)
+        grounder = self.grounder(quiet)
+        fg = gsr_graph(store, self.models) if method == "gsr" else \
+            uvd_graph(store, self.models) if method == "uvd" else None
+        return ClosedLoop(graph, resolver.labeler, grounder, policy, store, play, play.segmentation_ids, method,
+                          controller, self.solve_path(planner, timeout), fg,
+                          retry_after=RETRY_AFTER if retry_after is None else retry_after)

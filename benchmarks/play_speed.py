@@ -30,11 +30,12 @@ def main() -> None:
     import mujoco
     import numpy as np
 
-    from sim import KitchenEnv, PlayConfig, PlayOperator, generate_play
+    from sim import PlayConfig, generate_play
     from sim.generate import episode_seed
+    from sim.world import make_world
 
-    env = KitchenEnv()
-    op = PlayOperator(env)
+    env = make_world("kitchen")
+    op = env.play_operator()
     op.episode(episode_seed(args.seed, 99, 0))  # warm-up (GL context, caches)
     frames, t0 = 0, time.perf_counter()
     episodes = []

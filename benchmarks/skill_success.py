@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-from sim import SKILLS, EpisodeFailed, KitchenEnv, PlayOperator
+from sim import SKILLS, EpisodeFailed
+from sim.world import make_world
 from sim.operator import Episode
 from sim.skills import feasible_skills
 
@@ -25,8 +26,8 @@ def main() -> None:
     ap.add_argument("--attempts", type=int, default=200, help="attempts per sub-skill (default 200)")
     ap.add_argument("--seed", type=int, default=1000)
     args = ap.parse_args()
-    env = KitchenEnv(render=False)  # the physics and the scripts are what is measured
-    op = PlayOperator(env)
+    env = make_world("kitchen", render=False)  # the physics and the scripts are what is measured
+    op = env.play_operator()
     tried, ok = collections.Counter(), collections.Counter()
     reasons = collections.Counter()
     seed, t0 = args.seed, time.perf_counter()

@@ -19,56 +19,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grounding.config import EvalConfig
 from grounding.data import FrameStore, downsample
 from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
-from sim.kitchen import HOME_POS, KitchenEnv
-from sim.skills import SKILLS, goto, hold, run_skill, skill_effect
 from sim.tasks import Task, TaskProgress
+from sim.world import GoalImage, World, make_world, world_name_of
 
-BUDGET = {"short": 400, "long": 1400}
-#: steps between the frames kept of a trial's rollout (the eval contact sheet's captions use it)
-RECORD_EVERY = 25
-RETRY_AFTER = 160  # steps without a new labelled state before the learned controller withdraws and retries
+# the defaults live in EvalConfig (recorded with every eval); these names are kept for callers
+BUDGET = {"short": EvalConfig.budget_short, "long": EvalConfig.budget_long}
+RECORD_EVERY = EvalConfig.record_every
+RETRY_AFTER = EvalConfig.retry_after
 RETRY_JITTER = np.array([0.06, 0.05, 0.03])  # m: how far from home each retry may start (x, y, z)
 METHODS = ("vis2plan", "gsr", "uvd", "direct")
 CONTROLLERS = ("learned", "oracle")
 
 
-@dataclass
-class GoalImage:
-    rgb: np.ndarray  # (H, W, 3) at the dataset's resolution
-    segmentation: np.ndarray
-    sim_state: dict[str, str]  # what the simulator says it shows (for checks only)
-
-
-def make_goal_images(task: Task, seed: int, env: KitchenEnv | None = None) -> list[GoalImage]:
-    """Photos of the goal: from the trial's initial scene, the scripted operator achieves each
-    subgoal in turn and the camera takes a picture (as a person would, to show the robot the goal)."""
-    env = env or KitchenEnv()
-    env.reset(seed)
-    rng = np.random.default_rng(seed + 7919)
-    out = []
-    for k in range(len(task.subgoals)):
-        for obj, state in task.subgoal(k).items():
-            if env.object_states()[obj] == state:
-                continue
-            name = next(s for s in SKILLS if skill_effect(s) == (obj, state))
-            for a in run_skill(name, env, rng):
-                env.step(a)
-            for _ in range(5):
-                env.step(np.array([0, 0, 0, 0, 0, 0, 1.0]))
-        # the hand withdraws out of the way before the photo
-        for _ in range(40):
-            delta = np.array([0.0, -0.05, 0.32]) - env.commanded_pos()
-            n = np.linalg.norm(delta)
-            a = np.zeros(7)
-            a[:3] = delta if n < 0.03 else delta * 0.03 / n
-            a[6] = 1.0
-            env.step(a)
-        rgb, seg = env.render()
-        out.append(GoalImage(rgb, seg, env.object_states()))
-    return out
+def make_goal_images(task: Task, seed: int, world: World | None = None) -> list[GoalImage]:
+    """PRIVILEGED (the simulator side makes them): photos of the task's goals, see
+    :meth:`sim.world.World.goal_images`."""
+    return (world or make_world()).goal_images(task, seed)
 
 
 @dataclass
@@ -89,8 +59,8 @@ class ClosedLoop:
 
     def __init__(self, graph, labeler, grounder: Grounder, policy: Policy | None, store_policy: FrameStore | None,
                  play, segmentation_ids: dict[str, int], method: str = "vis2plan", controller: str = "learned",
-                 solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = 3,
-                 retry_after: int = RETRY_AFTER):
+                 solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = EvalConfig.lookahead,
+                 retry_after: int = RETRY_AFTER, world: World | None = None, budget: dict | None = None):
         if method not in METHODS:
             raise GroundingError(f"unknown method {method!r}; methods are {', '.join(METHODS)}")
         if controller not in CONTROLLERS:
@@ -106,9 +76,11 @@ class ClosedLoop:
         self.frame_graph = frame_graph
         self.record_every = record_every
         self.lookahead = lookahead
+        self.budget = dict(budget or BUDGET)  # steps per trial, by horizon
         self.retry_after = retry_after
-        self.env = KitchenEnv()
-        self._scratch = None
+        # the world the play data were recorded in: the method steps and observes it, the
+        # evaluation reads its predicates, the oracle (diagnosis only) its privileged helpers
+        self.env = world or make_world(world_name_of(play))
         self._goal_cache: dict[int, tuple] = {}  # policy inputs of subgoal frames, made once
         self._pursued: str | None = None  # first node of the last symbolic plan
         self._obj_ids = [self.ids[o] for o in (policy.cfg.objects if policy else labeler.objects)]
@@ -174,38 +146,19 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------ oracle
     def _frame_states(self, frame_index: int) -> dict[str, str | None]:
-        if self._scratch is None:
-            self._scratch = KitchenEnv(render=False)
+        """PRIVILEGED (oracle only): the object states of a dataset frame's stored simulator state."""
         ep, t = self.grounder.store.locate(frame_index)
-        self._scratch.set_state(self.play.states(ep, slice(t, t + 1))[0])
-        return self._scratch.object_states()
+        return self.env.states_of(self.play.states(ep, slice(t, t + 1))[0])
 
     def _oracle_actions(self, target: dict[str, str | None], rng):
-        """Scripted sub-skills that turn the simulator's current object states into ``target``."""
-        now = self.env.object_states()
-        for obj, state in target.items():
-            if state is None or now.get(obj) == state or now.get(obj) is None:
-                continue
-            name = next((s for s in SKILLS if skill_effect(s) == (obj, state)), None)
-            if name is None:
-                continue
-            yield from run_skill(name, self.env, rng)
-            return
-        for _ in range(3):
-            yield np.array([0, 0, 0, 0, 0, 0, 1.0])
+        """PRIVILEGED (oracle only): scripted sub-skills toward ``target``."""
+        return self.env.oracle_actions(target, rng)
 
     # ------------------------------------------------------------------ recovery
     def _withdraw(self, rng):
         """Open the hand, lift it and go back to the home pose: the policy then tries again from the
         kind of state play segments start in.  Reads only the robot's own commanded pose."""
-        env = self.env
-        yield from hold(env, 3, 1.0)
-        up = env.commanded_pos().copy()
-        up[2] = HOME_POS[2]
-        yield from goto(env, rng, up, 1.0, 0.03, tol=0.01, yaw=env.commanded_yaw(), max_steps=20)
-        # a deterministic policy repeats itself from the same pose: each retry starts elsewhere
-        home = HOME_POS + rng.uniform(-1, 1, 3) * RETRY_JITTER
-        yield from goto(env, rng, home, 1.0, 0.03, tol=0.01, max_steps=30)
+        return self.env.withdraw(rng, RETRY_JITTER)
 
     # ------------------------------------------------------------------ trials
     def _act(self, obs, rgb, seg, node, goal_state, goal_img, final_inputs, k, plan_ms, rng):
@@ -237,7 +190,7 @@ class ClosedLoop:
             self.policy.reseed(seed)
         rng = np.random.default_rng(seed)
         progress = TaskProgress(task)
-        budget = BUDGET[task.horizon]
+        budget = self.budget[task.horizon]
         steps, k = 0, 0
         plan_ms: list[float] = []
         frames = []
@@ -292,17 +245,17 @@ def trial_seed(base: int, task_index: int, trial: int) -> int:
 
 
 def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, progress=None,
-             keep_rollout: bool = True) -> dict:
+             keep_rollout: bool = True, record_every: int = RECORD_EVERY) -> dict:
     """Success and subgoal rates per task; the same seeds give the same results."""
     rows, rollouts = [], {}
-    goal_env = KitchenEnv()
+    goal_world = make_world(world_name_of(loop.play))  # the goals' photographer
     for ti, task in enumerate(tasks):
         results = []
         for k in range(trials):
             s = trial_seed(seed, ti, k)
-            loop.record_every = RECORD_EVERY if (keep_rollout and k == 0) else 0
+            loop.record_every = record_every if (keep_rollout and k == 0) else 0
             try:
-                r = loop.run(task, s, make_goal_images(task, s, goal_env))
+                r = loop.run(task, s, goal_world.goal_images(task, s))
             except GroundingError as e:  # e.g. a goal the data never showed: a failed trial, said why
                 r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
             results.append(r)

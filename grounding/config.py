@@ -75,3 +75,31 @@ class PolicyConfig:
     #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
     #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
     keypoints: int = 0
+
+
+@dataclass
+class EvalConfig:
+    """Settings of ``vis2plan eval``, recorded as ``[eval]`` in the run's ``config.toml``."""
+
+    tasks: str = "short,long"
+    trials: int = 5
+    seed: int = 0  # of the trials' perturbations
+    planner: str = "astar"
+    method: str = "vis2plan"
+    controller: str = "learned"
+    #: steps a trial may take, by the task's horizon
+    budget_short: int = 400
+    budget_long: int = 1400
+    #: steps without a new labelled state before the learned controller withdraws and retries (0: never)
+    retry_after: int = 160
+    #: the learned policy's test-time augmentation (see ``DEFAULT_VIEWS``)
+    views: int = DEFAULT_VIEWS
+    #: the GSR baseline's subgoal: this many frames ahead on its frame path
+    lookahead: int = 3
+    #: steps between the frames kept of each task's first rollout (the contact sheet)
+    record_every: int = 25
+    #: seconds a PDDL planner may take per query
+    timeout: float = 60.0
+
+    def budget(self, horizon: str) -> int:
+        return {"short": self.budget_short, "long": self.budget_long}[horizon]

@@ -32,3 +32,5 @@ class PlayConfig:
     image_size: int = 128
     workers: int = 1
     operator: OperatorConfig = field(default_factory=OperatorConfig)
+    #: the registered world (sim.world.WORLDS) the operator plays in
+    world: str = "kitchen"

@@ -132,19 +132,27 @@ class RunContext:
         return Policy(self.run.load_checkpoint("policy"), views=DEFAULT_VIEWS if views is None else views)
 
     def closed_loop(self, method: str, controller: str, planner: str, quiet: bool = True,
-                    retry_after: int | None = None, views: int | None = None, timeout: float = 60.0):
-        """A ClosedLoop for this run (eval, demo and the success benchmark); ``retry_after`` and
-        ``views`` (the policy's test-time augmentation) None keep the defaults."""
-        from grounding import gsr_graph, uvd_graph
-        from grounding.closed_loop import RETRY_AFTER, ClosedLoop
+                    retry_after: int | None = None, views: int | None = None, timeout: float | None = None,
+                    cfg=None):
+        """A ClosedLoop for this run (eval, demo and the success benchmark), with the settings of
+        ``cfg`` (an :class:`~grounding.config.EvalConfig`; its defaults if None); ``retry_after``,
+        ``views`` and ``timeout``, when given, override it."""
+        from dataclasses import replace
 
+        from grounding import gsr_graph, uvd_graph
+        from grounding.closed_loop import ClosedLoop
+        from grounding.config import EvalConfig
+
+        cfg = cfg or EvalConfig()
+        cfg = replace(cfg, method=method, controller=controller, planner=planner,
+                      **{k: v for k, v in (("retry_after", retry_after), ("views", views), ("timeout", timeout))
+                         if v is not None})
         graph, play = self.graph, self.play
-        resolver = self.resolver
-        policy = self.policy(views) if controller == "learned" else None
+        policy = self.policy(cfg.views) if controller == "learned" else None
         store = self.frame_store(quiet)
         grounder = self.grounder(quiet)
         fg = gsr_graph(store, self.models) if method == "gsr" else \
             uvd_graph(store, self.models) if method == "uvd" else None
-        return ClosedLoop(graph, resolver.labeler, grounder, policy, store, play, play.segmentation_ids, method,
-                          controller, self.solve_path(planner, timeout), fg,
-                          retry_after=RETRY_AFTER if retry_after is None else retry_after)
+        return ClosedLoop(graph, self.resolver.labeler, grounder, policy, store, play, play.segmentation_ids, method,
+                          controller, self.solve_path(planner, cfg.timeout), fg, lookahead=cfg.lookahead,
+                          retry_after=cfg.retry_after, budget={"short": cfg.budget_short, "long": cfg.budget_long})

@@ -36,20 +36,19 @@ EXPORT_TASK = "stove_pan_bowl"  # the long task whose goal the PDDL files are ex
 
 def _task_images(run: RunDir, task_name: str, seed: int) -> tuple[Path, Path]:
     """The task's initial scene and its final goal image (with segmentation files beside them)."""
-    from grounding.closed_loop import make_goal_images
     from pddl_out import write_image
-    from sim import TASKS, KitchenEnv
+    from sim.world import make_world
 
     d = run.plans / "tasks" / task_name
     d.mkdir(parents=True, exist_ok=True)
     init, goal = d / "init.png", d / "goal.png"
     if not (init.exists() and goal.exists()):
-        env = KitchenEnv()
-        obs = env.reset(seed)
+        world = make_world("kitchen")
+        obs = world.reset(seed)
         write_image(init, obs.agentview_image, obs.agentview_segmentation)
-        g = make_goal_images(TASKS[task_name], seed, env)[-1]
+        g = world.goal_images(world.tasks[task_name], seed)[-1]  # privileged: the simulator stages the goal
         write_image(goal, g.rgb, g.segmentation)
-        env.close()
+        world.close()
     return init, goal
 
 

@@ -140,3 +140,9 @@ def test_eval_records_its_retry_and_view_settings(run_with_policy, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["retry_after"] == 0 and out["tasks"][0]["mean_retries"] == 0.0
     assert out["views"] == 2
+    # every setting the loop used is in config.toml, the defaults included
+    from grounding.config import EvalConfig
+
+    rec = run_with_policy.config()["eval"]
+    assert rec["retry_after"] == 0 and rec["views"] == 2 and rec["tasks"] == task.name and rec["trials"] == 1
+    assert rec["budget_short"] == EvalConfig.budget_short and rec["lookahead"] == EvalConfig.lookahead

@@ -4,32 +4,37 @@ from __future__ import annotations
 
 import sys
 
-from vis2plan.commands.common import nonneg_int, planner_help, positive_int, print_table
+from vis2plan.commands.common import nonneg_int, planner_help, positive_int, print_table, timeout
 from vis2plan.rundir import RunError
 
 
 def add_parser(sub) -> None:
-    from grounding.config import DEFAULT_VIEWS
+    from grounding.config import DEFAULT_VIEWS, EvalConfig
 
+    d = EvalConfig()
     p = sub.add_parser("eval", help="closed-loop success rates on the paper's kitchen tasks",
                        description="Run the paper's tasks (short: turn_on_stove, bowl_on_shelf, bowl_on_stove, "
                                    "pan_on_stove; long: stove_pan_bowl, stove_bowl_pan, bowl_shelf_pan_shelf, "
                                    "bowl_stove_pan_shelf, pan_stove_bowl_shelf) from the paper's initial state with "
                                    "seeded perturbations, goals given as goal images. Success is judged by the "
-                                   "simulator's predicates within 400 (short) / 1400 (long) steps, subgoals in order. "
+                                   f"simulator's predicates within {d.budget_short} (short) / {d.budget_long} (long) steps, subgoals "
+                                   "in order. Settings are recorded as [eval] in RUN/config.toml. "
                                    "--policy oracle is a privileged scripted controller, for diagnosis only.")
     p.add_argument("run", metavar="RUN")
-    p.add_argument("--tasks", default="short,long", help="short, long, all or task names, comma-separated")
-    p.add_argument("--trials", type=positive_int, default=5, help="trials per task (default 5)")
-    p.add_argument("--planner", default="astar", help=f"symbolic planner (default astar): {planner_help()}")
-    p.add_argument("--policy", choices=["learned", "oracle"], default="learned", help="controller (default learned)")
-    p.add_argument("--method", choices=["vis2plan", "gsr", "uvd", "direct"], default="vis2plan",
-                   help="default vis2plan; direct gives the policy only the final goal image")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the trials' perturbations (default 0)")
-    p.add_argument("--retry-after", type=nonneg_int, default=None, metavar="STEPS",
+    p.add_argument("--tasks", default=d.tasks, help=f"short, long, all or task names, comma-separated (default {d.tasks})")
+    p.add_argument("--trials", type=positive_int, default=d.trials, help=f"trials per task (default {d.trials})")
+    p.add_argument("--planner", default=d.planner, help=f"symbolic planner (default {d.planner}): {planner_help()}")
+    p.add_argument("--timeout", type=timeout, default=d.timeout,
+                   help=f"seconds a PDDL planner may take per query (default {d.timeout:g})")
+    p.add_argument("--policy", choices=["learned", "oracle"], default=d.controller,
+                   help=f"controller (default {d.controller})")
+    p.add_argument("--method", choices=["vis2plan", "gsr", "uvd", "direct"], default=d.method,
+                   help=f"default {d.method}; direct gives the policy only the final goal image")
+    p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"seed of the trials' perturbations (default {d.seed})")
+    p.add_argument("--retry-after", type=nonneg_int, default=d.retry_after, metavar="STEPS",
                    help="steps without reaching a new labelled state before the learned controller withdraws "
-                        "the hand to near its home pose and tries again (default 160; 0: never)")
-    p.add_argument("--views", type=positive_int, default=None, metavar="N",
+                        f"the hand to near its home pose and tries again (default {d.retry_after}; 0: never)")
+    p.add_argument("--views", type=positive_int, default=d.views, metavar="N",
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -46,7 +51,8 @@ def run(args) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from grounding.closed_loop import RECORD_EVERY, evaluate
+    from grounding.closed_loop import evaluate
+    from grounding.config import EvalConfig
     from planners import check_planner
     from sim import contact_sheet, select_tasks
     from vis2plan.rundir import atomic_write
@@ -57,10 +63,13 @@ def run(args) -> int:
     except ValueError as e:
         raise RunError(str(e)) from None
     run = ctx.run
-    loop = ctx.closed_loop(args.method, args.policy, args.planner, quiet=False, retry_after=args.retry_after,
-                           views=args.views)
-    with tqdm(total=len(tasks) * args.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
-        res = evaluate(loop, tasks, args.trials, args.seed, progress=lambda t, r: bar.update(1))
+    cfg = EvalConfig(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner, method=args.method,
+                     controller=args.policy, retry_after=args.retry_after, views=args.views, timeout=args.timeout)
+    loop = ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg)
+    with tqdm(total=len(tasks) * cfg.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
+        res = evaluate(loop, tasks, cfg.trials, cfg.seed, progress=lambda t, r: bar.update(1),
+                       record_every=cfg.record_every)
+    run.update_config("eval", cfg)
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
     out = {"planner": args.planner, "policy": label, "method": args.method, "seed": args.seed,
            "retry_after": loop.retry_after if args.policy == "learned" else 0,
@@ -76,7 +85,7 @@ def run(args) -> int:
             step = max(1, len(frames) // 6)
             pick = frames[::step][:6]
             tiles += pick + [np.full_like(frames[0], 255)] * (6 - len(pick))
-            caps += [f"{name} t={(i * step + 1) * RECORD_EVERY}" for i in range(len(pick))] + [""] * (6 - len(pick))
+            caps += [f"{name} t={(i * step + 1) * cfg.record_every}" for i in range(len(pick))] + [""] * (6 - len(pick))
         write_png(rollouts_path, contact_sheet(tiles, caps, cols=6, scale=1))
     if args.json:
         print(_json.dumps(out, indent=1))

@@ -9,7 +9,7 @@ from vis2plan.commands.common import int_range, nonneg_int, positive_int, probab
 
 
 def add_parser(sub) -> None:
-    from sim.play_config import OperatorConfig
+    from sim.play_config import OperatorConfig, PlayConfig
 
     p = sub.add_parser(
         "play", help="generate scripted play data (play.h5) in the MuJoCo kitchen",
@@ -29,6 +29,10 @@ def add_parser(sub) -> None:
                    help="chance that a sub-skill is first fumbled (the hand stops beside the handle, rim "
                         "or lever and shuts on nothing) and then tried again, so that a policy sees how to "
                         f"recover from a missed grasp (default {OperatorConfig.fumble_prob:g}: none)")
+    from sim.world import WORLDS
+
+    p.add_argument("--world", choices=sorted(WORLDS), default=PlayConfig.world,
+                   help=f"the registered world to play in (default {PlayConfig.world})")
     p.add_argument("--preview", metavar="PNG", help="also write a contact sheet of one episode")
     p.add_argument("--preview-episode", type=nonneg_int, default=0, metavar="K",
                    help="episode shown by --preview (default 0)")
@@ -48,7 +52,7 @@ def run(args) -> int:
             raise PlayDataError(f"--preview-episode {args.preview_episode} is not among the "
                                 f"{args.episodes} episodes (0..{args.episodes - 1})")
     lo, hi = args.skills
-    cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=args.workers,
+    cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=args.workers, world=args.world,
                      operator=OperatorConfig(min_skills=lo, max_skills=hi, fumble_prob=args.fumbles))
     t0 = time.perf_counter()
     with tqdm(total=cfg.episodes, unit="ep", desc="play", file=sys.stderr) as bar:

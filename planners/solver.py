@@ -26,7 +26,6 @@ from planners.result import PlanResult, PlanStep
 from symbolize.graph import SymbolicGraph
 
 UP_PLANNERS = {"fast-downward": "fast-downward", "fast-downward-opt": "fast-downward-opt", "pyperplan": "pyperplan"}
-PLANNERS = ("astar",) + tuple(UP_PLANNERS)
 
 
 class PlannerError(ValueError):
@@ -244,6 +243,48 @@ def _run_cmd(name: str, enc: Encoded, timeout: float):
         return "error", None, f"planner command exited with code {proc.returncode} and wrote no plan file; {tail[0][:200]}"
 
 
+# ------------------------------------------------------------------------------------ registry
+def _run_astar(name: str, enc: Encoded, timeout: float, index: GraphIndex, result: PlanResult):
+    """In-process A*: on the graph's nodes (graph encoding) or the factored model's states."""
+    if enc.encoding == "graph":
+        sr = index.astar(index.node_of(enc.init), enc.goal)
+        result.expanded = sr.expanded
+        by_edge = {s.edge: s for s in enc.steps.values()}
+        steps = [by_edge[(index.ids[a], index.ids[b])] for a, b in zip(sr.path, sr.path[1:])] if sr.solved else None
+    else:
+        fr = astar_factored(enc.model, enc.init, enc.goal)
+        result.expanded = fr.expanded
+        steps = [enc.steps[enc.names.change(op.changes)] for op in fr.operators] if fr.operators is not None else None
+    return ("solved", steps, "") if steps is not None else ("unsolvable", None, "A* found no plan")
+
+
+def _run_engine(name: str, enc: Encoded, timeout: float, index: GraphIndex, result: PlanResult):
+    """A unified-planning OneshotPlanner engine (Fast Downward honours its timeout itself)."""
+    return _run_up(name, enc, timeout)
+
+
+def _run_engine_in_child(name: str, enc: Encoded, timeout: float, index: GraphIndex, result: PlanResult):
+    """A unified-planning engine that ignores timeouts (pyperplan), in a child stopped at the limit."""
+    return _run_up_in_child(name, enc, timeout)
+
+
+def _run_command(name: str, enc: Encoded, timeout: float, index: GraphIndex, result: PlanResult):
+    """``cmd:"TEMPLATE"``: any planner that reads PDDL files and writes an IPC plan file."""
+    return _run_cmd(name, enc, timeout)
+
+
+#: planner name -> how it runs: ``runner(name, encoded, timeout, index, result) -> (status, steps,
+#: message)``; ``cmd:`` templates run through :func:`_run_command`
+PLANNER_RUNNERS = {"astar": _run_astar, "fast-downward": _run_engine, "fast-downward-opt": _run_engine,
+                   "pyperplan": _run_engine_in_child}
+PLANNERS = tuple(PLANNER_RUNNERS)
+
+
+def runner(planner: str):
+    """The runner of a planner name (checked by :func:`check_planner` first)."""
+    return _run_command if planner.startswith("cmd:") else PLANNER_RUNNERS[planner]
+
+
 # ------------------------------------------------------------------------------------ replay
 def replay(enc: Encoded, steps: list[Step], index: GraphIndex) -> tuple[list[PlanStep], str | None]:
     """States along ``steps`` from the initial state; the error, if the plan breaks somewhere."""
@@ -314,24 +355,7 @@ def solve(graph: SymbolicGraph, encoding: str, init: dict[str, str], goal: dict[
     index = index or GraphIndex(graph)
     result = PlanResult(planner, encoding, "error", dict(init), dict(goal))
     t0 = time.perf_counter()
-    if planner == "astar":
-        if encoding == "graph":
-            start = index.node_of(init)
-            sr = index.astar(start, goal)
-            result.expanded = sr.expanded
-            by_edge = {s.edge: s for s in enc.steps.values()}
-            steps = [by_edge[(index.ids[a], index.ids[b])] for a, b in zip(sr.path, sr.path[1:])] if sr.solved else None
-        else:
-            fr = astar_factored(enc.model, init, goal)
-            result.expanded = fr.expanded
-            steps = [enc.steps[enc.names.change(op.changes)] for op in fr.operators] if fr.operators is not None else None
-        status, message = ("solved", "") if steps is not None else ("unsolvable", "A* found no plan")
-    elif planner.startswith("cmd:"):
-        status, steps, message = _run_cmd(planner, enc, timeout)
-    elif planner == "pyperplan":
-        status, steps, message = _run_up_in_child(planner, enc, timeout)
-    else:
-        status, steps, message = _run_up(planner, enc, timeout)
+    status, steps, message = runner(planner)(planner, enc, timeout, index, result)
     result.time_s = time.perf_counter() - t0
     result.status = status
     if status in ("unsolvable", "error") and steps is None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vis2plan.cli import main as vis2plan
+from vis2plan.commands import run_command
 from vis2plan.rundir import RunDir
 
 DEFAULT_RUN = "runs/bench-grounding"
@@ -27,8 +27,7 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: i
     run.mkdir(parents=True, exist_ok=True)
     play = run / "play.h5"
     if not play.exists():
-        assert vis2plan(["play", "--episodes", str(episodes), "--seed", str(seed), "--workers", "2",
-                         "--out", str(play)]) == 0
+        assert run_command("play", episodes=episodes, seed=seed, workers=2, out=str(play)) == 0
     elif run == Path(DEFAULT_RUN):
         from sim import PlayData
 
@@ -38,9 +37,9 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: i
             raise SystemExit(f"{play} holds {held} play episodes, the benchmarks make it from {episodes}: "
                              f"remove {run} to make it again, or rename it and pass --run to use it as it is")
     if not (run / "symbols" / "graph.json").exists():
-        assert vis2plan(["symbolize", str(play), "--objects", "bowl,pan,stove", "--out", str(run)]) == 0
+        assert run_command("symbolize", play=str(play), objects=["bowl", "pan", "stove"], out=str(run)) == 0
     if not (run / "models" / "reachability.pt").exists() or not (run / "models" / "predictor.pt").exists():
-        assert vis2plan(["train", str(run)]) == 0
+        assert run_command("train", run=str(run)) == 0
     return RunDir(run)
 
 

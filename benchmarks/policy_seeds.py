@@ -84,7 +84,7 @@ def train_seeds(dirs: dict[int, Path], workers: int) -> None:
         while todo and len(running) < max(1, workers):
             s, d = todo.pop(0)
             log = open(d / "train.log", "w")
-            cmd = [sys.executable, "-m", "vis2plan.cli", "train", str(d), "--what", "policy",
+            cmd = [sys.executable, "-m", "vis2plan", "train", str(d), "--what", "policy",
                    "--seed", str(s), "--threads", "1"]
             env = {**os.environ, "OMP_NUM_THREADS": "1"}
             running.append((s, d, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env),

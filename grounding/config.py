@@ -75,6 +75,8 @@ class PolicyConfig:
     #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
     #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
     keypoints: int = 0
+    #: the world's action bounds, which actions are scaled by (filled from the play data at training)
+    action_high: list[float] = field(default_factory=list)
 
 
 @dataclass

@@ -7,7 +7,7 @@ from typing import Iterator
 
 import numpy as np
 
-from sim.kitchen import HOME_POS, SEGMENTATION_IDS, TASK_OBJECTS, KitchenEnv
+from sim.kitchen import ACTION_HIGH, HOME_POS, SEGMENTATION_IDS, TASK_OBJECTS, KitchenEnv
 from sim.predicates import OBJECT_STATES
 from sim.skills import SKILLS, goto, hold, run_skill, skill_effect
 from sim.tasks import TASKS
@@ -23,6 +23,7 @@ class KitchenWorld(KitchenEnv):
     task_objects = tuple(TASK_OBJECTS)
     object_state_names = OBJECT_STATES
     skills = tuple(SKILLS)
+    action_high = tuple(float(v) for v in ACTION_HIGH)  # |action| bounds per dimension
 
     def __init__(self, image_size: int = 128, render: bool = True):
         super().__init__(image_size=image_size, render=render)

@@ -44,6 +44,8 @@ class World(Protocol):
     task_objects: tuple[str, ...]
     object_state_names: dict[str, tuple[str, ...]]
     skills: tuple[str, ...]
+    #: the largest |action| per dimension (the policy scales its actions by them)
+    action_high: tuple[float, ...]
 
     def play_operator(self, config=None):
         """The scripted teleoperator that records play here (``.episode(seed)``)."""

@@ -55,7 +55,8 @@ def _task_images(run: RunDir, task_name: str, seed: int) -> tuple[Path, Path]:
 def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] = print) -> Path:
     """Run (or continue) the demo in ``out``; returns the report's path."""
     from sim import TASKS
-    from vis2plan.cli import main as vis2plan
+    from vis2plan.commands import run_command
+    from vis2plan.errors import user_errors
     from vis2plan.report import build_report
 
     run = RunDir(out, create=True)
@@ -63,7 +64,7 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
     timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
     run.update_config("demo", asdict(profile))
 
-    def stage(name: str, done: bool, args_list: list[list[str]] | Callable[[], None]) -> None:
+    def stage(name: str, done: bool, calls: list[tuple[str, dict]] | Callable[[], None]) -> None:
         if done:
             say(f"[demo] {name}: reusing what {run.path} already holds")
             timings.setdefault(name, {"seconds": 0.0, "status": "reused"})
@@ -71,20 +72,20 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
             return
         say(f"[demo] {name} ...")
         t0 = time.perf_counter()
-        if callable(args_list):
-            args_list()
+        if callable(calls):
+            calls()
         else:
-            for args in args_list:
-                rc = vis2plan(args)
+            for command, settings in calls:  # the commands' own functions, with typed settings
+                rc = run_command(command, **settings)
                 if rc != 0:
-                    raise RunError(f"the demo stopped at '{name}' (vis2plan {' '.join(args[:2])} failed, exit {rc})")
+                    raise RunError(f"the demo stopped at '{name}' (vis2plan {command} failed, exit {rc})")
         timings[name] = {"seconds": round(time.perf_counter() - t0, 2), "status": "ran"}
         atomic_write(timings_path, json.dumps(timings, indent=1))
 
     play = run.path / "play.h5"
     r = str(run.path)
-    stage("play", play.exists(), [["play", "--episodes", str(profile.episodes), "--seed", str(profile.seed),
-                                   "--workers", str(profile.workers), "--out", str(play)]])
+    stage("play", play.exists(), [("play", dict(episodes=profile.episodes, seed=profile.seed,
+                                                 workers=profile.workers, out=str(play)))])
     preview = run.path / "report" / "dataset.png"
     if not preview.exists():
         from sim import PlayData, episode_preview
@@ -93,28 +94,32 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
         with PlayData(play) as p:
             episode_preview(p, p.episodes[0], preview)
     stage("symbolize", (run.symbols / "graph.json").exists(),
-          [["symbolize", str(play), "--objects", "bowl,pan,stove", "--out", r, "--workers", str(profile.workers)]])
+          [("symbolize", dict(play=str(play), objects=["bowl", "pan", "stove"], out=r, workers=profile.workers))])
     init, goal = _task_images(run, EXPORT_TASK, profile.seed)
     stage("export", (run.pddl / "domain.pddl").exists(),
-          [["export", r, "--goal-image", str(goal), "--init", str(init), "--encoding", "factored", "--explain"]])
+          [("export", dict(run=r, goal_image=str(goal), init=str(init), encoding="factored", explain=True))])
     stage("compare", (run.plans / "compare.json").exists(),
-          [["compare", r, "--planners", "astar,fast-downward,fast-downward-opt,pyperplan",
-            "--encodings", "graph,factored"]])
+          [("compare", dict(run=r, planners=["astar", "fast-downward", "fast-downward-opt", "pyperplan"],
+                             encodings=["graph", "factored"]))])
     for module, steps in (("predictor", profile.predictor_steps), ("reachability", profile.reach_steps),
                           ("policy", profile.policy_steps)):
         stage(f"train {module}", run.model_path(module).exists(),
-              [["train", r, "--what", module, "--steps", str(steps)]])
+              [("train", dict(run=r, what=[module], steps=steps))])
 
     def plans() -> None:
         for name in TASKS:
             i, g = _task_images(run, name, profile.seed)
-            rc = vis2plan(["plan", r, "--from", str(i), "--goal-image", str(g), "--out", str(i.parent)])
-            if rc != 0:
+            try:
+                rc = run_command("plan", run=r, start=str(i), goal_image=str(g), out=str(i.parent))
+            except user_errors() as e:  # one task without a plan does not stop the demo
+                rc, why = 2, str(e).splitlines()[0] if str(e) else type(e).__name__
+                say(f"[demo] no visual plan for {name}: {why}")
+            if rc == 1:
                 say(f"[demo] no visual plan for {name} (exit {rc})")
 
     stage("visual plans", all((run.plans / "tasks" / n / "plan_vis2plan.png").exists() for n in TASKS), plans)
     stage("closed-loop eval", (run.eval / "results_vis2plan_astar_learned.json").exists(),
-          [["eval", r, "--tasks", "short,long", "--trials", str(profile.trials)]])
+          [("eval", dict(run=r, tasks="short,long", trials=profile.trials))])
     t0 = time.perf_counter()
     report = build_report(run)
     timings["report"] = {"seconds": round(time.perf_counter() - t0, 2), "status": "ran"}

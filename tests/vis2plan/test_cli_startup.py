@@ -28,3 +28,18 @@ def test_a_missing_run_is_one_line_without_heavy_imports():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "2 []"
     assert r.stderr.strip() == "vis2plan export: error: run directory /no/such/run does not exist"
+
+
+def test_commands_take_typed_settings_with_their_parsers_defaults():
+    import pytest
+
+    from grounding.config import EvalConfig
+    from vis2plan.commands import settings
+
+    s = settings("eval", run="runs/x", trials=2)
+    assert s.trials == 2 and s.retry_after == EvalConfig.retry_after and s.tasks == EvalConfig.tasks
+    assert s.func.__module__ == "vis2plan.commands.eval"
+    with pytest.raises(TypeError, match="no setting 'trails'"):
+        settings("eval", run="runs/x", trails=2)
+    with pytest.raises(TypeError, match="needs objects"):
+        settings("symbolize", play="p.h5", out="r")

@@ -92,6 +92,7 @@ def run(args) -> int:
                 crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
                 data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop)
                 tr = train_policy(data, pcfg, progress)
+                pcfg = tr.cfg  # with what training filled in (the world's action bounds)
                 blob = policy_bytes(tr)
         atomic_write(run.model_path(what), blob)
         metrics[what] = tr.metrics

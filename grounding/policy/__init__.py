@@ -1,0 +1,30 @@
+"""The goal-conditioned policy, in the layout LeRobot uses for its policies.
+
+::
+
+    configuration   PolicyConfig, DEFAULT_VIEWS (light)
+    data            PolicyData and the input helpers (gripper close-ups, boxes, robot ids)
+    modeling        PolicyNet and Policy (inference)
+    training        train_policy, TrainedPolicy, policy_bytes
+"""
+
+from sim.lazy import lazy_exports
+
+#: public name -> the module that defines it, imported on first use (see sim.lazy)
+_EXPORTS = {
+    "DEFAULT_VIEWS": "grounding.policy.configuration",
+    "PROPRIO_DIM": "grounding.policy.modeling",
+    "Policy": "grounding.policy.modeling",
+    "PolicyConfig": "grounding.policy.configuration",
+    "PolicyData": "grounding.policy.data",
+    "PolicyNet": "grounding.policy.modeling",
+    "TrainedPolicy": "grounding.policy.training",
+    "action_high": "grounding.policy.data",
+    "boxes_from_segmentation": "grounding.policy.data",
+    "gripper_crop": "grounding.policy.data",
+    "policy_bytes": "grounding.policy.training",
+    "robot_ids": "grounding.policy.data",
+    "train_policy": "grounding.policy.training",
+}
+__getattr__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)

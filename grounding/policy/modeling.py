@@ -1,0 +1,179 @@
+"""The goal-conditioned policy pi(O_t, O_goal) -> action chunk, as the paper's AdaFlow policy.
+
+A conv encoder shared by the observation and the goal image, the proprioception (end-effector
+position and orientation, finger opening) and the object tracks' boxes (the same segmentation that
+stands in for detection and tracking in the symbolizer) feed a trunk; a plain regression head
+predicts a chunk of 16 actions (8 are executed), or (``head="flow"``) a flow-matching head turns
+noise into it.
+Chunks are, by default, the end effector's next 16 positions relative to now (with rotation and
+gripper commands), executed by steering toward each in turn: position targets do not accumulate
+error the way velocity commands do.
+
+Trained on the play data with hindsight goals: the frame H steps ahead, H uniform in
+``[horizon_min, horizon_max]``, and (``keyframe_goals`` of the time) the next keyframe, the end of
+the transition under way, which is the kind of subgoal Vis2Plan gives the policy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from grounding.data import downsample, remove_robot
+from grounding.nets import ConvEncoder, random_shift, to_tensor
+from grounding.policy.configuration import DEFAULT_VIEWS, PolicyConfig
+from grounding.policy.data import PolicyData, gripper_crop
+
+PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
+
+
+def _kitchen_action_high() -> list[float]:
+    from sim.world import world_class
+
+    return list(world_class("kitchen").action_high)
+
+
+class PolicyNet(nn.Module):
+    def __init__(self, cfg: PolicyConfig, box_dim: int):
+        super().__init__()
+        self.cfg = cfg
+        self.box_dim = box_dim
+        k = cfg.keypoints
+        self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128, k) if cfg.use_images else None
+        self.crop_encoder = ConvEncoder(cfg.crop_size, cfg.width, 64, k) if cfg.use_images and cfg.crop_size else None
+        cond_in = ((128 * 2 if cfg.use_images else 0) + (64 if self.crop_encoder is not None else 0)
+                   + PROPRIO_DIM + 2 * box_dim)
+        self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
+        a = cfg.chunk * 7
+        self.act_dim = a
+        if cfg.head == "flow":
+            self.head = nn.Sequential(nn.Linear(256 + a + 16, 512), nn.ReLU(), nn.Linear(512, 512), nn.ReLU(),
+                                      nn.Linear(512, a))
+        elif cfg.head == "regression":
+            self.head = nn.Sequential(nn.Linear(256, 512), nn.ReLU(), nn.Linear(512, a))
+        else:
+            raise ValueError(f"unknown policy head {cfg.head!r}; use flow or regression")
+
+    def condition(self, obs, goal, proprio, box_obs, box_goal, crop=None) -> torch.Tensor:
+        if self.encoder is None:
+            return self.trunk(torch.cat([proprio, box_obs, box_goal], 1))
+        f = self.encoder(torch.cat([obs, goal]))
+        parts = [f[: len(obs)], f[len(obs):]]
+        if self.crop_encoder is not None:
+            parts.append(self.crop_encoder(crop))
+        return self.trunk(torch.cat(parts + [proprio, box_obs, box_goal], 1))
+
+    @staticmethod
+    def _time_embedding(tau: torch.Tensor) -> torch.Tensor:
+        freqs = torch.arange(8, dtype=torch.float32) + 1.0
+        ang = tau[:, None] * freqs[None] * np.pi
+        return torch.cat([torch.sin(ang), torch.cos(ang)], 1)
+
+    def velocity(self, c: torch.Tensor, x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
+        return self.head(torch.cat([c, x, self._time_embedding(tau)], 1))
+
+    def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        if self.cfg.head == "regression":
+            return F.mse_loss(self.head(c), target)
+        n = len(c)
+        x0 = torch.randn(n, self.act_dim, generator=gen)
+        tau = torch.rand(n, generator=gen)
+        xt = (1 - tau[:, None]) * x0 + tau[:, None] * target
+        return F.mse_loss(self.velocity(c, xt, tau), target - x0)
+
+    def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        if self.cfg.head == "regression":
+            return self.head(c)
+        x = torch.randn(len(c), self.act_dim, generator=gen)
+        k = self.cfg.flow_steps
+        for i in range(k):
+            tau = torch.full((len(c),), i / k)
+            x = x + self.velocity(c, x, tau) / k
+        return x
+
+
+class Policy:
+    """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
+
+    def __init__(self, ckpt: dict, seed: int = 0, views: int = DEFAULT_VIEWS):
+        """``views`` > 1: each chunk is the mean of the predictions for the images as they are and
+        ``views - 1`` copies shifted at random by up to the training augmentation's ``shift`` pixels
+        (test-time augmentation: a grasp then rests less on where one pixel edge falls)."""
+        if views < 1:
+            raise ValueError(f"views must be at least 1, not {views}")
+        self.views = int(views)
+        # checkpoints from before robot-free goals were trained on goals with the robot in them (and
+        # had no crop or keypoints): what a checkpoint does not say is what it was trained without
+        cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, **ckpt["config"]})
+        self.cfg = cfg
+        # the action bounds it was trained with; checkpoints from before they were recorded: the kitchen's
+        self.high = np.asarray(cfg.action_high or _kitchen_action_high(), dtype=float)
+        box_dim = int(ckpt["box_dim"]) // 2
+        self.net = PolicyNet(cfg, box_dim)
+        self.net.load_state_dict(ckpt["state_dict"])
+        self.net.eval()
+        self.gen = torch.Generator().manual_seed(seed)
+        self.view_gen = torch.Generator().manual_seed(seed + 1)
+        self.metrics = ckpt.get("metrics", {})
+
+    def goal_image(self, rgb: np.ndarray, seg: np.ndarray | None, robot_ids: list[int]) -> np.ndarray:
+        """A goal image as the policy was trained to see it: its size, the robot painted out if so."""
+        if self.cfg.robot_free_goals and seg is not None and robot_ids:
+            rgb = remove_robot(rgb, seg, robot_ids)
+        return downsample(rgb, self.cfg.image_size)
+
+    def reseed(self, seed: int) -> None:
+        self.gen = torch.Generator().manual_seed(seed)
+        self.view_gen = torch.Generator().manual_seed(seed + 1)
+
+    def _views(self, x: torch.Tensor | None) -> torch.Tensor | None:
+        if x is None or self.views == 1:
+            return x
+        out = random_shift(x.repeat(self.views, 1, 1, 1), self.cfg.shift, self.view_gen)
+        out[0] = x[0]  # the first view is the image itself
+        return out
+
+    def crop(self, rgb: np.ndarray, seg: np.ndarray, robot: list[int]) -> np.ndarray | None:
+        """The gripper close-up the policy was trained with (None if it uses none)."""
+        if not self.cfg.crop_size:
+            return None
+        return gripper_crop(rgb, seg, robot, self.cfg.crop_window, self.cfg.crop_size)
+
+    def chunk(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
+              box_goal: np.ndarray, crop: np.ndarray | None = None) -> np.ndarray:
+        """The raw predicted chunk (chunk, 7), de-normalized."""
+        if self.net.crop_encoder is not None and crop is None:
+            raise ValueError("this policy needs the gripper close-up (Policy.crop) of the observation")
+        def vec(v):  # one row per view
+            return torch.from_numpy(np.asarray(v, np.float32)[None]).repeat(self.views, 1)
+
+        with torch.no_grad():
+            c = self.net.condition(self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
+                                   vec(proprio), vec(box_obs), vec(box_goal),
+                                   self._views(to_tensor(crop[None])) if crop is not None else None)
+            chunk = self.net.sample(c, self.gen).mean(0).numpy().reshape(self.cfg.chunk, 7)
+        out = np.clip(chunk, -1, 1) * self.high
+        if self.cfg.action_space == "position":
+            out[:, :3] = chunk[:, :3] * PolicyData.POSITION_SCALE
+        return out
+
+    def actions(self, obs64, goal64, proprio, box_obs, box_goal, eef_now, crop=None):
+        """Generator of the ``execute`` actions of one chunk; ``eef_now()`` reads the end effector
+        between steps (position chunks steer toward each predicted position in turn)."""
+        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)
+        start = np.asarray(proprio[:3], np.float64)
+        for k in range(self.cfg.execute):
+            a = chunk[k].copy()
+            if self.cfg.action_space == "position":
+                a[:3] = np.clip(start + chunk[k, :3] - eef_now(), -self.high[:3], self.high[:3])
+            yield a
+
+    def act(self, obs64, goal64, proprio, box_obs, box_goal, crop=None) -> np.ndarray:
+        """The chunk's executed actions computed open loop (position chunks as differences)."""
+        chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)[: self.cfg.execute]
+        if self.cfg.action_space == "position":
+            pos = np.vstack([np.zeros(3), chunk[:, :3]])
+            chunk[:, :3] = np.clip(np.diff(pos, axis=0), -self.high[:3], self.high[:3])
+        return chunk

@@ -1,0 +1,108 @@
+"""Training the policy on play data with hindsight goals, held-out action error, checkpoints."""
+
+from __future__ import annotations
+
+import io
+import time
+from dataclasses import asdict, dataclass, replace
+from typing import Callable
+
+import numpy as np
+import torch
+
+from grounding.data import split_episodes
+from grounding.nets import random_shift, to_tensor
+from grounding.policy.configuration import PolicyConfig
+from grounding.policy.data import PolicyData
+from grounding.policy.modeling import PolicyNet
+
+
+def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
+    store = data.store
+    ep = np.searchsorted(store.offsets, idx, side="right") - 1
+    end = store.offsets[ep + 1] - 1
+    H = rng.integers(cfg.horizon_min, cfg.horizon_max + 1, size=len(idx))
+    goal = np.minimum(idx + H, end)
+    if data.next_keyframe is not None and cfg.keyframe_goals > 0:
+        use = rng.random(len(idx)) < cfg.keyframe_goals
+        goal = np.where(use, data.next_keyframe[idx], goal)
+    steps = np.minimum(idx[:, None] + np.arange(cfg.chunk)[None], end[:, None])  # repeat the last action at the end
+    chunk = data.actions[steps].copy()  # (n, chunk, 7)
+    if cfg.action_space == "position":
+        future = np.minimum(steps + 1, end[:, None])
+        disp = data.proprio[future, :3] - data.proprio[idx, None, :3]
+        chunk[:, :, :3] = disp / PolicyData.POSITION_SCALE
+    return goal, chunk.reshape(len(idx), -1)
+
+
+def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
+    obs = to_tensor(data.store.images[idx])
+    g = to_tensor((data.goal_store or data.store).images[goal])
+    crop = to_tensor(data.crops[idx]) if data.crops is not None else None
+    if augment:
+        obs, g = random_shift(obs, cfg.shift, gen), random_shift(g, cfg.shift, gen)
+        if crop is not None:
+            crop = random_shift(crop, cfg.shift, gen)
+    return (obs, g, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
+            torch.from_numpy(data.boxes[goal]), crop)
+
+
+@dataclass
+class TrainedPolicy:
+    net: PolicyNet
+    cfg: PolicyConfig
+    metrics: dict
+    losses: list[float]
+
+
+def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
+    """The policy trained on ``data``; its config (in the checkpoint) records the action bounds used."""
+    if data.action_high is not None and not cfg.action_high:
+        cfg = replace(cfg, action_high=[float(v) for v in data.action_high])
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    store = data.store
+    train_eps, val_eps = split_episodes(len(store.episodes), cfg.val_fraction, cfg.seed)
+    train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
+    net = PolicyNet(cfg, data.boxes.shape[1])
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps, pct_start=0.05)
+    losses = []
+    t0 = time.perf_counter()
+    net.train()
+    for step in range(cfg.steps):
+        idx = rng.choice(train_idx, cfg.batch)
+        goal, target = _sample(data, idx, cfg, rng)
+        c = net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True))
+        loss = net.loss(c, torch.from_numpy(target), gen)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        losses.append(loss.item())
+        if progress and (step % 25 == 0 or step == cfg.steps - 1):
+            progress("policy", step + 1, cfg.steps, float(np.mean(losses[-25:])))
+    net.eval()
+    metrics = {"train_s": time.perf_counter() - t0}
+    if len(val_eps):  # held-out action error of the first executed actions
+        val_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in val_eps])
+        idx = rng.choice(val_idx, min(1024, len(val_idx)), replace=False)
+        goal, target = _sample(data, idx, cfg, rng)
+        with torch.no_grad():
+            pred = net.sample(net.condition(*_batch_tensors(data, idx, goal, cfg, gen, False)), gen).numpy()
+        k = cfg.execute * 7
+        err = np.abs(pred[:, :k] - target[:, :k]).reshape(-1, cfg.execute, 7).mean((0, 1))
+        metrics.update(val_mae_per_dim=[float(v) for v in err], val_mae=float(err.mean()),
+                       val_episodes=[store.episodes[e] for e in val_eps])
+    return TrainedPolicy(net, cfg, metrics, losses)
+
+
+def policy_bytes(tp: TrainedPolicy) -> bytes:
+    buf = io.BytesIO()
+    torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": tp.net.state_dict(),
+                "box_dim": 2 * tp.net.box_dim,
+                "metrics": tp.metrics,
+                "losses": tp.losses}, buf)
+    return buf.getvalue()

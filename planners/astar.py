@@ -19,8 +19,13 @@ from symbolize.graph import SymbolicGraph
 
 @dataclass
 class SearchResult:
-    path: list[int] | None  # node indices from start to a goal node, or None
+    """What both searches return: ``path`` from the start to a goal, None if there is none (node
+    indices for :meth:`GraphIndex.astar`, states for :func:`astar_factored`), the nodes expanded,
+    and for the factored search the operators along the path."""
+
+    path: list | None
     expanded: int
+    operators: list[Operator] | None = None
 
     @property
     def solved(self) -> bool:
@@ -115,14 +120,7 @@ class GraphIndex:
         return seen
 
 
-@dataclass
-class FactoredResult:
-    states: list[dict[str, str]] | None  # from the initial state to a goal state
-    operators: list[Operator] | None
-    expanded: int
-
-
-def astar_factored(model: FactoredModel, init: dict[str, str], goal: dict[str, str], limit: int = 10**6) -> FactoredResult:
+def astar_factored(model: FactoredModel, init: dict[str, str], goal: dict[str, str], limit: int = 10**6) -> SearchResult:
     """A* over the state combinations the factored operators reach (observed or not)."""
     most = max([len(op.changes) for op in model.operators] + [1])
 
@@ -147,7 +145,7 @@ def astar_factored(model: FactoredModel, init: dict[str, str], goal: dict[str, s
             while parent[seq[-1]] is not None:
                 ops.append(via[seq[-1]])
                 seq.append(parent[seq[-1]])
-            return FactoredResult([model.as_dict(x) for x in seq[::-1]], ops[::-1], expanded)
+            return SearchResult([model.as_dict(x) for x in seq[::-1]], expanded, ops[::-1])
         closed.add(t)
         expanded += 1
         for op, nxt in model.successors(s):
@@ -158,4 +156,4 @@ def astar_factored(model: FactoredModel, init: dict[str, str], goal: dict[str, s
                 parent[u] = t
                 via[u] = op
                 heapq.heappush(heap, (gu + h(nxt), -gu, next(tie), u))
-    return FactoredResult(None, None, expanded)
+    return SearchResult(None, expanded)

@@ -63,5 +63,5 @@ def test_factored_astar_passes_through_unobserved_states():
     g = build_graph(objs, kf)
     model = factored_model(g)
     r = astar_factored(model, st("0", "0", "0"), {"a": "1", "b": "1", "c": "0"})
-    assert r.states == [st("0", "0", "0"), st("0", "1", "0"), st("1", "1", "0")]
+    assert r.solved and r.path == [st("0", "0", "0"), st("0", "1", "0"), st("1", "1", "0")]
     assert GraphIndex(g).node_of(st("1", "1", "0")) is None

@@ -103,7 +103,7 @@ class RunContext:
                                                   occlusion=keyframe_occlusion(self.play, self.graph))
         return self.__dict__["_grounder"]
 
-    def solve_path(self, planner: str, timeout: float = 60.0, cache: bool = True, strict: bool = False):
+    def solve_path(self, planner: str, timeout: float = 60.0, strict: bool = False):
         """``solve_path(node_id, goal) -> [node ids] | None`` with a PDDL planner (None for A*,
         which the grounder runs itself).  Every plan is validated by :func:`planners.solve`;
         ``strict`` turns a planner that fails (timeout, error, invalid plan) into a
@@ -117,7 +117,7 @@ class RunContext:
 
         def solve_path(node_id, goal):
             key = (node_id, tuple(sorted(goal.items())))
-            if not cache or key not in memo:  # a PDDL planner is called once per query
+            if key not in memo:  # a PDDL planner is called once per query
                 r = solve(graph, "graph", graph.node(node_id).state, goal, planner, aliases, timeout)
                 if strict and r.status in ("timeout", "error", "invalid"):
                     raise GroundingError(f"planner {planner}: {r.status}: {r.message}")

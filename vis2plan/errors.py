@@ -14,7 +14,7 @@ import sys
 _USER_ERRORS = (
     ("sim.names", "BadNameError"), ("sim.playdata", "PlayDataError"), ("symbolize.tracks", "SymbolizeError"),
     ("vis2plan.rundir", "RunError"), ("pddl_out.goal", "GoalError"), ("pddl_out.encoding", "EncodeError"),
-    ("planners.solver", "PlannerError"), ("planners.solver", "PlanFileError"),
+    ("planners.request", "PlannerError"), ("planners.solver", "PlanFileError"),
     ("grounding.visual_plan", "GroundingError"),
 )
 _BUILTIN = (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError, FileExistsError)

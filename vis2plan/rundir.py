@@ -274,12 +274,10 @@ class RunDir:
         old = {f: (self.symbols / f).read_bytes() for f in ("graph.json", "frames.npz") if (self.symbols / f).is_file()}
         same = all(old.get(f) == (files[f].encode() if isinstance(files[f], str) else files[f])
                    for f in ("graph.json", "frames.npz"))
-        folders, sections = DEPENDS_ON_SYMBOLS
         if not same:  # refuse before anything is written when a dependent folder holds user files
-            for name in folders:
-                self._refuse_foreign(name)
+            self.check_symbols_can_change()
         self.replace_folder("symbols", files, keep=("aliases.toml",))
-        gone = [] if same else self.invalidate(folders, sections)
+        gone = [] if same else self.invalidate(*DEPENDS_ON_SYMBOLS)
         settings = _plain(symbols.config)
         settings["play"] = str(Path(play_path).resolve())
         self.update_config("symbolize", settings)

@@ -5,14 +5,18 @@ from __future__ import annotations
 import argparse
 
 
-def positive_int(text: str) -> int:
+def _whole(text: str, least: int, rule: str) -> int:
     try:
         v = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    if v < least:
+        raise argparse.ArgumentTypeError(f"{rule}, got {v}")
     return v
+
+
+def positive_int(text: str) -> int:
+    return _whole(text, 1, "must be at least 1")
 
 
 def probability(text: str) -> float:
@@ -26,17 +30,11 @@ def probability(text: str) -> float:
 
 
 def nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must not be negative, got {v}")
-    return v
+    return _whole(text, 0, "must not be negative")
 
 
 def timeout(text: str) -> float:
-    from planners.solver import PlannerError, check_timeout
+    from planners.request import PlannerError, check_timeout
 
     try:
         return check_timeout(text)
@@ -58,7 +56,7 @@ def number(text: str) -> float:
 
 
 def planner_list(text: str) -> list[str]:
-    from planners.solver import split_planners
+    from planners.request import split_planners
 
     names = split_planners(text)
     if not names:

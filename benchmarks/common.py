@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from vis2plan.commands import run_command
-from vis2plan.rundir import RunDir
+from vis2plan.rundir import PLAY, RunDir
 
 DEFAULT_RUN = "runs/bench-grounding"
 #: play episodes of the benchmark run: long tasks need the rarely reached scenes more often than
@@ -25,7 +25,7 @@ BENCH_EPISODES = 120
 def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: int = 9301) -> RunDir:
     run = Path(path)
     run.mkdir(parents=True, exist_ok=True)
-    play = run / "play.h5"
+    play = run / PLAY
     if not play.exists():
         assert run_command("play", episodes=episodes, seed=seed, workers=2, out=str(play)) == 0
     elif run == Path(DEFAULT_RUN):
@@ -36,11 +36,15 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: i
         if held != episodes:
             raise SystemExit(f"{play} holds {held} play episodes, the benchmarks make it from {episodes}: "
                              f"remove {run} to make it again, or rename it and pass --run to use it as it is")
-    if not (run / "symbols" / "graph.json").exists():
-        assert run_command("symbolize", play=str(play), objects=["bowl", "pan", "stove"], out=str(run)) == 0
-    if not (run / "models" / "reachability.pt").exists() or not (run / "models" / "predictor.pt").exists():
+    rd = RunDir(run)
+    if not rd.graph_path.exists():
+        from sim import world_class
+
+        objects = list(world_class("kitchen").task_objects)
+        assert run_command("symbolize", play=str(play), objects=objects, out=str(run)) == 0
+    if not rd.model_path("reachability").exists() or not rd.model_path("predictor").exists():
         assert run_command("train", run=str(run)) == 0
-    return RunDir(run)
+    return rd
 
 
 def node_ground_truth(graph, play) -> dict[str, tuple]:
@@ -81,3 +85,13 @@ def queries(graph, index, held_out: set[str], n: int, seed: int):
 
 def environment_note() -> str:
     return f"{os.cpu_count()} CPU cores visible"
+
+
+def held_out_setup(run: RunDir):
+    """``(graph, models, held-out episodes, frame store)`` of a trained run: the planning
+    benchmarks query only episodes the reachability network never trained on."""
+    from vis2plan.context import RunContext
+
+    ctx = RunContext(run)
+    models = ctx.models
+    return ctx.graph, models, set(models.metrics["reachability"]["val_episodes"]), ctx.frame_store()

@@ -20,7 +20,7 @@ import argparse
 
 import numpy as np
 
-from common import DEFAULT_RUN, node_ground_truth, queries, trained_run
+from common import DEFAULT_RUN, held_out_setup, node_ground_truth, queries, trained_run
 from grounding import Grounder, downsample, gsr_graph, uvd_graph
 from planners import GraphIndex
 from sim import PlayData
@@ -42,13 +42,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     run = trained_run(args.run)
-    graph = run.graph()
-    models = run.grounding_models()
-    held_out = set(models.metrics["reachability"]["val_episodes"])
+    graph, models, held_out, store = held_out_setup(run)
     with PlayData(run.play_path()) as play:
-        from vis2plan.context import RunContext
-
-        store = RunContext(run).frame_store()
         index = GraphIndex(graph)
         node_gt = node_ground_truth(graph, play)
         qs = queries(graph, index, held_out, args.queries, args.seed)

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import torch
 
-from common import DEFAULT_RUN, queries, trained_run
+from common import DEFAULT_RUN, held_out_setup, queries, trained_run
 from grounding import Grounder, downsample, gsr_graph, uvd_graph
 from planners import GraphIndex
 from sim import PlayData
@@ -31,13 +31,8 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(2)
     run = trained_run(args.run)
-    graph = run.graph()
-    models = run.grounding_models()
-    held_out = set(models.metrics["reachability"]["val_episodes"])
+    graph, models, held_out, store = held_out_setup(run)
     with PlayData(run.play_path()) as play:
-        from vis2plan.context import RunContext
-
-        store = RunContext(run).frame_store()
         qs = queries(graph, GraphIndex(graph), held_out, args.queries, args.seed)
         t0 = time.perf_counter()
         from grounding.data import keyframe_occlusion

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from common import DEFAULT_RUN, trained_run
-from sim import select_tasks
 from success import evaluate_row
+from vis2plan.context import RunContext
 from vis2plan.rundir import RunDir
 
 TARGETS = {"short": 0.90, "long": 0.80}
@@ -51,7 +51,7 @@ def _check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
     def same(a: dict, b: dict) -> bool:
         return {k: v for k, v in a.items() if k not in ("seed", "threads")} == \
             {k: v for k, v in b.items() if k not in ("seed", "threads")}
-    graph = run_path / "symbols" / "graph.json"
+    graph = RunDir(run_path).graph_path
     for s, d in dirs.items():
         theirs = _policy_settings(d)
         if d == run_path or theirs is None:
@@ -59,7 +59,7 @@ def _check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
         if not same(own, theirs):
             raise SystemExit(f"{d} holds a policy trained with other settings than {run_path}'s: "
                              f"remove {d} to train it again")
-        if graph.exists() and (d / "models" / "policy.pt").stat().st_mtime < graph.stat().st_mtime:
+        if graph.exists() and RunDir(d).model_path("policy").stat().st_mtime < graph.stat().st_mtime:
             raise SystemExit(f"{d} holds a policy older than {run_path}'s symbols: remove {d} to train it again")
 
 
@@ -71,14 +71,14 @@ def seed_run(run_path: Path, seed: int) -> Path:
         src, dst = run_path / name, d / name
         if src.exists() and not dst.exists() and not dst.is_symlink():
             dst.symlink_to(os.path.relpath(src, dst.parent))
-    if not (d / "config.toml").exists():  # a copy: training records the seed's own settings in it
-        shutil.copy(run_path / "config.toml", d / "config.toml")
+    if not RunDir(d).config_path.exists():  # a copy: training records the seed's own settings in it
+        shutil.copy(RunDir(run_path).config_path, RunDir(d).config_path)
     return d
 
 
 def train_seeds(dirs: dict[int, Path], workers: int) -> None:
     """Trains the policies that are missing, ``workers`` at a time, each with one torch thread."""
-    todo = [(s, d) for s, d in dirs.items() if not (d / "models" / "policy.pt").exists()]
+    todo = [(s, d) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
     running: list[tuple[int, Path, subprocess.Popen, float, object]] = []
     while todo or running:
         while todo and len(running) < max(1, workers):
@@ -124,7 +124,7 @@ def main() -> None:
 
     import multiprocessing as mp
 
-    tasks = select_tasks(args.tasks)
+    tasks = RunContext(run.path).tasks(args.tasks)
     table = {}
     # success.py's own vis2plan-astar row, on its trial seeds (base 0), once per policy
     jobs = [("vis2plan-astar", str(dirs[s]), args.trials, args.tasks, 0, None) for s in seeds]

@@ -58,7 +58,7 @@ def main() -> None:
             print(f"trained policy ({p.cfg.head} head, gripper close-up {p.cfg.crop_size or 'none'}, {v} view(s)): "
                   f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
     for head in ("flow", "regression"):
-        cfg = PolicyConfig(head=head)
+        cfg = PolicyConfig(head=head, objects=["a", "b", "c"])  # three objects, as in the kitchen
         net = PolicyNet(cfg, 4 * len(cfg.objects))
         ckpt = torch.load(__import__("io").BytesIO(policy_bytes(TrainedPolicy(net, cfg, {}, []))), weights_only=True)
         for v in views:

@@ -22,7 +22,6 @@ import numpy as np
 
 from common import DEFAULT_RUN, trained_run
 from grounding.closed_loop import evaluate
-from sim import select_tasks
 from vis2plan.context import RunContext
 
 # name: (method, controller, planner, retry after N steps without progress; None: the loop's default)
@@ -47,8 +46,9 @@ def evaluate_row(job):
 
     method, controller, planner, retry = ROWS[name]
     t0 = time.perf_counter()
-    loop = RunContext(run_path).closed_loop(method, controller, planner, retry_after=retry, views=views)
-    res = evaluate(loop, select_tasks(tasks_spec), trials, seed, keep_rollout=False)
+    ctx = RunContext(run_path)
+    loop = ctx.closed_loop(method, controller, planner, retry_after=retry, views=views)
+    res = evaluate(loop, ctx.tasks(tasks_spec), trials, seed, keep_rollout=False)
     return name, res["tasks"], time.perf_counter() - t0
 
 
@@ -64,7 +64,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="rows evaluated in parallel (results do not depend on it)")
     args = ap.parse_args()
     run = trained_run(args.run)
-    tasks = select_tasks(args.tasks)
+    tasks = RunContext(run.path).tasks(args.tasks)
     names = list(ROWS) if args.rows == "all" else args.rows.split(",")
     table = {}
     jobs = [(n, str(run.path), args.trials, args.tasks, args.seed, args.views) for n in names]

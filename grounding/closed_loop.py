@@ -23,7 +23,8 @@ from grounding.config import EvalConfig
 from grounding.data import FrameStore, downsample
 from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
-from sim.tasks import Task, TaskProgress
+from sim.layout import robot_ids
+from sim.task import Task, TaskProgress
 from sim.world import GoalImage, World, make_world, world_name_of
 
 # the defaults live in EvalConfig (recorded with every eval); these names are kept for callers
@@ -84,8 +85,7 @@ class ClosedLoop:
         self._goal_cache: dict[int, tuple] = {}  # policy inputs of subgoal frames, made once
         self._pursued: str | None = None  # first node of the last symbolic plan
         self._obj_ids = [self.ids[o] for o in (policy.cfg.objects if policy else labeler.objects)]
-        robots = [self.ids[r] for r in ("gripper", "robot") if r in self.ids]
-        self._robot_ids = robots
+        self._robot_ids = robot_ids(self.ids)
 
     # ------------------------------------------------------------------ perception
     def label(self, rgb: np.ndarray, seg: np.ndarray) -> dict[str, str | None]:

@@ -57,7 +57,7 @@ class PolicyConfig:
     val_fraction: float = 0.15
     seed: int = 0
     threads: int = 2
-    objects: list[str] = field(default_factory=lambda: ["bowl", "pan", "stove"])
+    objects: list[str] = field(default_factory=list)  # the graph's, set at training
     use_images: bool = True  # False: proprioception and object boxes only (an ablation)
     #: "position": the chunk is the end effector's future positions relative to now (plus rotation
     #: and gripper commands), executed by moving toward each in turn; "delta": the raw actions

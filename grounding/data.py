@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sim.layout import robot_ids
 from sim.playdata import PlayData
 from symbolize.graph import SymbolicGraph
 
@@ -140,18 +141,18 @@ def split_episodes(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, 
     return np.sort(perm[n_val:]), np.sort(perm[:n_val])
 
 
-def keyframe_occlusion(play: PlayData, graph: SymbolicGraph, robot: tuple[str, ...] = ("gripper", "robot")) -> dict:
+def keyframe_occlusion(play: PlayData, graph: SymbolicGraph) -> dict:
     """For every keyframe, the largest fraction of an object's bounding box covered by the robot.
 
     A subgoal image is best taken with nothing in front of the objects: the policy must see the
     state it is asked to reach, and such frames are also the ones the labeler gets right."""
     ids = play.segmentation_ids
     obj_ids = [ids[o] for o in graph.objects if o in ids]
-    robot_ids = [ids[r] for r in robot if r in ids]
+    robot = robot_ids(ids)
     out = {}
     for k in graph.keyframes:
         seg = play.segmentation(k.episode, slice(k.t, k.t + 1))[0]
-        rob = np.isin(seg, robot_ids)
+        rob = np.isin(seg, robot)
         worst = 0.0
         for i in obj_ids:
             ys, xs = np.nonzero(seg == i)

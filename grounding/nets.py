@@ -122,3 +122,25 @@ def nce_binary_loss(logits: torch.Tensor) -> torch.Tensor:
     neg = F.binary_cross_entropy_with_logits(logits, labels, reduction="none")
     neg = (neg * (1 - labels)).sum()
     return (pos + neg / max(n - 1, 1)) / n
+
+
+def fit(model: nn.Module, opt, sched, steps: int, batch_loss, name: str, progress=None,
+        grad_clip: float = 0.0) -> list[float]:
+    """The training loop of every learned module: ``batch_loss(step)`` gives the loss of one
+    minibatch; the optimizer and the schedule step after it.  ``progress(name, step, steps, loss)``
+    hears every 25 steps (the mean of the last 25 losses).  Leaves the model in eval mode."""
+    losses: list[float] = []
+    model.train()
+    for step in range(steps):
+        loss = batch_loss(step)
+        opt.zero_grad()
+        loss.backward()
+        if grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
+        opt.step()
+        sched.step()
+        losses.append(loss.item())
+        if progress and (step % 25 == 0 or step == steps - 1):
+            progress(name, step + 1, steps, float(np.mean(losses[-25:])))
+    model.eval()
+    return losses

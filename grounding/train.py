@@ -14,7 +14,7 @@ from sklearn.metrics import roc_auc_score
 
 from grounding.config import TrainConfig  # noqa: F401  (re-exported: its home before)
 from grounding.data import FrameStore, node_targets, split_episodes
-from grounding.nets import Predictor, Reachability, nce_binary_loss, random_shift, to_tensor
+from grounding.nets import Predictor, Reachability, fit, nce_binary_loss, random_shift, to_tensor
 from symbolize.graph import SymbolicGraph
 
 Progress = Callable[[str, int, int, float], None]  # (what, step, total, loss)
@@ -58,21 +58,14 @@ def train_predictor(store: FrameStore, graph: SymbolicGraph, cfg: TrainConfig,
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     # a short warm-up keeps the first large steps from killing units in small runs
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.predictor_steps, pct_start=0.1)
-    losses = []
-    t0 = time.perf_counter()
-    model.train()
-    for step in range(cfg.predictor_steps):
+
+    def batch_loss(step):
         b = rng.choice(train_idx, cfg.batch)
         x = random_shift(to_tensor(store.images[b]), cfg.shift, gen)
-        loss = F.cross_entropy(model(x), torch.from_numpy(targets[b]))
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        losses.append(loss.item())
-        if progress and (step % 25 == 0 or step == cfg.predictor_steps - 1):
-            progress("predictor", step + 1, cfg.predictor_steps, float(np.mean(losses[-25:])))
-    model.eval()
+        return F.cross_entropy(model(x), torch.from_numpy(targets[b]))
+
+    t0 = time.perf_counter()
+    losses = fit(model, opt, sched, cfg.predictor_steps, batch_loss, "predictor", progress)
     metrics = {"train_s": time.perf_counter() - t0, "train_frames": int(len(train_idx))}
     if len(val_eps):
         val_idx = _frames_of(store, val_eps)
@@ -102,25 +95,16 @@ def train_reachability(store: FrameStore, cfg: TrainConfig, progress: Progress |
     model = Reachability(cfg.image_size, cfg.width, cfg.embed_dim)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.reach_steps, pct_start=0.1)
-    losses = []
-    t0 = time.perf_counter()
-    model.train()
-    for step in range(cfg.reach_steps):
+
+    def batch_loss(step):
         s = rng.choice(train_idx, cfg.batch)
         g = _future(rng, store, s, cfg.gamma)
         xs = random_shift(to_tensor(store.images[s]), cfg.shift, gen)
         xg = random_shift(to_tensor(store.images[g]), cfg.shift, gen)
-        loss = nce_binary_loss(model(xs, xg))
-        opt.zero_grad()
-        loss.backward()
-        if cfg.reach_grad_clip > 0:
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.reach_grad_clip)
-        opt.step()
-        sched.step()
-        losses.append(loss.item())
-        if progress and (step % 25 == 0 or step == cfg.reach_steps - 1):
-            progress("reachability", step + 1, cfg.reach_steps, float(np.mean(losses[-25:])))
-    model.eval()
+        return nce_binary_loss(model(xs, xg))
+
+    t0 = time.perf_counter()
+    losses = fit(model, opt, sched, cfg.reach_steps, batch_loss, "reachability", progress, cfg.reach_grad_clip)
     metrics = {"train_s": time.perf_counter() - t0, "train_frames": int(len(train_idx))}
     # delta: the least R over positive pairs (a fixed sample of training positives)
     s = rng.choice(train_idx, 4096)

@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from pddl_out.goal import GoalError, describe, resolve
+from sim.layout import robot_ids
 from sim.names import short
 from symbolize.graph import SymbolicGraph
 
@@ -133,8 +134,8 @@ class StateResolver:
             if ids is None:
                 raise GoalError("a segmentation needs the dataset's segmentation_ids")
             masks = {o: segmentation == ids[o] for o in objects}
-            robot_ids = [ids[r] for r in ("gripper", "robot") if r in ids and r not in objects]
-            robot = np.isin(segmentation, robot_ids) if robot_ids else None
+            robot = robot_ids(ids, objects)
+            robot = np.isin(segmentation, robot) if robot else None
         else:
             masks, robot = self.segmenter().masks(image, objects)
         states = self.labeler.label_image(image, masks, robot)

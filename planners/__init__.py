@@ -7,6 +7,7 @@ Public API::
     GraphIndex                                        the compiled graph; .astar(start, goal)
     astar_factored(model, init, goal)                 A* over the factored model's states
     PLANNERS, check_planner, PlannerError             planner names, validation, bad requests
+    summarize(rows)                                   per planner and encoding: solved, valid, median time
     timing_png(rows)                                  the comparison plot (PNG bytes)
 """
 
@@ -30,6 +31,7 @@ _EXPORTS = {
     "solve": "planners.solver",
     "split_planners": "planners.request",
     "synthetic_graph": "planners.synthetic",
+    "summarize": "planners.comparison",
     "timing_png": "planners.comparison",
     "why_unsolvable": "planners.solver",
 }

@@ -43,6 +43,23 @@ def compare(graph: SymbolicGraph, queries: list[tuple[dict[str, str], dict[str, 
     return rows
 
 
+def summarize(rows: list[dict]) -> list[dict]:
+    """Per (planner, encoding), planners first (in the rows' order): queries, solved, valid,
+    same_as_astar and the median seconds per query."""
+    import statistics
+
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    encodings = list(dict.fromkeys(r["encoding"] for r in rows))
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in sorted(rows, key=lambda r: (planners.index(r["planner"]), encodings.index(r["encoding"]))):
+        groups.setdefault((r["planner"], r["encoding"]), []).append(r)
+    return [{"planner": p, "encoding": e, "queries": len(sel),
+             "solved": sum(r["status"] == "solved" for r in sel),
+             "valid": sum(bool(r["valid"]) for r in sel),
+             "same_as_astar": sum(r["same_as_astar"] for r in sel),
+             "median_s": statistics.median(r["time_s"] for r in sel)} for (p, e), sel in groups.items()]
+
+
 def timing_png(rows: list[dict]) -> bytes:
     """Planning time per planner and encoding (log scale), every query a dot."""
     import matplotlib

@@ -10,11 +10,10 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from sim.operator import Episode, EpisodeFailed, OperatorConfig, PlayOperator
-from sim.play_config import PlayConfig
+from sim.episode import Episode, EpisodeFailed
+from sim.play_config import OperatorConfig, PlayConfig
 from sim.playdata import PlayDataError, PlayWriter
 
-ENV_NAME = "Vis2PlanKitchen-v1"  # the kitchen's (sim.kitchen_world.KitchenWorld.env_name)
 MAX_ATTEMPTS = 25  # per episode, before generation gives up
 
 
@@ -23,7 +22,7 @@ def episode_seed(seed: int, index: int, attempt: int) -> int:
     return int(np.random.SeedSequence([seed, index, attempt]).generate_state(1)[0])
 
 
-_worker_op: PlayOperator | None = None
+_worker_op = None  # this process's world's play operator (World.play_operator)
 
 
 def _worker_init(world: str, image_size: int, operator: OperatorConfig) -> None:

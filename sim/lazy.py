@@ -22,3 +22,13 @@ def lazy_exports(package: str, exports: dict[str, str]):
         return value
 
     return __getattr__
+
+
+def resolve(where):
+    """A registry entry: ``"module:attribute"`` is imported on use; anything else is itself.
+
+    Registries hold strings so that listing their names (for ``--help``) imports nothing heavy."""
+    if not isinstance(where, str):
+        return where
+    module, attr = where.split(":")
+    return getattr(importlib.import_module(module), attr)

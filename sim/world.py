@@ -14,9 +14,10 @@ world in ``data.attrs["env_name"]``.  A new world is one module and one registry
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterator, Protocol
+
+from sim.lazy import resolve
 
 if TYPE_CHECKING:  # numpy is not imported at run time: the command line reads WORLDS
     import numpy as np
@@ -38,7 +39,7 @@ class World(Protocol):
     env_name: str
     #: object name -> instance id in the segmentation images
     segmentation_ids: dict[str, int]
-    #: task name -> task (see :class:`sim.tasks.Task`)
+    #: task name -> task (see :class:`sim.task.Task`)
     tasks: dict
     #: the objects tasks are about, their states by the predicates, the scripted skills' names
     task_objects: tuple[str, ...]
@@ -88,7 +89,7 @@ class World(Protocol):
 
 
 #: world name -> "module:class" (or the class itself)
-WORLDS = {"kitchen": "sim.kitchen_world:KitchenWorld"}
+WORLDS = {"kitchen": "sim.kitchen.world:KitchenWorld"}
 
 
 class UnknownWorld(ValueError):
@@ -99,11 +100,7 @@ def world_class(name: str):
     """The class registered as ``name`` (its description, without starting a simulator)."""
     if name not in WORLDS:
         raise UnknownWorld(f"unknown world {name!r}; worlds are {', '.join(sorted(WORLDS))}")
-    where = WORLDS[name]
-    if not isinstance(where, str):
-        return where
-    module, cls = where.split(":")
-    return getattr(importlib.import_module(module), cls)
+    return resolve(WORLDS[name])
 
 
 def make_world(name: str = "kitchen", **kwargs) -> World:

@@ -13,6 +13,9 @@ class SymbolizeConfig:
     objects: list[str] = field(default_factory=list)
     #: feature extractor: ``embedded`` (offline, default) or ``siglip2:PATH``
     features: str = "embedded"
+    #: where the objects' masks come from (:data:`symbolize.tracks.TRACK_SOURCES`): ``segmentation``
+    #: reads the dataset's instance segmentation
+    tracks: str = "segmentation"
 
     # --- stable states: S_t = sum_o cos(f_t, f_t+1) + robot_weight * exp(-|d eef| / robot_speed)
     #: std (frames) of the Gaussian smoothing of S_t

@@ -14,7 +14,7 @@ import numpy as np
 from sim.playdata import PlayData
 from symbolize.features import get_extractor
 from symbolize.features.embedded import EmbeddedFeatures, _codes, palette
-from symbolize.tracks import SegmentationTracks
+from symbolize.tracks import TrackSource, make_tracks
 
 CHUNK = 128  # frames processed at once: big arrays spend their time in page faults
 
@@ -24,22 +24,22 @@ def dataset_identity(play: PlayData) -> dict:
     return {"path": str(Path(play.path).resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns}
 
 
-def cache_key(play: PlayData, objects: list[str], fingerprint: str) -> str:
-    blob = json.dumps({"data": dataset_identity(play), "objects": objects, "features": fingerprint},
-                      sort_keys=True)
+def cache_key(play: PlayData, objects: list[str], fingerprint: str, tracks: str = "segmentation") -> str:
+    ident = {"data": dataset_identity(play), "objects": objects, "features": fingerprint}
+    if tracks != "segmentation":  # the keys of caches written before track sources had names stay valid
+        ident["tracks"] = tracks
+    blob = json.dumps(ident, sort_keys=True)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
-def extract_episode(play: PlayData, tracks: SegmentationTracks, extractor, episode: str) -> dict[str, np.ndarray]:
+def extract_episode(play: PlayData, tracks: TrackSource, extractor, episode: str) -> dict[str, np.ndarray]:
     """Raw features ``{object: (T, D) float32}`` of one episode (NaN rows: object not visible)."""
     T = play.num_samples(episode)
     parts: dict[str, list[np.ndarray]] = {o: [] for o in tracks.objects}
     for s in range(0, T, CHUNK):
         sl = slice(s, min(T, s + CHUNK))
         images = play.images(episode, sl)
-        seg = play.segmentation(episode, sl)
-        masks = tracks.masks(episode, seg)
-        robot = tracks.robot_mask(episode, seg)
+        masks, robot = tracks.masks(episode, sl, images)
         codes = _codes(palette(images)) if isinstance(extractor, EmbeddedFeatures) else None
         for o in tracks.objects:
             others = [masks[q] for q in tracks.objects if q != o]
@@ -54,9 +54,9 @@ def extract_episode(play: PlayData, tracks: SegmentationTracks, extractor, episo
 _W: dict = {}
 
 
-def _init(path: str, objects: list[str], spec: str, image_key: str, seg_key: str) -> None:
+def _init(path: str, objects: list[str], spec: str, image_key: str, seg_key: str, tracks: str) -> None:
     play = PlayData(path, image_key=image_key, segmentation_key=seg_key)
-    _W.update(play=play, tracks=SegmentationTracks(play, objects), extractor=get_extractor(spec))
+    _W.update(play=play, tracks=make_tracks(tracks, play, objects), extractor=get_extractor(spec))
 
 
 def _work(episode: str) -> tuple[str, dict[str, np.ndarray]]:
@@ -64,13 +64,15 @@ def _work(episode: str) -> tuple[str, dict[str, np.ndarray]]:
 
 
 def extract_all(play: PlayData, objects: list[str], spec: str, cache_dir: Path | None, workers: int = 1,
-                progress: Callable[[str, bool], None] | None = None) -> dict[str, dict[str, np.ndarray]]:
-    """Raw features of every episode, ``{episode: {object: (T, D)}}``, from the cache where it has them."""
+                progress: Callable[[str, bool], None] | None = None,
+                tracks: str = "segmentation") -> dict[str, dict[str, np.ndarray]]:
+    """Raw features of every episode, ``{episode: {object: (T, D)}}``, from the cache where it has
+    them; ``tracks`` names the track source (:data:`symbolize.tracks.TRACK_SOURCES`)."""
     extractor = get_extractor(spec)
-    tracks = SegmentationTracks(play, objects)
+    source = make_tracks(tracks, play, objects)
     folder = None
     if cache_dir is not None:
-        folder = Path(cache_dir) / cache_key(play, objects, extractor.fingerprint())
+        folder = Path(cache_dir) / cache_key(play, objects, extractor.fingerprint(), tracks)
         folder.mkdir(parents=True, exist_ok=True)
     out: dict[str, dict[str, np.ndarray]] = {}
     todo = []
@@ -95,11 +97,11 @@ def extract_all(play: PlayData, objects: list[str], spec: str, cache_dir: Path |
 
     if workers <= 1 or len(todo) <= 1:
         for ep in todo:
-            store(ep, extract_episode(play, tracks, extractor, ep))
+            store(ep, extract_episode(play, source, extractor, ep))
     else:
         ctx = mp.get_context("spawn")
         with ctx.Pool(min(workers, len(todo)), initializer=_init,
-                      initargs=(str(play.path), objects, spec, play.image_key, play.segmentation_key)) as pool:
+                      initargs=(str(play.path), objects, spec, play.image_key, play.segmentation_key, tracks)) as pool:
             for ep, feats in pool.imap(_work, todo):
                 store(ep, feats)
     return {ep: out[ep] for ep in play.episodes}

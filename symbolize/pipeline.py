@@ -18,7 +18,7 @@ from symbolize.labeler import Labeler
 from symbolize.normalize import BlockNormalizer
 from symbolize.stable import Curves, similarity_curves
 from symbolize.states import ObjectClusters, cluster_object
-from symbolize.tracks import SegmentationTracks, SymbolizeError
+from symbolize.tracks import SymbolizeError, TrackSource, make_tracks, track_source
 
 Progress = Callable[[str, int, int], None]
 
@@ -40,14 +40,14 @@ class Symbols:
         return list(self.config.objects)
 
 
-def check_inputs(play: PlayData, cfg: SymbolizeConfig) -> SegmentationTracks:
+def check_inputs(play: PlayData, cfg: SymbolizeConfig) -> TrackSource:
     """Fail fast, in one line, on inputs the stage cannot use (before any work is done)."""
     if not cfg.objects:
         raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
     cfg.check()
     get_extractor(cfg.features)
-    play.check(segmentation=True)
-    tracks = SegmentationTracks(play, list(cfg.objects))  # names, duplicates, segmentation present
+    play.check(segmentation=track_source(cfg.tracks).needs_segmentation)
+    tracks = make_tracks(cfg.tracks, play, list(cfg.objects))  # names, duplicates, what it reads
     need = cfg.smoothing_window()
     for ep in play.episodes:
         T = play.num_samples(ep)
@@ -77,7 +77,7 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
             progress("features (cached)" if cached else "features", done[0], n_ep)
 
     raw = extract_all(play, list(cfg.objects), cfg.features, Path(cache_dir) if cache_dir else None,
-                      cfg.workers, tick)
+                      cfg.workers, tick, tracks=cfg.tracks)
     timings["features_s"] = time.perf_counter() - t0
     frames = sum(play.num_samples(ep) for ep in play.episodes)
     timings["frames"] = frames

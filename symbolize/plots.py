@@ -154,10 +154,10 @@ def symbol_pictures(symbols, play, aliases: dict[str, dict[str, str]] | None = N
                     exemplars: int = 6) -> dict[str, bytes]:
     """All pictures of a symbolization: ``{file name: PNG bytes}``."""
     from sim.names import file_part
-    from symbolize.tracks import SegmentationTracks
+    from symbolize.tracks import make_tracks
 
     cfg = symbols.config
-    tracks = SegmentationTracks(play, list(cfg.objects))
+    tracks = make_tracks(cfg.tracks, play, list(cfg.objects))
     out: dict[str, bytes] = {}
     for ep in play.episodes[: max(0, cfg.plot_episodes)]:
         c = symbols.curves[ep]
@@ -173,8 +173,9 @@ def symbol_pictures(symbols, play, aliases: dict[str, dict[str, str]] | None = N
             crops[s] = []
             for i in pick:
                 ep, t = kfs[i].episode, kfs[i].t
-                seg = play.segmentation(ep, slice(t, t + 1))
-                crops[s].append(object_crop(play.image(ep, t), tracks.masks(ep, seg)[o][0]))
+                image = play.image(ep, t)
+                masks, _ = tracks.masks(ep, slice(t, t + 1), image[None])
+                crops[s].append(object_crop(image, masks[o][0]))
         out[f"clusters_{file_part(o)}.png"] = clusters_png(o, cl, crops, (aliases or {}).get(o))
     out["graph.png"] = graph_png(symbols.graph, aliases)
     return out

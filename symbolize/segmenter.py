@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 from sklearn.ensemble import ExtraTreesClassifier
 
+from sim.layout import robot_ids
 from sim.playdata import PlayData
 
 
@@ -71,6 +72,6 @@ class PixelSegmenter:
             return cv2.morphologyEx(m.astype(np.uint8), cv2.MORPH_OPEN, k).astype(bool)
 
         masks = {o: clean(seg == self.ids[o]) for o in objects}
-        robot_ids = [self.ids[r] for r in ("gripper", "robot") if r in self.ids and r not in objects]
-        robot = clean(np.isin(seg, robot_ids)) if robot_ids else None
+        robot = robot_ids(self.ids, objects)
+        robot = clean(np.isin(seg, robot)) if robot else None
         return masks, robot

@@ -1,17 +1,20 @@
 """Object tracks: which pixels of each frame belong to each task object.
 
 The paper detects objects with Qwen and tracks them with SAM2; here the dataset's instance
-segmentation stands in for both.  A real tracker plugs in by implementing :class:`TrackSource`.
+segmentation stands in for both.  A real tracker plugs in by implementing :class:`TrackSource`
+and one line in :data:`TRACK_SOURCES`; ``vis2plan symbolize --tracks NAME`` picks it.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-import numpy as np
+from sim.names import short
 
-from sim.names import BadNameError, check_name, short
-from sim.playdata import PlayData
+if TYPE_CHECKING:  # light at import: the command line lists TRACK_SOURCES
+    import numpy as np
+
+    from sim.playdata import PlayData
 
 
 class SymbolizeError(ValueError):
@@ -19,57 +22,31 @@ class SymbolizeError(ValueError):
 
 
 class TrackSource(Protocol):
-    """Gives per-frame masks of named objects."""
+    """Gives per-frame masks of named objects, made with ``(play, objects)``."""
 
     objects: list[str]
+    #: whether it reads the dataset's instance segmentation (the dataset must then have it)
+    needs_segmentation: bool
 
-    def masks(self, episode: str) -> dict[str, np.ndarray]:
-        """``{object: (T, H, W) bool}`` for every frame of ``episode``."""
+    def masks(self, episode: str, frames: slice, images: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
+        """``({object: (T, H, W) bool}, robot (T, H, W) bool or None)`` for ``frames`` of
+        ``episode``; ``images`` are those frames' RGB images.  The robot mask keeps the robot out
+        of the objects' surroundings."""
 
-    def robot_mask(self, episode: str) -> np.ndarray | None:
-        """``(T, H, W) bool`` of the robot (to keep it out of the objects' context), if known."""
+
+#: track source name -> its class (``"module:class"`` strings are imported on use)
+TRACK_SOURCES = {"segmentation": "symbolize.segmentation_tracks:SegmentationTracks"}
 
 
-class SegmentationTracks:
-    """Tracks read from ``obs/agentview_segmentation`` and ``data.attrs["segmentation_ids"]``.
+def track_source(name: str) -> type:
+    """The class registered as ``name`` in :data:`TRACK_SOURCES`."""
+    from sim.lazy import resolve
 
-    ``robot`` names the instance(s) that are the robot itself; they are excluded from the
-    objects' surroundings.
-    """
+    if name not in TRACK_SOURCES:
+        raise SymbolizeError(f"unknown track source {short(name)}; sources are {', '.join(sorted(TRACK_SOURCES))}")
+    return resolve(TRACK_SOURCES[name])
 
-    def __init__(self, play: PlayData, objects: list[str], robot: tuple[str, ...] = ("gripper", "robot")):
-        if not objects:
-            raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
-        for o in objects:
-            try:
-                check_name(o)
-            except BadNameError as e:
-                raise SymbolizeError(str(e)) from None
-        ids = play.segmentation_ids
-        unknown = [o for o in objects if o not in ids]
-        if unknown:
-            known = ", ".join(short(k, 40) if not k.isidentifier() else k for k in sorted(ids)[:20])
-            raise SymbolizeError(f"unknown object {short(unknown[0])}; the dataset knows {known}"
-                                 + (f" and {len(ids) - 20} more" if len(ids) > 20 else ""))
-        if len(set(objects)) != len(objects):
-            raise SymbolizeError(f"an object is named twice in {','.join(objects)}")
-        for ep in play.episodes:
-            if not play.has(ep, play.segmentation_key):
-                raise SymbolizeError(f"{play.path}: {ep} has no '{play.segmentation_key}' dataset")
-        self.play = play
-        self.objects = list(objects)
-        self.ids = {o: ids[o] for o in objects}
-        self.robot_ids = [ids[r] for r in robot if r in ids and r not in objects]
 
-    def segmentation(self, episode: str) -> np.ndarray:
-        return self.play.segmentation(episode)
-
-    def masks(self, episode: str, seg: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        seg = self.segmentation(episode) if seg is None else seg
-        return {o: seg == i for o, i in self.ids.items()}
-
-    def robot_mask(self, episode: str, seg: np.ndarray | None = None) -> np.ndarray | None:
-        if not self.robot_ids:
-            return None
-        seg = self.segmentation(episode) if seg is None else seg
-        return np.isin(seg, self.robot_ids)
+def make_tracks(name: str, play: "PlayData", objects: list[str]) -> TrackSource:
+    """The track source registered as ``name``, over ``play``'s ``objects``."""
+    return track_source(name)(play, objects)

@@ -24,8 +24,10 @@ def _chromium():
 
 def _demo(out, *extra, **kw):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # a shell's background job ignores SIGINT, and children inherit that: the demo gets Ctrl-C back
     return subprocess.Popen([sys.executable, "-m", "vis2plan.cli", "demo", "--out", str(out), *TINY, *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kw)
 
 
 @pytest.mark.slow

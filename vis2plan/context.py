@@ -46,6 +46,23 @@ class RunContext:
         return PlayData(path, image_key=keys.get("image_key", IMAGE),
                         segmentation_key=keys.get("segmentation_key", SEGMENTATION))
 
+    @cached_property
+    def world_name(self) -> str:
+        """The registered world the run's play data were recorded in (see :data:`sim.world.WORLDS`)."""
+        from sim.world import world_name_of
+
+        return world_name_of(self.play)
+
+    def tasks(self, spec: str) -> list:
+        """The tasks of the run's world that ``spec`` names (short, long, all or task names)."""
+        from sim.task import select_tasks
+        from sim.world import UnknownWorld, world_class
+
+        try:
+            return select_tasks(spec, world_class(self.world_name).tasks)
+        except (ValueError, UnknownWorld) as e:
+            raise RunError(str(e)) from None
+
     def play_or_none(self):
         """The play data, or None when it cannot be opened (only images need it)."""
         from sim import PlayDataError
@@ -81,7 +98,7 @@ class RunContext:
         from tqdm import tqdm
 
         from grounding import FrameStore
-        from grounding.policy import robot_ids
+        from sim.layout import robot_ids
 
         key = ("_store_free" if robot_free else "_store")
         if key not in self.__dict__:

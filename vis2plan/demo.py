@@ -6,17 +6,17 @@ its output, so a rerun after an interruption continues where the last one stoppe
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable
 
-from vis2plan.rundir import RunDir, RunError, atomic_write
+from vis2plan.rundir import DOMAIN, PLAY, RunDir, RunError, plan_files
 
 
 @dataclass(frozen=True)
 class DemoProfile:
+    world: str = "kitchen"  # a registered world (sim.world.WORLDS)
     episodes: int = 40
     seed: int = 0
     predictor_steps: int = 1500
@@ -31,19 +31,21 @@ PROFILES = {
     "quick": DemoProfile(episodes=10, predictor_steps=400, reach_steps=800, policy_steps=1200, trials=1),
 }
 
-EXPORT_TASK = "stove_pan_bowl"  # the long task whose goal the PDDL files are exported for
+def export_task(tasks: dict) -> str:
+    """The task whose goal the PDDL files are exported for: the world's first long one (the
+    kitchen's stove_pan_bowl), else its first."""
+    return next((n for n, t in tasks.items() if t.horizon == "long"), next(iter(tasks)))
 
 
-def _task_images(run: RunDir, task_name: str, seed: int) -> tuple[Path, Path]:
+def _task_images(run: RunDir, world_name: str, task_name: str, seed: int) -> tuple[Path, Path]:
     """The task's initial scene and its final goal image (with segmentation files beside them)."""
     from pddl_out import write_image
     from sim.world import make_world
 
-    d = run.plans / "tasks" / task_name
-    d.mkdir(parents=True, exist_ok=True)
-    init, goal = d / "init.png", d / "goal.png"
+    init, goal = run.task_images(task_name)
+    init.parent.mkdir(parents=True, exist_ok=True)
     if not (init.exists() and goal.exists()):
-        world = make_world("kitchen")
+        world = make_world(world_name)
         obs = world.reset(seed)
         write_image(init, obs.agentview_image, obs.agentview_segmentation)
         g = world.goal_images(world.tasks[task_name], seed)[-1]  # privileged: the simulator stages the goal
@@ -54,15 +56,17 @@ def _task_images(run: RunDir, task_name: str, seed: int) -> tuple[Path, Path]:
 
 def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] = print) -> Path:
     """Run (or continue) the demo in ``out``; returns the report's path."""
-    from sim import TASKS
+    from grounding.config import EvalConfig
+    from sim.world import world_class
     from vis2plan.commands import run_command
     from vis2plan.errors import user_errors
     from vis2plan.report import build_report
 
     run = RunDir(out, create=True)
-    timings_path = run.path / "timings.json"
-    timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
+    timings = run.read_timings()
     run.update_config("demo", asdict(profile))
+    world = world_class(profile.world)  # its description: the simulator starts where it is used
+    tasks = world.tasks
 
     def stage(name: str, done: bool, calls: list[tuple[str, dict]] | Callable[[], None]) -> None:
         if done:
@@ -80,25 +84,25 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
                 if rc != 0:
                     raise RunError(f"the demo stopped at '{name}' (vis2plan {command} failed, exit {rc})")
         timings[name] = {"seconds": round(time.perf_counter() - t0, 2), "status": "ran"}
-        atomic_write(timings_path, json.dumps(timings, indent=1))
+        run.write_timings(timings)
 
-    play = run.path / "play.h5"
+    play = run.path / PLAY
     r = str(run.path)
-    stage("play", play.exists(), [("play", dict(episodes=profile.episodes, seed=profile.seed,
+    stage("play", play.exists(), [("play", dict(world=profile.world, episodes=profile.episodes, seed=profile.seed,
                                                  workers=profile.workers, out=str(play)))])
-    preview = run.path / "report" / "dataset.png"
+    preview = run.dataset_preview_path
     if not preview.exists():
         from sim import PlayData, episode_preview
 
         preview.parent.mkdir(parents=True, exist_ok=True)
         with PlayData(play) as p:
             episode_preview(p, p.episodes[0], preview)
-    stage("symbolize", (run.symbols / "graph.json").exists(),
-          [("symbolize", dict(play=str(play), objects=["bowl", "pan", "stove"], out=r, workers=profile.workers))])
-    init, goal = _task_images(run, EXPORT_TASK, profile.seed)
-    stage("export", (run.pddl / "domain.pddl").exists(),
+    stage("symbolize", run.graph_path.exists(),
+          [("symbolize", dict(play=str(play), objects=list(world.task_objects), out=r, workers=profile.workers))])
+    init, goal = _task_images(run, profile.world, export_task(tasks), profile.seed)
+    stage("export", run.pddl_path(DOMAIN).exists(),
           [("export", dict(run=r, goal_image=str(goal), init=str(init), encoding="factored", explain=True))])
-    stage("compare", (run.plans / "compare.json").exists(),
+    stage("compare", run.compare_path.exists(),
           [("compare", dict(run=r, planners=["astar", "fast-downward", "fast-downward-opt", "pyperplan"],
                              encodings=["graph", "factored"]))])
     for module, steps in (("predictor", profile.predictor_steps), ("reachability", profile.reach_steps),
@@ -107,8 +111,8 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
               [("train", dict(run=r, what=[module], steps=steps))])
 
     def plans() -> None:
-        for name in TASKS:
-            i, g = _task_images(run, name, profile.seed)
+        for name in tasks:
+            i, g = _task_images(run, profile.world, name, profile.seed)
             try:
                 rc = run_command("plan", run=r, start=str(i), goal_image=str(g), out=str(i.parent))
             except user_errors() as e:  # one task without a plan does not stop the demo
@@ -117,13 +121,14 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
             if rc == 1:
                 say(f"[demo] no visual plan for {name} (exit {rc})")
 
-    stage("visual plans", all((run.plans / "tasks" / n / "plan_vis2plan.png").exists() for n in TASKS), plans)
-    stage("closed-loop eval", (run.eval / "results_vis2plan_astar_learned.json").exists(),
+    stage("visual plans", all(plan_files(run.task_dir(n), "vis2plan")[1].exists() for n in tasks), plans)
+    ev = EvalConfig()
+    stage("closed-loop eval", run.eval_results(ev.method, ev.planner, ev.controller)[0].exists(),
           [("eval", dict(run=r, tasks="short,long", trials=profile.trials))])
     t0 = time.perf_counter()
     report = build_report(run)
     timings["report"] = {"seconds": round(time.perf_counter() - t0, 2), "status": "ran"}
-    atomic_write(timings_path, json.dumps(timings, indent=1))
+    run.write_timings(timings)
     build_report(run)  # once more, with the report's own timing in it
     say(f"[demo] wrote {report}")
     return report

@@ -16,7 +16,8 @@ import os
 from pathlib import Path
 from urllib.parse import quote
 
-from vis2plan.rundir import RunDir, atomic_write
+from vis2plan.rundir import (COMPARE_PNG, DATASET_PREVIEW, DOMAIN, LOSS_CURVES, OPERATORS, PROBLEM, RunDir, RunError,
+                             atomic_write, plan_files)
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222;background:#fafafa}
@@ -66,6 +67,14 @@ def _json(path: Path):
         return None
 
 
+def _safe(read):
+    """What a typed reader gives, or None when the file is damaged: the report shows the rest."""
+    try:
+        return read()
+    except RunError:
+        return None
+
+
 def build_report(run: RunDir) -> Path:
     """Write ``RUN/report.html`` from whatever the run directory holds."""
     cfg = run.config()
@@ -80,7 +89,7 @@ def build_report(run: RunDir) -> Path:
     if demo:
         body += (f"<p>{demo.get('episodes', '?')} episodes of scripted play (seed {demo.get('seed', '?')}): random "
                  "feasible sub-skills with pauses and idle hovering, recorded as a teleoperation log.</p>")
-    body += _img(run, "report/dataset.png", "contact sheet of one episode")
+    body += _img(run, DATASET_PREVIEW, "contact sheet of one episode")
     if body:
         sections.append(("dataset", "Dataset", body))
 
@@ -106,7 +115,7 @@ def build_report(run: RunDir) -> Path:
         sections.append(("clusters", "Object-state clusters", body))
 
     # -- graph
-    if (run.symbols / "graph.json").exists():
+    if run.graph_path.exists():
         g = run.graph()
         aliases = run.aliases()
         body = f"<p>{len(g.nodes)} nodes, {len(g.edges)} edges, {len(g.keyframes)} keyframes.</p>"
@@ -117,47 +126,38 @@ def build_report(run: RunDir) -> Path:
         sections.append(("graph", "Symbolic graph", body))
 
     # -- PDDL
-    if (run.pddl / "domain.pddl").exists():
+    if run.pddl_path(DOMAIN).exists():
         exp = cfg.get("export", {})
         body = (f"<p>Encoding <b>{html.escape(str(exp.get('encoding', '')))}</b>; init {html.escape(str(exp.get('init', '')))}; "
                 f"goal {html.escape(str(exp.get('goal', '')))}.</p>")
-        ops = _json(run.pddl / "operators.json")
+        ops = _json(run.pddl_path(OPERATORS))
         if ops:
             body += "<p>Operators and their evidence:</p>" + _table(ops.get("rows", []), ["action", "change", "requires",
                                                                                          "transitions", "episodes"])
             if ops.get("unobserved"):
                 body += (f"<p>The factored operators reach {len(ops['unobserved'])} state combination(s) the data "
                          "never showed.</p>")
-        body += "<p>domain.pddl:</p><pre>" + html.escape((run.pddl / "domain.pddl").read_text()) + "</pre>"
-        body += "<p>problem.pddl:</p><pre>" + html.escape((run.pddl / "problem.pddl").read_text()) + "</pre>"
+        for name in (DOMAIN, PROBLEM):
+            if run.pddl_path(name).exists():
+                body += f"<p>{name}:</p><pre>" + html.escape(run.pddl_path(name).read_text()) + "</pre>"
         sections.append(("pddl", "PDDL", body))
 
     # -- planners
-    comp = _json(run.plans / "compare.json")
-    if comp:
-        rows = comp.get("rows", [])
-        summary = {}
-        for r in rows:
-            k = (r["planner"], r["encoding"])
-            s = summary.setdefault(k, {"planner": k[0], "encoding": k[1], "queries": 0, "solved": 0, "valid": 0,
-                                      "same_as_astar": 0, "times": []})
-            s["queries"] += 1
-            s["solved"] += r["status"] == "solved"
-            s["valid"] += bool(r["valid"])
-            s["same_as_astar"] += bool(r["same_as_astar"])
-            s["times"].append(r["time_s"])
-        srows = []
-        for s in summary.values():
-            t = sorted(s.pop("times"))
-            s["median_ms"] = t[len(t) // 2] * 1e3
-            srows.append(s)
+    comp = _safe(run.read_compare)
+    if comp and comp.rows:
+        from planners.comparison import summarize
+
+        try:
+            srows = [dict(s, median_ms=s["median_s"] * 1e3) for s in summarize(comp.rows)]
+        except (KeyError, TypeError):  # rows of another shape: the table is left out
+            srows = []
         body = "<p>Every planner on the same queries; A* is in-process, the others run through unified-planning.</p>"
         body += _table(srows, ["planner", "encoding", "queries", "solved", "valid", "same_as_astar", "median_ms"])
-        body += _img(run, "plans/compare.png", "planning times")
+        body += _img(run, f"plans/{COMPARE_PNG}", "planning times")
         sections.append(("planners", "Planner comparison", body))
 
     # -- training
-    metrics = _json(run.models / "metrics.json")
+    metrics = _safe(run.read_metrics)
     if metrics:
         rows = []
         if "predictor" in metrics:
@@ -172,11 +172,12 @@ def build_report(run: RunDir) -> Path:
             m = metrics["policy"]
             rows.append({"module": "goal-conditioned policy", "held-out": f"action MAE {m.get('val_mae', 0):.3f}",
                          "train_s": m.get("train_s")})
-        body = _table(rows, ["module", "held-out", "train_s"]) + _img(run, "models/loss_curves.png", "loss curves")
+        body = _table(rows, ["module", "held-out", "train_s"]) + _img(run, f"models/{LOSS_CURVES}", "loss curves")
         sections.append(("training", "Learned modules", body))
 
     # -- visual plans
-    strips = sorted((run.plans / "tasks").glob("*/plan_vis2plan.png")) if (run.plans / "tasks").exists() else []
+    tasks = run.tasks_dir
+    strips = sorted(tasks.glob("*/" + plan_files(".", "vis2plan")[1].name)) if tasks.exists() else []
     if strips:
         body = "<p>For each task, from the task's initial scene to its goal image: the current image, then the dataset " \
                "images chosen as subgoals with the reachability R from the previous one.</p>"
@@ -186,20 +187,22 @@ def build_report(run: RunDir) -> Path:
         sections.append(("plans", "Visual plans", body))
 
     # -- success
-    results = sorted(run.eval.glob("results_*.json")) if run.eval.exists() else []
+    results = run.eval_files()
     if results:
-        body = "<p>Closed loop in the MuJoCo kitchen; success by the simulator's predicates.</p>"
+        body = "<p>Closed loop in the run's simulated world; success by the simulator's predicates.</p>"
         for f in results:
-            r = _json(f) or {}
-            body += (f"<h3>{html.escape(r.get('method', ''))}, {html.escape(str(r.get('policy', '')))} policy, "
-                     f"planner {html.escape(str(r.get('planner', '')))}</h3>")
-            body += _table(r.get("tasks", []), ["name", "horizon", "trials", "success_rate", "subgoal_rate", "mean_steps"])
-            sheet = f.with_name(f.name.replace("results_", "rollouts_").replace(".json", ".png"))
+            r = _safe(lambda: run.read_eval(f))
+            if r is None:
+                continue
+            body += (f"<h3>{html.escape(str(r.method))}, {html.escape(str(r.policy))} policy, "
+                     f"planner {html.escape(str(r.planner))}</h3>")
+            body += _table(r.tasks, ["name", "horizon", "trials", "success_rate", "subgoal_rate", "mean_steps"])
+            sheet = run.rollouts_of(f)
             body += _img(run, os.path.relpath(sheet, run.path), "rollouts")
         sections.append(("success", "Success rates", body))
 
     # -- timings
-    timings = _json(run.path / "timings.json")
+    timings = _safe(run.read_timings)
     if timings:
         rows = [{"stage": k, "seconds": v.get("seconds"), "status": v.get("status")} for k, v in timings.items()]
         sections.append(("timings", "Timings", _table(rows, ["stage", "seconds", "status"])))
@@ -211,4 +214,4 @@ def build_report(run: RunDir) -> Path:
             f"<nav>{nav}</nav>"
             + "".join(f'<section id="{a}"><h2>{html.escape(t)}</h2>{b}</section>' for a, t, b in sections)
             + f"<script>{_SCRIPT}</script></body></html>")
-    return atomic_write(run.path / "report.html", page)
+    return atomic_write(run.report_path, page)

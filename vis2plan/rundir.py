@@ -60,19 +60,35 @@ def _plain(value):
     return value
 
 
+# ---------------------------------------------------------------------- the artifacts' names
+PLAY = "play.h5"  # the demo's play data
+CONFIG = "config.toml"
+GRAPH, FRAMES, LABELER, ALIASES = "graph.json", "frames.npz", "labeler.npz", "aliases.toml"
+DOMAIN, PROBLEM, OPERATORS = "domain.pddl", "problem.pddl", "operators.json"
+METRICS, LOSS_CURVES = "metrics.json", "loss_curves.png"
+COMPARE, COMPARE_PNG = "compare.json", "compare.png"
+TIMINGS, REPORT, DATASET_PREVIEW = "timings.json", "report.html", "report/dataset.png"
+TASK_INIT, TASK_GOAL = "init.png", "goal.png"  # plans/tasks/<task>/: a task's scene and goal image
+
+
+def plan_files(folder: str | os.PathLike, method: str) -> tuple[Path, Path]:
+    """``plan_<method>.json`` and ``.png`` of ``vis2plan plan`` in ``folder``."""
+    return Path(folder) / f"plan_{method}.json", Path(folder) / f"plan_{method}.png"
+
+
 #: the files vis2plan writes in each folder of a run (globs, relative to the folder); anything else
 #: there is the user's, and a command that would replace or remove it refuses instead
 OWNED = {
-    "symbols": ("graph.json", "frames.npz", "labeler.npz", "graph.png", "similarity_*.png", "clusters_*.png"),
-    "pddl": ("domain.pddl", "problem.pddl", "operators.json"),
-    "models": ("*.pt", "metrics.json", "loss_curves.png"),
-    "plans": ("plan_*.json", "plan_*.png", "solve_*.json", "compare.json", "compare.png", "tasks/*/*"),
+    "symbols": (GRAPH, FRAMES, LABELER, "graph.png", "similarity_*.png", "clusters_*.png"),
+    "pddl": (DOMAIN, PROBLEM, OPERATORS),
+    "models": ("*.pt", METRICS, LOSS_CURVES),
+    "plans": ("plan_*.json", "plan_*.png", "solve_*.json", COMPARE, COMPARE_PNG, "tasks/*/*"),
     "eval": ("results_*.json", "rollouts_*.png"),
 }
 #: what is made from the symbols, so stale when they change (folders, then config.toml sections)
 DEPENDS_ON_SYMBOLS = (("pddl", "models", "plans", "eval"), ("export", "train", "train_policy", "eval"))
 #: what a run directory may hold besides its folders (a new run may be made in a folder with these)
-_RUN_MARKERS = ("config.toml", "symbols")
+_RUN_MARKERS = (CONFIG, "symbols")
 
 
 def _owned(folder: str, rel: str) -> bool:
@@ -161,7 +177,111 @@ class RunDir:
 
     @property
     def config_path(self) -> Path:
-        return self.path / "config.toml"
+        return self.path / CONFIG
+
+    # ------------------------------------------------------------------ artifact paths
+    @property
+    def graph_path(self) -> Path:
+        return self.symbols / GRAPH
+
+    def pddl_path(self, name: str = DOMAIN) -> Path:
+        """``pddl/domain.pddl`` (or ``PROBLEM``, ``OPERATORS``)."""
+        return self.pddl / name
+
+    @property
+    def compare_path(self) -> Path:
+        return self.plans / COMPARE
+
+    @property
+    def metrics_path(self) -> Path:
+        return self.models / METRICS
+
+    @property
+    def timings_path(self) -> Path:
+        return self.path / TIMINGS
+
+    @property
+    def report_path(self) -> Path:
+        return self.path / REPORT
+
+    @property
+    def dataset_preview_path(self) -> Path:
+        return self.path / DATASET_PREVIEW
+
+    @property
+    def tasks_dir(self) -> Path:
+        return self.plans / "tasks"
+
+    def task_dir(self, task: str) -> Path:
+        """``plans/tasks/<task>/``: a task's initial scene, goal image and visual plans."""
+        from sim.names import file_part
+
+        return self.tasks_dir / file_part(task)
+
+    def task_images(self, task: str) -> tuple[Path, Path]:
+        """``(init.png, goal.png)`` of a task (segmentation files go beside them)."""
+        d = self.task_dir(task)
+        return d / TASK_INIT, d / TASK_GOAL
+
+    # ------------------------------------------------------------------ typed results files
+    def _read(self, path: Path, parse):
+        from vis2plan.results import ResultsError
+
+        try:
+            return parse(path.read_text(), str(path))
+        except (OSError, UnicodeDecodeError) as e:
+            raise RunError(f"{path}: cannot be read ({_first_line(e)})") from None
+        except ResultsError as e:
+            raise RunError(str(e)) from None
+
+    def write_eval(self, results, method: str, planner: str, controller: str) -> Path:
+        return atomic_write(self.eval_results(method, planner, controller)[0], results.to_json())
+
+    def read_eval(self, path: Path):
+        """An :class:`~vis2plan.results.EvalResults` from one of ``eval/results_*.json``."""
+        from vis2plan.results import EvalResults
+
+        return self._read(Path(path), EvalResults.from_json)
+
+    def eval_files(self) -> list[Path]:
+        """Every ``eval/results_*.json``, sorted."""
+        return sorted(self.eval.glob("results_*.json")) if self.eval.exists() else []
+
+    @staticmethod
+    def rollouts_of(results: Path) -> Path:
+        """The rollout contact sheet beside an ``eval/results_<tag>.json``."""
+        return results.with_name("rollouts_" + results.name[len("results_"):-len(".json")] + ".png")
+
+    def write_compare(self, results) -> Path:
+        return atomic_write(self.compare_path, results.to_json())
+
+    def read_compare(self):
+        """The :class:`~vis2plan.results.CompareResults` of ``plans/compare.json`` (None if none)."""
+        from vis2plan.results import CompareResults
+
+        return self._read(self.compare_path, CompareResults.from_json) if self.compare_path.exists() else None
+
+    def read_metrics(self) -> dict:
+        """``models/metrics.json``: held-out metrics per trained module ({} if none)."""
+        from vis2plan.results import dict_from_json
+
+        return self._read(self.metrics_path, dict_from_json) if self.metrics_path.exists() else {}
+
+    def write_metrics(self, metrics: dict) -> Path:
+        from vis2plan.results import dict_json
+
+        return atomic_write(self.metrics_path, dict_json(metrics))
+
+    def read_timings(self) -> dict:
+        """``timings.json``: the demo's seconds and status per stage ({} if none)."""
+        from vis2plan.results import dict_from_json
+
+        return self._read(self.timings_path, dict_from_json) if self.timings_path.exists() else {}
+
+    def write_timings(self, timings: dict) -> Path:
+        from vis2plan.results import dict_json
+
+        return atomic_write(self.timings_path, dict_json(timings))
 
     # ------------------------------------------------------------------ config.toml
     def config(self) -> dict:
@@ -266,17 +386,17 @@ class RunDir:
 
         frames = {"objects": np.array(symbols.objects), **symbols.frame_labels}
         files: dict[str, bytes | str] = {
-            "graph.json": symbols.graph.to_json(),
-            "frames.npz": npz_bytes(frames),
-            "labeler.npz": symbols.labeler.to_bytes(),
+            GRAPH: symbols.graph.to_json(),
+            FRAMES: npz_bytes(frames),
+            LABELER: symbols.labeler.to_bytes(),
         }
         files.update(pictures)
-        old = {f: (self.symbols / f).read_bytes() for f in ("graph.json", "frames.npz") if (self.symbols / f).is_file()}
+        old = {f: (self.symbols / f).read_bytes() for f in (GRAPH, FRAMES) if (self.symbols / f).is_file()}
         same = all(old.get(f) == (files[f].encode() if isinstance(files[f], str) else files[f])
-                   for f in ("graph.json", "frames.npz"))
+                   for f in (GRAPH, FRAMES))
         if not same:  # refuse before anything is written when a dependent folder holds user files
             self.check_symbols_can_change()
-        self.replace_folder("symbols", files, keep=("aliases.toml",))
+        self.replace_folder("symbols", files, keep=(ALIASES,))
         gone = [] if same else self.invalidate(*DEPENDS_ON_SYMBOLS)
         settings = _plain(symbols.config)
         settings["play"] = str(Path(play_path).resolve())
@@ -284,7 +404,7 @@ class RunDir:
         return gone
 
     def require_symbols(self) -> None:
-        if not (self.symbols / "graph.json").exists():
+        if not self.graph_path.exists():
             raise RunError(f"{self.path} has no symbols (no symbols/graph.json); run vis2plan symbolize first")
 
     def graph(self):
@@ -292,7 +412,7 @@ class RunDir:
 
         self.require_symbols()
         try:
-            return SymbolicGraph.from_json((self.symbols / "graph.json").read_text())
+            return SymbolicGraph.from_json(self.graph_path.read_text())
         except ValueError as e:
             raise RunError(f"{self.symbols / 'graph.json'}: {e}") from None
 
@@ -300,7 +420,7 @@ class RunDir:
         from symbolize.labeler import Labeler
 
         self.require_symbols()
-        f = self.symbols / "labeler.npz"
+        f = self.symbols / LABELER
         try:
             return Labeler.from_file(f)
         except Exception as e:  # a damaged, truncated or foreign file: say which, never a traceback
@@ -311,7 +431,7 @@ class RunDir:
         import numpy as np
 
         self.require_symbols()
-        f = self.symbols / "frames.npz"
+        f = self.symbols / FRAMES
         try:
             with np.load(f, allow_pickle=False) as z:
                 objects = [str(o) for o in z["objects"]]
@@ -362,7 +482,7 @@ class RunDir:
 
     def aliases(self) -> dict[str, dict[str, str]]:
         """``symbols/aliases.toml``: ``bowl.s2 = "on_stove"`` -> ``{"bowl": {"s2": "on_stove"}}``."""
-        f = self.symbols / "aliases.toml"
+        f = self.symbols / ALIASES
         if not f.exists():
             return {}
         try:

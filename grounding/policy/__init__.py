@@ -2,7 +2,8 @@
 
 ::
 
-    configuration   PolicyConfig, DEFAULT_VIEWS (light)
+    configuration   PolicyConfig, DEFAULT_VIEWS, POLICY_HEADS (light)
+    heads           the action heads (regression, flow matching)
     data            PolicyData and the input helpers (gripper close-ups, boxes, robot ids)
     modeling        PolicyNet and Policy (inference)
     training        train_policy, TrainedPolicy, policy_bytes
@@ -13,6 +14,8 @@ from sim.lazy import lazy_exports
 #: public name -> the module that defines it, imported on first use (see sim.lazy)
 _EXPORTS = {
     "DEFAULT_VIEWS": "grounding.policy.configuration",
+    "POLICY_HEADS": "grounding.policy.configuration",
+    "make_head": "grounding.policy.heads",
     "PROPRIO_DIM": "grounding.policy.modeling",
     "Policy": "grounding.policy.modeling",
     "PolicyConfig": "grounding.policy.configuration",
@@ -23,7 +26,7 @@ _EXPORTS = {
     "boxes_from_segmentation": "grounding.policy.data",
     "gripper_crop": "grounding.policy.data",
     "policy_bytes": "grounding.policy.training",
-    "robot_ids": "grounding.policy.data",
+    "robot_ids": "sim.layout",
     "train_policy": "grounding.policy.training",
 }
 __getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -2,4 +2,8 @@
 
 from grounding.config import DEFAULT_VIEWS, PolicyConfig
 
-__all__ = ["DEFAULT_VIEWS", "PolicyConfig"]
+#: ``PolicyConfig.head`` -> the head's class (see :mod:`grounding.policy.heads`), as "module:class"
+#: so that the command line lists the names without importing torch
+POLICY_HEADS = {"regression": "grounding.policy.heads:RegressionHead", "flow": "grounding.policy.heads:FlowHead"}
+
+__all__ = ["DEFAULT_VIEWS", "POLICY_HEADS", "PolicyConfig"]

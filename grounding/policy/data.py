@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 
 from grounding.data import FrameStore
+from sim.layout import robot_ids
 
 
 def action_high(play) -> np.ndarray:
@@ -35,9 +36,6 @@ def gripper_crop(rgb: np.ndarray, seg: np.ndarray, robot: list[int], window: int
     return cv2.resize(rgb[y0:y0 + window, x0:x0 + window], (size, size), interpolation=cv2.INTER_AREA)
 
 
-def robot_ids(segmentation_ids: dict[str, int]) -> list[int]:
-    """The segmentation ids of the robot (the floating gripper; a LIBERO-style arm as ``robot``)."""
-    return [segmentation_ids[k] for k in ("gripper", "robot") if k in segmentation_ids]
 
 
 def boxes_from_segmentation(seg: np.ndarray, ids: list[int]) -> np.ndarray:

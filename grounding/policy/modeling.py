@@ -19,17 +19,18 @@ from __future__ import annotations
 import numpy as np
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
 
 from grounding.data import downsample, remove_robot
 from grounding.nets import ConvEncoder, random_shift, to_tensor
 from grounding.policy.configuration import DEFAULT_VIEWS, PolicyConfig
 from grounding.policy.data import PolicyData, gripper_crop
+from grounding.policy.heads import make_head
 
 PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
 
 
-def _kitchen_action_high() -> list[float]:
+def _legacy_action_high() -> list[float]:
+    """Checkpoints from before the bounds were recorded were all trained in the kitchen."""
     from sim.world import world_class
 
     return list(world_class("kitchen").action_high)
@@ -48,13 +49,7 @@ class PolicyNet(nn.Module):
         self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
         a = cfg.chunk * 7
         self.act_dim = a
-        if cfg.head == "flow":
-            self.head = nn.Sequential(nn.Linear(256 + a + 16, 512), nn.ReLU(), nn.Linear(512, 512), nn.ReLU(),
-                                      nn.Linear(512, a))
-        elif cfg.head == "regression":
-            self.head = nn.Sequential(nn.Linear(256, 512), nn.ReLU(), nn.Linear(512, a))
-        else:
-            raise ValueError(f"unknown policy head {cfg.head!r}; use flow or regression")
+        self.head = make_head(cfg, 256, a)
 
     def condition(self, obs, goal, proprio, box_obs, box_goal, crop=None) -> torch.Tensor:
         if self.encoder is None:
@@ -65,33 +60,11 @@ class PolicyNet(nn.Module):
             parts.append(self.crop_encoder(crop))
         return self.trunk(torch.cat(parts + [proprio, box_obs, box_goal], 1))
 
-    @staticmethod
-    def _time_embedding(tau: torch.Tensor) -> torch.Tensor:
-        freqs = torch.arange(8, dtype=torch.float32) + 1.0
-        ang = tau[:, None] * freqs[None] * np.pi
-        return torch.cat([torch.sin(ang), torch.cos(ang)], 1)
-
-    def velocity(self, c: torch.Tensor, x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
-        return self.head(torch.cat([c, x, self._time_embedding(tau)], 1))
-
     def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        if self.cfg.head == "regression":
-            return F.mse_loss(self.head(c), target)
-        n = len(c)
-        x0 = torch.randn(n, self.act_dim, generator=gen)
-        tau = torch.rand(n, generator=gen)
-        xt = (1 - tau[:, None]) * x0 + tau[:, None] * target
-        return F.mse_loss(self.velocity(c, xt, tau), target - x0)
+        return self.head.loss(c, target, gen)
 
     def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        if self.cfg.head == "regression":
-            return self.head(c)
-        x = torch.randn(len(c), self.act_dim, generator=gen)
-        k = self.cfg.flow_steps
-        for i in range(k):
-            tau = torch.full((len(c),), i / k)
-            x = x + self.velocity(c, x, tau) / k
-        return x
+        return self.head.sample(c, gen)
 
 
 class Policy:
@@ -108,8 +81,8 @@ class Policy:
         # had no crop or keypoints): what a checkpoint does not say is what it was trained without
         cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, **ckpt["config"]})
         self.cfg = cfg
-        # the action bounds it was trained with; checkpoints from before they were recorded: the kitchen's
-        self.high = np.asarray(cfg.action_high or _kitchen_action_high(), dtype=float)
+        # the action bounds it was trained with
+        self.high = np.asarray(cfg.action_high or _legacy_action_high(), dtype=float)
         box_dim = int(ckpt["box_dim"]) // 2
         self.net = PolicyNet(cfg, box_dim)
         self.net.load_state_dict(ckpt["state_dict"])

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from grounding.data import split_episodes
-from grounding.nets import random_shift, to_tensor
+from grounding.nets import fit, random_shift, to_tensor
 from grounding.policy.configuration import PolicyConfig
 from grounding.policy.data import PolicyData
 from grounding.policy.modeling import PolicyNet
@@ -69,22 +69,15 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     net = PolicyNet(cfg, data.boxes.shape[1])
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps, pct_start=0.05)
-    losses = []
-    t0 = time.perf_counter()
-    net.train()
-    for step in range(cfg.steps):
+
+    def batch_loss(step):
         idx = rng.choice(train_idx, cfg.batch)
         goal, target = _sample(data, idx, cfg, rng)
         c = net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True))
-        loss = net.loss(c, torch.from_numpy(target), gen)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        losses.append(loss.item())
-        if progress and (step % 25 == 0 or step == cfg.steps - 1):
-            progress("policy", step + 1, cfg.steps, float(np.mean(losses[-25:])))
-    net.eval()
+        return net.loss(c, torch.from_numpy(target), gen)
+
+    t0 = time.perf_counter()
+    losses = fit(net, opt, sched, cfg.steps, batch_loss, "policy", progress)
     metrics = {"train_s": time.perf_counter() - t0}
     if len(val_eps):  # held-out action error of the first executed actions
         val_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in val_eps])

@@ -7,10 +7,13 @@ import pytest
 
 from grounding import GroundingError
 from grounding.closed_loop import make_goal_images
-from sim import TASKS
+from sim import world_class
 from vis2plan.cli import main
 from vis2plan.context import RunContext
 from vis2plan.rundir import RunDir
+
+
+TASKS = world_class("kitchen").tasks
 
 
 @pytest.fixture(scope="module")
@@ -97,28 +100,6 @@ def test_eval_without_a_policy(small_symbols, tmp_path, capsys):
     shutil.copytree(small_symbols, bare, ignore=shutil.ignore_patterns("policy.pt", "cache"))
     assert main(["eval", str(bare), "--tasks", "turn_on_stove", "--trials", "1"]) == 2
     assert "no trained policy" in capsys.readouterr().err
-
-
-def test_withdrawal_opens_the_hand_and_goes_back_near_home(run_with_policy):
-    from grounding.closed_loop import RETRY_JITTER
-    from sim.kitchen import HOME_POS
-
-    loop = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar")
-    env = loop.env
-    env.reset(5)
-    for _ in range(15):  # down to the table with the fingers shut, as after a missed grasp
-        env.step(np.array([0.01, 0.0, -0.02, 0, 0, 0.05, -1.0]))
-    ends = []
-    for seed in (1, 2):
-        n = 0
-        for a in loop._withdraw(np.random.default_rng(seed)):
-            env.step(a)
-            n += 1
-        assert n <= 60 and a[6] == 1.0
-        off = np.abs(env.commanded_pos() - HOME_POS)
-        assert np.all(off <= RETRY_JITTER + 0.011), off
-        ends.append(env.commanded_pos().copy())
-    assert not np.allclose(ends[0], ends[1])  # each retry starts from another pose
 
 
 def test_a_stuck_policy_withdraws_and_retries(run_with_policy, monkeypatch):

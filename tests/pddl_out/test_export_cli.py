@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sim import KitchenEnv, PlayData
+from sim import PlayData
 from pddl_out import write_image
 from vis2plan.cli import main
 from vis2plan.rundir import RunDir

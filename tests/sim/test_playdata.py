@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from sim import PlayConfig, PlayData, PlayDataError, PlayWriter, generate_play
-from sim.operator import EpisodeFailed, PlayOperator, OperatorConfig
+from sim import EpisodeFailed, OperatorConfig
+from sim.kitchen import PlayOperator
 
 
 def test_layout_matches_design(tiny_play):

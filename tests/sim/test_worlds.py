@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from sim.kitchen_world import KitchenWorld
+from sim.kitchen import KitchenWorld
 from sim.world import WORLDS, UnknownWorld, make_world, world_class, world_name_of
 
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from sim import KitchenEnv
+from sim import make_world
 from symbolize.features import get_extractor
 from symbolize.features.embedded import EmbeddedFeatures
 from symbolize.tracks import SymbolizeError
@@ -30,7 +30,7 @@ def _place(env, name, x, y, z):
 
 @pytest.fixture(scope="module")
 def env():
-    e = KitchenEnv()
+    e = make_world("kitchen")
     yield e
     e.close()
 

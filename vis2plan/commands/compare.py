@@ -33,13 +33,13 @@ def run(args) -> int:
 
     ctx = RunContext(args.run)  # a missing run is said before the heavy imports
 
-    import json as _json
 
     from tqdm import tqdm
 
     from pddl_out import ENCODINGS
-    from planners import check_planner, compare, timing_png
-    from vis2plan.rundir import atomic_write
+    from planners import check_planner, compare, summarize, timing_png
+    from vis2plan.results import CompareResults
+    from vis2plan.rundir import COMPARE_PNG, atomic_write
 
     for p in args.planners:
         check_planner(p)
@@ -59,28 +59,17 @@ def run(args) -> int:
     total = len(queries) * len(args.planners) * len(args.encodings)
     with tqdm(total=total, desc="compare", unit="run", file=sys.stderr) as bar:
         rows = compare(g, queries, args.planners, args.encodings, res.aliases, args.timeout, progress=lambda: bar.update(1))
-    atomic_write(run.plans / "compare.json", _json.dumps({"rows": rows}, indent=1))
-    atomic_write(run.plans / "compare.png", timing_png(rows))
+    results = CompareResults(rows)
+    run.write_compare(results)
+    atomic_write(run.plans / COMPARE_PNG, timing_png(rows))
     if args.json:
-        print(_json.dumps({"rows": rows}, indent=1))
+        print(results.to_json())
         return 0
     short = [dict(r, goal=r["goal"][:40], init=r["init"][:28], time_ms=f"{r['time_s'] * 1e3:.2f}") for r in rows]
     if len(rows) <= 60:
         print_table(short, ["planner", "encoding", "init", "goal", "status", "length", "time_ms", "valid", "same_as_astar"])
-    import statistics
-
     print("\nsummary (median time per query):")
-    summary = []
-    for p in args.planners:
-        for e in args.encodings:
-            sel = [r for r in rows if r["planner"] == p and r["encoding"] == e]
-            if not sel:
-                continue
-            summary.append({"planner": p, "encoding": e, "queries": len(sel),
-                            "solved": sum(r["status"] == "solved" for r in sel),
-                            "valid": sum(bool(r["valid"]) for r in sel),
-                            "same_as_astar": sum(r["same_as_astar"] for r in sel),
-                            "median_ms": f"{statistics.median(r['time_s'] for r in sel) * 1e3:.3f}"})
+    summary = [dict(s, median_ms=f"{s['median_s'] * 1e3:.3f}") for s in summarize(rows)]
     print_table(summary, ["planner", "encoding", "queries", "solved", "valid", "same_as_astar", "median_ms"])
-    print(f"wrote {run.plans}/compare.json and compare.png")
+    print(f"wrote {run.compare_path} and {COMPARE_PNG}")
     return 0

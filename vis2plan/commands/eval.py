@@ -5,17 +5,17 @@ from __future__ import annotations
 import sys
 
 from vis2plan.commands.common import nonneg_int, planner_help, positive_int, print_table, timeout
-from vis2plan.rundir import RunError
 
 
 def add_parser(sub) -> None:
     from grounding.config import DEFAULT_VIEWS, EvalConfig
 
     d = EvalConfig()
-    p = sub.add_parser("eval", help="closed-loop success rates on the paper's kitchen tasks",
-                       description="Run the paper's tasks (short: turn_on_stove, bowl_on_shelf, bowl_on_stove, "
-                                   "pan_on_stove; long: stove_pan_bowl, stove_bowl_pan, bowl_shelf_pan_shelf, "
-                                   "bowl_stove_pan_shelf, pan_stove_bowl_shelf) from the paper's initial state with "
+    p = sub.add_parser("eval", help="closed-loop success rates on the world's tasks",
+                       description="Run the tasks of the world the run's play data were recorded in (the "
+                                   "kitchen's are the paper's: short turn_on_stove, bowl_on_shelf, bowl_on_stove, "
+                                   "pan_on_stove; long stove_pan_bowl, stove_bowl_pan, bowl_shelf_pan_shelf, "
+                                   "bowl_stove_pan_shelf, pan_stove_bowl_shelf) from the task's initial state with "
                                    "seeded perturbations, goals given as goal images. Success is judged by the "
                                    f"simulator's predicates within {d.budget_short} (short) / {d.budget_long} (long) steps, subgoals "
                                    "in order. Settings are recorded as [eval] in RUN/config.toml. "
@@ -46,22 +46,17 @@ def run(args) -> int:
 
     ctx = RunContext(args.run)  # a missing run is said before the heavy imports
 
-    import json as _json
-
     import numpy as np
     from tqdm import tqdm
 
     from grounding.closed_loop import evaluate
     from grounding.config import EvalConfig
     from planners import check_planner
-    from sim import contact_sheet, select_tasks
-    from vis2plan.rundir import atomic_write
+    from sim import contact_sheet
+    from vis2plan.results import EvalResults
 
     check_planner(args.planner)
-    try:
-        tasks = select_tasks(args.tasks)
-    except ValueError as e:
-        raise RunError(str(e)) from None
+    tasks = ctx.tasks(args.tasks)
     run = ctx.run
     cfg = EvalConfig(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner, method=args.method,
                      controller=args.policy, retry_after=args.retry_after, views=args.views, timeout=args.timeout)
@@ -71,11 +66,11 @@ def run(args) -> int:
                        record_every=cfg.record_every)
     run.update_config("eval", cfg)
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
-    out = {"planner": args.planner, "policy": label, "method": args.method, "seed": args.seed,
-           "retry_after": loop.retry_after if args.policy == "learned" else 0,
-           "views": loop.policy.views if args.policy == "learned" else 0, "tasks": res["tasks"]}
+    out = EvalResults(planner=args.planner, policy=label, method=args.method, seed=args.seed,
+                      retry_after=loop.retry_after if args.policy == "learned" else 0,
+                      views=loop.policy.views if args.policy == "learned" else 0, tasks=res["tasks"])
     results_path, rollouts_path = run.eval_results(args.method, args.planner, args.policy)
-    atomic_write(results_path, _json.dumps(out, indent=1))
+    run.write_eval(out, args.method, args.planner, args.policy)
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]
     if sheets:  # one rollout per task: a row of six frames each
         from sim.preview import write_png
@@ -88,14 +83,12 @@ def run(args) -> int:
             caps += [f"{name} t={(i * step + 1) * cfg.record_every}" for i in range(len(pick))] + [""] * (6 - len(pick))
         write_png(rollouts_path, contact_sheet(tiles, caps, cols=6, scale=1))
     if args.json:
-        print(_json.dumps(out, indent=1))
+        print(out.to_json())
         return 0
     print(f"{args.method} with the {label} policy, planner {args.planner}, {args.trials} trials per task:")
     rows = [dict(r, success=f"{r['success_rate']:.2f}", subgoals=f"{r['subgoal_rate']:.2f}") for r in res["tasks"]]
     print_table(rows, ["name", "horizon", "trials", "success", "subgoals"])
-    for h in ("short", "long"):
-        sel = [r["success_rate"] for r in res["tasks"] if r["horizon"] == h]
-        if sel:
-            print(f"  {h}-horizon average success: {sum(sel) / len(sel):.2f}")
+    for h, mean in out.horizon_means().items():
+        print(f"  {h}-horizon average success: {mean:.2f}")
     print(f"wrote {results_path}" + (f" and {rollouts_path.name}" if sheets else ""))
     return 0

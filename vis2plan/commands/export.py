@@ -30,7 +30,7 @@ def run(args) -> int:
     from pathlib import Path
 
     from pddl_out import encode, explain_rows
-    from vis2plan.rundir import atomic_write
+    from vis2plan.rundir import DOMAIN, OPERATORS, PROBLEM, atomic_write
 
     run, res = ctx.run, ctx.resolver
     goal = res.goal(args.goal, args.goal_image)
@@ -39,8 +39,8 @@ def run(args) -> int:
     import json as _json
 
     unobserved = enc.model.unobserved_reachable() if args.encoding == "factored" else []
-    files = {"domain.pddl": enc.domain_text(), "problem.pddl": enc.problem_text(),
-             "operators.json": _json.dumps({"encoding": args.encoding, "rows": explain_rows(enc),
+    files = {DOMAIN: enc.domain_text(), PROBLEM: enc.problem_text(),
+             OPERATORS: _json.dumps({"encoding": args.encoding, "rows": explain_rows(enc),
                                             "unobserved": unobserved}, indent=1)}
     if args.out:
         out = Path(args.out)
@@ -51,7 +51,7 @@ def run(args) -> int:
     else:
         out = run.replace_folder("pddl", files)
     run.update_config("export", {"encoding": args.encoding, "goal": res.describe(goal), "init": res.describe(init)})
-    print(f"wrote {out}/domain.pddl, problem.pddl and operators.json ({args.encoding} encoding: {len(enc.problem.actions)} actions, "
+    print(f"wrote {out}/{DOMAIN}, {PROBLEM} and {OPERATORS} ({args.encoding} encoding: {len(enc.problem.actions)} actions, "
           f"{len(enc.problem.fluents)} fluents)")
     print(f"  init: {res.describe(init)}")
     print(f"  goal: {res.describe(goal)}")

@@ -41,7 +41,7 @@ def run(args) -> int:
     from grounding.baselines import frame_plan_dict, goal_frame
     from pddl_out import GoalError, read_image
     from planners import check_planner
-    from vis2plan.rundir import atomic_write
+    from vis2plan.rundir import atomic_write, plan_files
 
     check_planner(args.planner)
     res, graph, play = ctx.resolver, ctx.graph, ctx.play
@@ -86,8 +86,9 @@ def run(args) -> int:
     dest = Path(args.out) if args.out else ctx.run.plans
     frames = [play.image(s.episode, s.t) for s in subgoals]
     caps = [f"{s.episode}:{s.t}\nR={s.reachability:.2f}" for s in subgoals]
-    atomic_write(dest / f"plan_{args.method}.png", strip_png(image, frames, caps, f"{args.method}: {res.describe(goal)}"))
-    atomic_write(dest / f"plan_{args.method}.json", _json.dumps(out, indent=1))
+    json_path, png_path = plan_files(dest, args.method)
+    atomic_write(png_path, strip_png(image, frames, caps, f"{args.method}: {res.describe(goal)}"))
+    atomic_write(json_path, _json.dumps(out, indent=1))
     if args.json:
         print(_json.dumps(out, indent=1))
     else:
@@ -95,5 +96,5 @@ def run(args) -> int:
         for i, s in enumerate(subgoals, 1):
             node = out["subgoals"][i - 1]["node"]
             print(f"  {i:>2}. {s.episode}:{s.t}  node {node}  R={s.reachability:.3f}")
-        print(f"wrote {dest}/plan_{args.method}.json and .png")
+        print(f"wrote {json_path} and {png_path.name}")
     return 0

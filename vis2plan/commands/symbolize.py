@@ -10,6 +10,7 @@ from vis2plan.commands.common import name_list, nonneg_int, number, positive_int
 def add_parser(sub) -> None:
     from sim.layout import IMAGE, SEGMENTATION
     from symbolize.config import SymbolizeConfig
+    from symbolize.tracks import TRACK_SOURCES
 
     d = SymbolizeConfig()
     p = sub.add_parser(
@@ -25,6 +26,9 @@ def add_parser(sub) -> None:
     p.add_argument("--out", required=True, metavar="RUN", help="run directory (created if missing)")
     p.add_argument("--features", default=d.features,
                    help="feature extractor: embedded (default, offline) or siglip2:PATH (local checkpoint)")
+    p.add_argument("--tracks", default=d.tracks,
+                   help=f"where the objects' masks come from: {', '.join(sorted(TRACK_SOURCES))} (default {d.tracks}: "
+                        "the dataset's instance segmentation)")
     p.add_argument("--workers", type=positive_int, default=2, help="feature-extraction processes (default 2)")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help="random seed recorded with the run")
     g = p.add_argument_group("stable states")
@@ -64,7 +68,7 @@ def run(args) -> int:
     from sim.playdata import PlayData
     from symbolize.config import SymbolizeConfig
 
-    cfg = SymbolizeConfig(objects=args.objects, features=args.features, sigma=args.sigma,
+    cfg = SymbolizeConfig(objects=args.objects, features=args.features, tracks=args.tracks, sigma=args.sigma,
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
                           max_states=args.max_states, min_silhouette=args.min_silhouette,

@@ -12,6 +12,7 @@ MODULES = ("predictor", "reachability", "policy")
 
 def add_parser(sub) -> None:
     from grounding.config import PolicyConfig, TrainConfig
+    from grounding.policy.configuration import POLICY_HEADS
 
     d, dp = TrainConfig(), PolicyConfig()
     p = sub.add_parser("train", help="train the next-state predictor and the reachability network",
@@ -26,7 +27,7 @@ def add_parser(sub) -> None:
     p.add_argument("--steps", type=positive_int,
                    help=f"training steps of each module (default predictor {d.predictor_steps}, "
                         f"reachability {d.reach_steps}, policy {dp.steps})")
-    p.add_argument("--head", choices=["flow", "regression"], default=dp.head,
+    p.add_argument("--head", choices=sorted(POLICY_HEADS), default=dp.head,
                    help=f"the policy's action head (default {dp.head})")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
@@ -47,13 +48,12 @@ def run(args) -> int:
 
     ctx = RunContext(args.run)  # a missing run is said before the heavy imports
 
-    import json as _json
     from dataclasses import replace
 
     from tqdm import tqdm
 
     from grounding import TrainConfig, loss_curves_png, save_bytes, train_predictor, train_reachability
-    from vis2plan.rundir import atomic_write
+    from vis2plan.rundir import LOSS_CURVES, METRICS, atomic_write
 
     unknown = [w for w in args.what if w not in MODULES]
     if unknown:
@@ -64,8 +64,7 @@ def run(args) -> int:
     if args.steps:
         cfg = replace(cfg, predictor_steps=args.steps, reach_steps=args.steps)
     store = ctx.frame_store(quiet=False)
-    metrics_path = run.models / "metrics.json"
-    metrics = _json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
+    metrics = run.read_metrics()
     curves = {}
     from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_policy
 
@@ -108,15 +107,15 @@ def run(args) -> int:
         else:
             print(f"reachability: held-out ROC AUC {m.get('val_auc', float('nan')):.3f}; delta = min R over positives "
                   f"{m['delta']:.3f}, {m['delta_q']:.0%} quantile {m['delta_quantile']:.3f} ({m['train_s']:.0f} s)")
-    atomic_write(metrics_path, _json.dumps(metrics, indent=1))
+    run.write_metrics(metrics)
     old = {}
     for name in MODULES:
         if name not in curves and run.model_path(name).exists():
             old[name] = run.load_checkpoint(name).get("losses", [])
-    atomic_write(run.models / "loss_curves.png", loss_curves_png({**old, **curves}))
+    atomic_write(run.models / LOSS_CURVES, loss_curves_png({**old, **curves}))
     if {"predictor", "reachability"} & set(args.what):  # only what was trained is recorded
         run.update_config("train", cfg)
     if "policy" in args.what:
         run.update_config("train_policy", pcfg)
-    print(f"wrote {run.models}/ " + " ".join(f"{w}.pt" for w in args.what) + " metrics.json loss_curves.png")
+    print(f"wrote {run.models}/ " + " ".join(run.model_path(w).name for w in args.what) + f" {METRICS} {LOSS_CURVES}")
     return 0

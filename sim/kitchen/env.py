@@ -21,7 +21,7 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
 
-from sim import predicates  # noqa: E402
+from sim.kitchen import predicates  # noqa: E402
 from sim.render import CameraRenderer  # noqa: E402
 
 CONTROL_HZ = 10.0
@@ -48,7 +48,7 @@ _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 def model_path() -> str:
-    return str(resources.files("sim").joinpath("assets/kitchen.xml"))
+    return str(resources.files("sim.kitchen").joinpath("assets/kitchen.xml"))
 
 
 @dataclass

@@ -12,10 +12,10 @@ from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
-from sim.predicates import OBJECT_STATES
+from sim.kitchen.predicates import OBJECT_STATES
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.kitchen import KitchenEnv
+    from sim.kitchen.env import KitchenEnv
 
 #: Sub-skill names; the index is the code written in ``gt/skill``.
 SKILLS: tuple[str, ...] = (
@@ -172,7 +172,7 @@ def _yaw_rot(yaw: float) -> np.ndarray:
 
 
 def _pan_yaw(env) -> float:
-    from sim.kitchen import yaw_of
+    from sim.kitchen.env import yaw_of
 
     return yaw_of(env.body_quat("pan"))
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.kitchen import KitchenEnv
+    from sim.kitchen.env import KitchenEnv
 
 #: Object-state names per task object, in the order of the integer codes of ``gt/object_states``.
 OBJECT_STATES: dict[str, tuple[str, ...]] = {

@@ -7,15 +7,15 @@ from typing import Iterator
 
 import numpy as np
 
-from sim.kitchen import ACTION_HIGH, HOME_POS, SEGMENTATION_IDS, TASK_OBJECTS, KitchenEnv
-from sim.predicates import OBJECT_STATES
-from sim.skills import SKILLS, goto, hold, run_skill, skill_effect
-from sim.tasks import TASKS
+from sim.kitchen.env import ACTION_HIGH, HOME_POS, SEGMENTATION_IDS, TASK_OBJECTS, KitchenEnv
+from sim.kitchen.predicates import OBJECT_STATES
+from sim.kitchen.skills import SKILLS, goto, hold, run_skill, skill_effect
+from sim.kitchen.tasks import TASKS
 from sim.world import GoalImage
 
 
 class KitchenWorld(KitchenEnv):
-    """The kitchen of :mod:`sim.kitchen` with the World methods."""
+    """The kitchen of :mod:`sim.kitchen.env` with the World methods."""
 
     env_name = "Vis2PlanKitchen-v1"  # as recorded in play.h5's data.attrs["env_name"]
     segmentation_ids = dict(SEGMENTATION_IDS)
@@ -31,7 +31,7 @@ class KitchenWorld(KitchenEnv):
 
     def play_operator(self, config=None):
         """The scripted, curious teleoperator that records play in this world."""
-        from sim.operator import PlayOperator
+        from sim.kitchen.operator import PlayOperator
 
         return PlayOperator(self, config)
 

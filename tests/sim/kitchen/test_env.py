@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from sim import ACTION_HIGH, SEGMENTATION_IDS, KitchenEnv, OperatorConfig, PlayOperator
-from sim.kitchen import FINGER_MAX
+from sim import OperatorConfig
+from sim.kitchen import ACTION_HIGH, SEGMENTATION_IDS, KitchenEnv, PlayOperator
+from sim.kitchen.env import FINGER_MAX
 
 
 @pytest.fixture(scope="module")

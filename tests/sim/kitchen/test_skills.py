@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from sim import SKILLS, KitchenEnv
-from sim.skills import feasible, fumble, run_skill, skill_effect
+from sim.kitchen import SKILLS, KitchenEnv
+from sim.kitchen.skills import feasible, fumble, run_skill, skill_effect
 
 # a tour that runs every sub-skill, each from a state where it is feasible
 TOUR = ["bowl_to_shelf", "pan_to_stove", "turn_stove_on", "turn_stove_off", "pan_to_shelf",
@@ -71,8 +71,8 @@ def test_infeasible_skills_are_refused():
 def test_table_put_downs_land_anywhere_near_home_and_the_pan_at_a_slant():
     """Play leaves objects wherever the hand puts them (within reach of home, the pan turned a
     little): a policy then sees objects off their home spots, as after a nudge of its own."""
-    from sim.kitchen import yaw_of
-    from sim.skills import BOWL_TABLE_SPREAD, PAN_TABLE_SPREAD, PAN_TABLE_YAW
+    from sim.kitchen.env import yaw_of
+    from sim.kitchen.skills import BOWL_TABLE_SPREAD, PAN_TABLE_SPREAD, PAN_TABLE_YAW
 
     spots = {"bowl": [], "pan": []}
     yaws = []

@@ -1,0 +1,71 @@
+"""The policy's action heads, picked by name (``PolicyConfig.head``) from
+:data:`grounding.policy.configuration.POLICY_HEADS`.
+
+A head maps the trunk's condition ``c`` (batch, cond_dim) to an action chunk (batch, act_dim):
+``loss(c, target, gen)`` for training and ``sample(c, gen)`` for inference.  Heads are
+``nn.Sequential`` so their parameters keep the names checkpoints store (``head.0.weight``...).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+class RegressionHead(nn.Sequential):
+    """Predicts the chunk directly (mean squared error)."""
+
+    def __init__(self, cond_dim: int, act_dim: int, cfg):
+        super().__init__(nn.Linear(cond_dim, 512), nn.ReLU(), nn.Linear(512, act_dim))
+
+    def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        return F.mse_loss(self(c), target)
+
+    def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        return self(c)
+
+
+class FlowHead(nn.Sequential):
+    """Flow matching (as the paper's AdaFlow): a velocity field that carries noise to the chunk,
+    integrated in ``cfg.flow_steps`` Euler steps."""
+
+    def __init__(self, cond_dim: int, act_dim: int, cfg):
+        super().__init__(nn.Linear(cond_dim + act_dim + 16, 512), nn.ReLU(), nn.Linear(512, 512), nn.ReLU(),
+                         nn.Linear(512, act_dim))
+        self.act_dim = act_dim
+        self.steps = cfg.flow_steps
+
+    @staticmethod
+    def _time_embedding(tau: torch.Tensor) -> torch.Tensor:
+        freqs = torch.arange(8, dtype=torch.float32) + 1.0
+        ang = tau[:, None] * freqs[None] * np.pi
+        return torch.cat([torch.sin(ang), torch.cos(ang)], 1)
+
+    def velocity(self, c: torch.Tensor, x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
+        return self(torch.cat([c, x, self._time_embedding(tau)], 1))
+
+    def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        n = len(c)
+        x0 = torch.randn(n, self.act_dim, generator=gen)
+        tau = torch.rand(n, generator=gen)
+        xt = (1 - tau[:, None]) * x0 + tau[:, None] * target
+        return F.mse_loss(self.velocity(c, xt, tau), target - x0)
+
+    def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        x = torch.randn(len(c), self.act_dim, generator=gen)
+        for i in range(self.steps):
+            tau = torch.full((len(c),), i / self.steps)
+            x = x + self.velocity(c, x, tau) / self.steps
+        return x
+
+
+def make_head(cfg, cond_dim: int, act_dim: int) -> nn.Module:
+    """The head ``cfg.head`` names in :data:`~grounding.policy.configuration.POLICY_HEADS`."""
+    from grounding.policy.configuration import POLICY_HEADS
+    from sim.lazy import resolve
+
+    if cfg.head not in POLICY_HEADS:
+        raise ValueError(f"unknown policy head {cfg.head!r}; use {' or '.join(sorted(POLICY_HEADS))}")
+    return resolve(POLICY_HEADS[cfg.head])(cond_dim, act_dim, cfg)

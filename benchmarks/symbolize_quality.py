@@ -1,15 +1,19 @@
-"""Symbolization quality against the simulator's ground truth (targets: ARI >= 0.95 per object,
-keyframe F1 >= 0.9, node count = distinct ground-truth state combinations at rest).
+"""Symbolization quality against the simulator's ground truth, swept over data size and play seed
+(targets at every size and seed: ARI >= 0.95 per object, keyframe F1 >= 0.9, node count = distinct
+ground-truth state combinations at rest).
 
-Generates a play set with seeds no test uses, symbolizes it (never touching gt/), then scores:
+For each size and seed a play set is generated (kept in --data, reused by later runs), symbolized
+(never touching gt/) and scored:
   * per object, the adjusted Rand index of the state clusters at keyframes vs gt/object_states;
   * keyframe precision / recall / F1 against ground-truth rest periods (maximal runs of
     gt/skill == -1 lasting >= 0.5 s); a keyframe inside one is a hit, each period counts once,
     so a second keyframe in the same period is a false positive;
-  * the graph's node count vs the distinct ground-truth combinations seen at rest.
-The same is printed for the paper's objects-only S_t (robot_weight = 0) as a baseline.
+  * the graph's node count vs the distinct ground-truth combinations seen at rest;
+  * feature extraction speed (frames/s, on a cold cache).
+Beside it, in the same run, the paper's objects-only S_t (``robot_weight=0``) as a baseline.
 
-    python benchmarks/symbolize_quality.py [--episodes 40] [--seed 9001] [--play PATH]
+    python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
+                                           [--fumbles 0.25] [--data runs/bench-symbols]
 """
 
 from __future__ import annotations
@@ -82,38 +86,78 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
         gt = play.ground_truth(ep)
         for s, e in rest_periods(gt.skill):
             combos.add(tuple(gt.object_states[s]))
+    t = symbols.timings
     return {"ari": ari, "states": {o: len(symbols.clusters[o].states) for o in cfg.objects}, **scores,
-            "nodes": len(g.nodes), "gt_combos": len(combos), "edges": len(g.edges), "time_s": dt}
+            "nodes": len(g.nodes), "gt_combos": len(combos), "edges": len(g.edges), "time_s": dt,
+            "fps": t["frames"] / max(t["features_s"], 1e-9)}
+
+
+ROWS = {"vis2plan": {}, "baseline: paper's objects-only S_t": {"robot_weight": 0.0}}
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        out = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
+    if not out or min(out) < 1:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers >= 1, got {text!r}")
+    return out
+
+
+def play_set(folder: str, episodes: int, seed: int, fumbles: float, workers: int) -> str:
+    """The play set of (episodes, seed, fumbles), generated once into ``folder``."""
+    from dataclasses import replace
+
+    path = os.path.join(folder, f"play_e{episodes}_s{seed}" + (f"_f{fumbles:g}" if fumbles else "") + ".h5")
+    if not os.path.exists(path):
+        os.makedirs(folder, exist_ok=True)
+        cfg = PlayConfig(episodes=episodes, seed=seed, workers=workers)
+        cfg = replace(cfg, operator=replace(cfg.operator, fumble_prob=fumbles))
+        t0 = time.perf_counter()
+        generate_play(cfg, path)
+        print(f"  generated {path} in {time.perf_counter() - t0:.0f} s", flush=True)
+    return path
+
+
+def meets(r: dict) -> bool:
+    return min(r["ari"].values()) >= 0.95 and r["f1"] >= 0.9 and r["nodes"] == r["gt_combos"]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=40)
-    ap.add_argument("--seed", type=int, default=9001)
-    ap.add_argument("--play", help="use this play.h5 instead of generating one")
+    ap.add_argument("--sizes", type=_int_list, default=[6, 12, 20, 40, 120], help="episodes per play set")
+    ap.add_argument("--seeds", type=_int_list, default=[9001, 9002, 9003], help="play seeds")
+    ap.add_argument("--fumbles", type=float, default=0.0, help="the operator's fumble rate (vis2plan play --fumbles)")
+    ap.add_argument("--data", default="runs/bench-symbols", help="where the play sets are kept")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        path = args.play or os.path.join(tmp, "play.h5")
-        if not args.play:
-            t0 = time.perf_counter()
-            summary = generate_play(PlayConfig(episodes=args.episodes, seed=args.seed, workers=args.workers), path)
-            print(f"generated {summary['episodes']} episodes, {summary['frames']} frames (seed {args.seed}) "
-                  f"in {time.perf_counter() - t0:.0f} s")
-        with PlayData(path) as play:
-            objects = ["bowl", "pan", "stove"]
-            rows = [("vis2plan (objects + robot stillness)", SymbolizeConfig(objects=objects, workers=args.workers)),
-                    ("baseline: paper's objects-only S_t", SymbolizeConfig(objects=objects, workers=args.workers,
-                                                                           robot_weight=0.0))]
-            for name, cfg in rows:
-                r = evaluate(play, cfg, os.path.join(tmp, "cache"))
-                print(f"\n{name}")
-                for o in objects:
-                    print(f"  ARI {o:6s} {r['ari'][o]:.3f}   ({r['states'][o]} states)   target >= 0.95")
-                print(f"  keyframes: precision {r['precision']:.3f}  recall {r['recall']:.3f}  "
-                      f"F1 {r['f1']:.3f}   ({r['keyframes']} keyframes, {r['periods']} rest periods)   target >= 0.9")
-                print(f"  graph: {r['nodes']} nodes (ground truth: {r['gt_combos']} state combinations at rest), "
-                      f"{r['edges']} edges; symbolize took {r['time_s']:.1f} s")
+    objects = ["bowl", "pan", "stove"]
+    results: dict[str, list[dict]] = {name: [] for name in ROWS}
+    print(f"{'episodes':>8s} {'seed':>5s}  {'method':32s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)
+          + f" {'kf F1':>6s} {'nodes':>9s} {'feat fps':>9s}")
+    for n in args.sizes:
+        for seed in args.seeds:
+            path = play_set(args.data, n, seed, args.fumbles, args.workers)
+            with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
+                for name, extra in ROWS.items():  # the second row reuses the first's cached features
+                    cfg = SymbolizeConfig(objects=objects, workers=args.workers, **extra)
+                    r = evaluate(play, cfg, os.path.join(tmp, "cache"))
+                    results[name].append(r)
+                    fps = f"{r['fps']:9.0f}" if name == "vis2plan" else f"{'':9s}"
+                    print(f"{n:8d} {seed:5d}  {name:32s} " + " ".join(f"{r['ari'][o]:9.3f}" for o in objects)
+                          + f" {r['f1']:6.3f} {r['nodes']:4d}/{r['gt_combos']:<4d} {fps}"
+                          + ("" if meets(r) else "   <- misses a target"), flush=True)
+    total = len(args.sizes) * len(args.seeds)
+    print(f"\nover {total} play sets (sizes {args.sizes}, seeds {args.seeds}, fumbles {args.fumbles:g}):")
+    for name, rs in results.items():
+        worst = {o: min(r["ari"][o] for r in rs) for o in objects}
+        print(f"  {name:32s} all targets met on {sum(meets(r) for r in rs)}/{total}; worst ARI "
+              + ", ".join(f"{o} {v:.3f}" for o, v in worst.items())
+              + f"; worst F1 {min(r['f1'] for r in rs):.3f}; nodes = ground truth on "
+              f"{sum(r['nodes'] == r['gt_combos'] for r in rs)}/{total}")
+    fps = [r["fps"] for r in results["vis2plan"]]
+    print(f"  feature extraction: {min(fps):.0f}-{max(fps):.0f} frames/s (target >= 2000 on 2 cores)")
 
 
 if __name__ == "__main__":

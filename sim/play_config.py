@@ -16,7 +16,7 @@ class OperatorConfig:
     hover_prob: float = 0.35  # chance that a pause is spent hovering idly instead of holding still
     rest_jitter: float = 0.0003  # std (m) of the hand's tremor while pausing
     settle_steps: int = 3  # steps after a sub-skill before its predicate is checked
-    #: chance that a sub-skill is first fumbled (see :func:`sim.skills.fumble`) and then tried
+    #: chance that a sub-skill is first fumbled (see :func:`sim.kitchen.skills.fumble`) and then tried
     #: again: slips and their repair are part of real play data. Off by default: with 0.25 the
     #: learned policy recovered from more missed grasps on long tasks but pushed the knob worse
     #: (see the closing note of the policy issue), so the default data stay as they were measured

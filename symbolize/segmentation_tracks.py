@@ -4,20 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.layout import ROBOT_NAMES
+from sim.layout import robot_ids
 from sim.names import BadNameError, check_name, short
 from sim.playdata import PlayData
 from symbolize.tracks import SymbolizeError
 
 
 class SegmentationTracks:
-    """Tracks read from ``obs/agentview_segmentation`` and ``data.attrs["segmentation_ids"]``.
-
-    ``robot`` names the instance(s) that are the robot itself; they are excluded from the
-    objects' surroundings.
+    """Tracks read from ``obs/agentview_segmentation`` and ``data.attrs["segmentation_ids"]``;
+    the robot's instances (:func:`sim.layout.robot_ids`) are kept out of the objects' surroundings.
     """
 
-    def __init__(self, play: PlayData, objects: list[str], robot: tuple[str, ...] = ROBOT_NAMES):
+    def __init__(self, play: PlayData, objects: list[str]):
         if not objects:
             raise SymbolizeError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
         for o in objects:
@@ -39,7 +37,7 @@ class SegmentationTracks:
         self.play = play
         self.objects = list(objects)
         self.ids = {o: ids[o] for o in objects}
-        self.robot_ids = [ids[r] for r in robot if r in ids and r not in objects]
+        self.robot_ids = robot_ids(ids, objects)
 
     needs_segmentation = True
 

@@ -15,7 +15,8 @@ class ResultsError(ValueError):
     """A results file that cannot be read as its type; one line."""
 
 
-def _load(text: str, what: str) -> dict:
+def json_object(text: str, what: str) -> dict:
+    """A JSON object (``models/metrics.json``, ``timings.json``, or the start of a typed file)."""
     try:
         data = json.loads(text)
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
@@ -43,7 +44,7 @@ class EvalResults:
 
     @classmethod
     def from_json(cls, text: str, what: str = "eval results") -> "EvalResults":
-        data = _load(text, what)
+        data = json_object(text, what)
         missing = [f.name for f in fields(cls) if f.name not in data]
         if missing:
             raise ResultsError(f"{what}: no '{missing[0]}'")
@@ -72,16 +73,8 @@ class CompareResults:
 
     @classmethod
     def from_json(cls, text: str, what: str = "compare results") -> "CompareResults":
-        rows = _load(text, what).get("rows")
+        rows = json_object(text, what).get("rows")
         if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
             raise ResultsError(f"{what}: no 'rows' list")
         return cls(rows)
 
-
-def dict_json(data: dict) -> str:
-    """``models/metrics.json`` and ``timings.json``: plain JSON objects."""
-    return json.dumps(data, indent=1)
-
-
-def dict_from_json(text: str, what: str) -> dict:
-    return _load(text, what)

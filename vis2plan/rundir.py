@@ -7,6 +7,7 @@ artifact.  This module is the one place that knows the file names of a run.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
@@ -263,25 +264,21 @@ class RunDir:
 
     def read_metrics(self) -> dict:
         """``models/metrics.json``: held-out metrics per trained module ({} if none)."""
-        from vis2plan.results import dict_from_json
+        from vis2plan.results import json_object
 
-        return self._read(self.metrics_path, dict_from_json) if self.metrics_path.exists() else {}
+        return self._read(self.metrics_path, json_object) if self.metrics_path.exists() else {}
 
     def write_metrics(self, metrics: dict) -> Path:
-        from vis2plan.results import dict_json
-
-        return atomic_write(self.metrics_path, dict_json(metrics))
+        return atomic_write(self.metrics_path, json.dumps(metrics, indent=1))
 
     def read_timings(self) -> dict:
         """``timings.json``: the demo's seconds and status per stage ({} if none)."""
-        from vis2plan.results import dict_from_json
+        from vis2plan.results import json_object
 
-        return self._read(self.timings_path, dict_from_json) if self.timings_path.exists() else {}
+        return self._read(self.timings_path, json_object) if self.timings_path.exists() else {}
 
     def write_timings(self, timings: dict) -> Path:
-        from vis2plan.results import dict_json
-
-        return atomic_write(self.timings_path, dict_json(timings))
+        return atomic_write(self.timings_path, json.dumps(timings, indent=1))
 
     # ------------------------------------------------------------------ config.toml
     def config(self) -> dict:
@@ -457,8 +454,8 @@ class RunDir:
 
     def eval_results(self, method: str, planner: str, controller: str) -> tuple[Path, Path]:
         """``eval/results_<tag>.json`` and ``eval/rollouts_<tag>.png`` of one eval setting."""
-        tag = f"{method}_{planner_tag(planner)}_{controller}"
-        return self.eval / f"results_{tag}.json", self.eval / f"rollouts_{tag}.png"
+        results = self.eval / f"results_{method}_{planner_tag(planner)}_{controller}.json"
+        return results, self.rollouts_of(results)
 
     # ------------------------------------------------------------------ models
     def model_path(self, name: str) -> Path:

@@ -69,8 +69,8 @@ def run(args) -> int:
     out = EvalResults(planner=args.planner, policy=label, method=args.method, seed=args.seed,
                       retry_after=loop.retry_after if args.policy == "learned" else 0,
                       views=loop.policy.views if args.policy == "learned" else 0, tasks=res["tasks"])
-    results_path, rollouts_path = run.eval_results(args.method, args.planner, args.policy)
-    run.write_eval(out, args.method, args.planner, args.policy)
+    results_path = run.write_eval(out, args.method, args.planner, args.policy)
+    rollouts_path = run.rollouts_of(results_path)
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]
     if sheets:  # one rollout per task: a row of six frames each
         from sim.preview import write_png

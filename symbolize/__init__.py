@@ -27,7 +27,6 @@ _EXPORTS = {
     "SymbolizeConfig": "symbolize.config",
     "SymbolizeError": "symbolize.tracks",
     "Symbols": "symbolize.pipeline",
-    "TrackSource": "symbolize.tracks",
     "build_graph": "symbolize.graph",
     "check_inputs": "symbolize.pipeline",
     "symbol_pictures": "symbolize.plots",

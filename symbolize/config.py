@@ -31,14 +31,29 @@ class SymbolizeConfig:
     robot_weight: float = 1.0
     #: end-effector speed (m per frame) at which the robot term falls to 1/e
     robot_speed: float = 0.01
-    #: the robot counts as still only when it stays so for this many frames (grey opening)
-    robot_min_still: int = 7
+    #: the robot counts as still only when it stays so for this many frames (grey opening); 5
+    #: frames = 0.5 s at 10 Hz, a short pause, while holds inside a skill are shorter
+    robot_min_still: int = 5
+    #: a keyframe needs the robot term at least this high (the robot at rest: moving less than
+    #: ln 2 x robot_speed per frame at 0.5); 0 keeps every peak of S_t
+    robot_still: float = 0.5
 
     # --- object states
+    #: frames searched on either side of a keyframe for the least occluded view of each object in
+    #: the same state (see :mod:`symbolize.rest_views`); 0 describes it by the keyframe's own view
+    rest_window: int = 40
+    #: two views show an object unmoved when its masks agree this well (IoU) where both are unhidden
+    rest_iou: float = 0.8
+    #: ... and unchanged when at most this share of its commonly visible pixels changed color
+    rest_change: float = 0.03
+    #: keyframes that the images show with an object unmoved and unchanged since the keyframe
+    #: before share one state of it (false: every keyframe is clustered on its features alone)
+    link_states: bool = True
     #: largest number of states tried per object (silhouette chooses among 2..max_states)
     max_states: int = 8
-    #: the fewest states whose silhouette is within this of the best are chosen
-    silhouette_tolerance: float = 0.03
+    #: the fewest states whose silhouette is within this of the best are chosen (0: the best; a
+    #: tolerance merges rare states, such as a bowl put on the stove twice in six episodes)
+    silhouette_tolerance: float = 0.0
     #: below this best silhouette an object is taken to have one state only
     min_silhouette: float = 0.25
     #: two states' mean features must be at least this far apart (Euclidean, in normalized units:
@@ -74,7 +89,11 @@ class SymbolizeConfig:
         need("min_width", lambda v: v >= 0, "0 or more (frames)")
         need("robot_weight", lambda v: v >= 0, "0 or more")
         need("robot_speed", lambda v: v > 0, "more than 0 (m per frame)")
+        need("robot_still", lambda v: 0 <= v <= 1, "between 0 and 1")
         need("robot_min_still", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
+        need("rest_window", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more (frames)")
+        need("rest_iou", lambda v: 0 < v <= 1, "more than 0 and at most 1")
+        need("rest_change", lambda v: 0 <= v <= 1, "between 0 and 1")
         need("max_states", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
         need("silhouette_tolerance", lambda v: 0 <= v <= 2, "between 0 and 2")
         need("min_silhouette", lambda v: -1 <= v <= 1, "between -1 and 1 (a silhouette score)")

@@ -16,6 +16,7 @@ from symbolize.features import get_extractor
 from symbolize.graph import ObjectInfo, SymbolicGraph, build_graph
 from symbolize.labeler import Labeler
 from symbolize.normalize import BlockNormalizer
+from symbolize.rest_views import RestViews, rest_views
 from symbolize.stable import Curves, similarity_curves
 from symbolize.states import ObjectClusters, cluster_object
 from symbolize.tracks import SymbolizeError, TrackSource, make_tracks, track_source
@@ -57,6 +58,21 @@ def check_inputs(play: PlayData, cfg: SymbolizeConfig) -> TrackSource:
     return tracks
 
 
+def _groups(views: list[RestViews], objects: list[str]) -> dict[str, np.ndarray]:
+    """Per object, a group id for every keyframe (in keyframe order): consecutive keyframes of an
+    episode that the images show in the same state share one."""
+    out: dict[str, list[int]] = {o: [] for o in objects}
+    for v in views:
+        for o in objects:
+            if not len(v.frames[o]):
+                continue
+            ids = [len(out[o])]  # a new group at an episode's first keyframe and after every change
+            for same in v.same[o]:
+                ids.append(ids[-1] if same else ids[-1] + 1)
+            out[o] += ids
+    return {o: np.array(ids, np.int64) for o, ids in out.items()}
+
+
 def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None = None,
               progress: Progress | None = None) -> Symbols:
     """Stable states, object states and the transition graph of ``play``.
@@ -65,7 +81,7 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     ``cache_dir`` keeps per-episode features between runs; ``progress(stage, done, total)``
     reports on the feature extraction.
     """
-    check_inputs(play, cfg)
+    tracks = check_inputs(play, cfg)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     n_ep = len(play.episodes)
@@ -107,12 +123,21 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     timings["stable_states_s"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
+    # each object's state at a keyframe is read from its least occluded view in that state
+    views = {ep: rest_views(play, tracks, ep, curves[ep].keyframes, cfg, links=cfg.link_states)
+             for ep in play.episodes}
+    groups = _groups(list(views.values()), list(cfg.objects)) if cfg.link_states else {}
+    timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}
     train = {}
     for o in cfg.objects:
-        X = np.stack([feats[ep][o][t] for ep, t in keyframes])
-        clusters[o] = cluster_object(X, cfg)
-        train[o] = (X, clusters[o].labels)
+        at = np.stack([feats[ep][o][t] for ep, t in keyframes])
+        X = np.concatenate([feats[ep][o][views[ep].frames[o]] for ep in play.episodes])
+        clusters[o] = cluster_object(X, cfg, groups.get(o))
+        clusters[o].views = np.concatenate([views[ep].frames[o] for ep in play.episodes])
+        y = clusters[o].labels
+        # the KNN also learns the keyframes' own (occluded) views, to label occluded frames
+        train[o] = (X, y) if cfg.rest_window == 0 else (np.concatenate([X, at]), np.concatenate([y, y]))
     states = {o: clusters[o].states for o in cfg.objects}
     labeler = Labeler(list(cfg.objects), states, cfg.features, normalizers, train, cfg.knn_k)
     frame_labels: dict[str, np.ndarray] = {}

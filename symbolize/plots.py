@@ -110,7 +110,7 @@ def clusters_png(obj: str, clusters: ObjectClusters, crops: dict[int, list[np.nd
     side.set_ylabel("silhouette (cosine)", fontsize=8)
     side.tick_params(labelsize=7)
     sil = "single state" if clusters.silhouette is None else f"silhouette {clusters.silhouette:.2f}"
-    fig.text(0.01, 1 - 0.35 / height, f"{obj}: {k} states ({sil}); exemplar crops at keyframes",
+    fig.text(0.01, 1 - 0.35 / height, f"{obj}: {k} states ({sil}); exemplar crops of keyframes (their least occluded views)",
              fontsize=10, va="center")
     return _png(fig)
 
@@ -171,8 +171,8 @@ def symbol_pictures(symbols, play, aliases: dict[str, dict[str, str]] | None = N
             idx = np.nonzero(cl.labels == s)[0]
             pick = idx[np.unique(np.linspace(0, len(idx) - 1, min(exemplars, len(idx))).round().astype(int))]
             crops[s] = []
-            for i in pick:
-                ep, t = kfs[i].episode, kfs[i].t
+            for i in pick:  # the views that were clustered
+                ep, t = kfs[i].episode, (kfs[i].t if cl.views is None else int(cl.views[i]))
                 image = play.image(ep, t)
                 masks, _ = tracks.masks(ep, slice(t, t + 1), image[None])
                 crops[s].append(object_crop(image, masks[o][0]))

@@ -3,7 +3,9 @@
 S_t = sum over objects of cos(f_t, f_t+1) (the paper), plus an optional term for the robot's own
 stillness, ``robot_weight * exp(-|eef_t+1 - eef_t| / robot_speed)``: with objects alone, the
 stretch after a placement, the pause and the next approach look equally still, and the chosen
-peak may land in the approach; the robot term puts it in the pause.  S_t is smoothed with a
+peak may land in the approach; the robot term puts it in the pause, and a peak where the robot
+term is below ``robot_still`` (the hand creeping up on an object past a still scene) is no stable
+state at all.  S_t is smoothed with a
 Gaussian and its peaks are found by non-maximum suppression within a window, keeping peaks that
 stand out (prominence) and last (width).
 """
@@ -76,4 +78,8 @@ def similarity_curves(features: dict[str, np.ndarray], proprio: dict[str, np.nda
         robot = robot_term(motion, cfg.robot_speed, cfg.robot_min_still)
         total = total + cfg.robot_weight * robot
     smooth = gaussian_filter1d(total, cfg.sigma, mode="nearest")
-    return Curves(per_obj, robot, total, smooth, find_keyframes(smooth, cfg))
+    keyframes = find_keyframes(smooth, cfg)
+    if robot is not None and cfg.robot_still > 0:
+        # a scene that stands still while the hand creeps up on an object is not a stable state
+        keyframes = keyframes[robot[keyframes] >= cfg.robot_still]
+    return Curves(per_obj, robot, total, smooth, keyframes)

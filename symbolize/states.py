@@ -1,5 +1,6 @@
-"""Object states: agglomerative clustering of each object's keyframe features, the number of
-clusters chosen by silhouette score, and a KNN classifier that labels every frame."""
+"""Object states: agglomerative clustering of each object's keyframe features (keyframes that the
+images show in one state kept together), the number of clusters chosen by silhouette score, and a
+KNN classifier that labels every frame."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from sklearn.cluster import AgglomerativeClustering
 from sklearn.metrics import silhouette_score
+from sklearn.metrics.pairwise import cosine_distances
 from sklearn.neighbors import KNeighborsClassifier
 
 from symbolize.config import SymbolizeConfig
@@ -21,20 +23,31 @@ class ObjectClusters:
     labels: np.ndarray  # (N,) state index of each keyframe
     silhouette: float | None  # of the chosen clustering (None for a single state)
     scores: dict[int, float] = field(default_factory=dict)  # silhouette for every k tried
+    #: (N,) per keyframe, the frame of its episode whose view of the object was clustered (its rest
+    #: view, see :mod:`symbolize.rest_views`); None: the keyframes themselves
+    views: np.ndarray | None = None
 
 
-def cluster_object(X: np.ndarray, cfg: SymbolizeConfig) -> ObjectClusters:
-    """Cluster keyframe features ``X`` (N, D), rows in keyframe order (episode, time)."""
+def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | None = None) -> ObjectClusters:
+    """Cluster keyframe features ``X`` (N, D), rows in keyframe order (episode, time).
+
+    ``groups`` (N,) ties keyframes that the images show in one state (see
+    :func:`symbolize.rest_views.same_state_links`): each group gets one label, and keyframes are
+    compared by the mean distance between their groups, so that what differs between the members
+    of a group (a pan standing on the stove or not) cannot split a state.
+    """
     n = len(X)
     scores: dict[int, float] = {}
     best_k, best_labels, best_score = 1, np.zeros(n, np.int64), None
     if n >= 3 and np.ptp(X, axis=0).max() > 1e-9:
+        D = _group_distances(X, groups)
+        n_groups = n if groups is None else len(np.unique(groups))
         found: dict[int, np.ndarray] = {}
-        for k in range(2, min(cfg.max_states, n - 1) + 1):
-            labels = AgglomerativeClustering(n_clusters=k, metric="cosine", linkage=cfg.linkage).fit_predict(X)
+        for k in range(2, min(cfg.max_states, n_groups - 1) + 1):
+            labels = AgglomerativeClustering(n_clusters=k, metric="precomputed", linkage=cfg.linkage).fit_predict(D)
             if len(np.unique(labels)) < 2 or _min_separation(X, labels) < cfg.min_separation:
                 continue  # clusters this close are one state seen with noise, not two states
-            scores[k] = float(silhouette_score(X, labels, metric="cosine"))
+            scores[k] = float(silhouette_score(D, labels, metric="precomputed"))
             found[k] = labels
         if scores and max(scores.values()) >= cfg.min_silhouette:
             # the fewest states whose silhouette is within tolerance of the best (Occam's razor)
@@ -47,6 +60,20 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig) -> ObjectClusters:
     labels = np.array([remap[v] for v in best_labels.tolist()], np.int64)
     return ObjectClusters([f"s{i}" for i in range(best_k)], labels,
                           None if best_score is None else round(best_score, 4), scores)
+
+
+def _group_distances(X: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
+    """(N, N) cosine distances between keyframes; with ``groups``, the mean distance between the
+    keyframes' groups (members of a group are then alike to everything else)."""
+    D = np.clip(cosine_distances(X), 0.0, 2.0)
+    if groups is not None and len(np.unique(groups)) < len(X):
+        _, g = np.unique(groups, return_inverse=True)
+        M = np.zeros((len(X), g.max() + 1))
+        M[np.arange(len(X)), g] = 1.0
+        M /= M.sum(0, keepdims=True)
+        D = (M.T @ D @ M)[g][:, g]
+    np.fill_diagonal(D, 0.0)
+    return D
 
 
 def _min_separation(X: np.ndarray, labels: np.ndarray) -> float:

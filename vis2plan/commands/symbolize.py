@@ -17,7 +17,9 @@ def add_parser(sub) -> None:
         "symbolize", help="find stable states, object states and the symbolic transition graph",
         description="Stage 1 of Vis2Plan on unlabeled play data: object-centric features per frame, "
                     "temporal similarity S_t with Gaussian smoothing and peak picking (keyframes = stable "
-                    "states), agglomerative clustering of each object's keyframe features (k by silhouette), "
+                    "states, where the robot is at rest), agglomerative clustering of each object's keyframe "
+                    "features (read from its least occluded view in the same state; keyframes the images show "
+                    "in one state kept together; k by silhouette), "
                     "KNN labels for every frame, and the graph of observed transitions. Writes RUN/config.toml "
                     "and RUN/symbols/ (graph.json, frames.npz, labeler.npz, pictures). Never reads gt/.")
     p.add_argument("play", metavar="PLAY.h5", help="play data in the robomimic/LIBERO layout")
@@ -43,7 +45,18 @@ def add_parser(sub) -> None:
                    help=f"weight of the robot's stillness in S_t; 0 = objects only as in the paper (default {d.robot_weight})")
     g.add_argument("--robot-speed", type=number, default=d.robot_speed,
                    help=f"robot motion (m/frame) at which its stillness falls to 1/e (default {d.robot_speed})")
+    g.add_argument("--robot-min-still", type=positive_int, default=d.robot_min_still,
+                   help=f"frames the robot must stay still to count as still (default {d.robot_min_still})")
+    g.add_argument("--robot-still", type=number, default=d.robot_still,
+                   help="least robot stillness at a keyframe: a still scene while the hand creeps up on an "
+                        f"object is no stable state; 0 keeps every peak (default {d.robot_still})")
     g = p.add_argument_group("object states")
+    g.add_argument("--rest-window", type=nonneg_int, default=d.rest_window,
+                   help="frames searched either side of a keyframe for each object's least occluded view "
+                        f"in the same state; 0 uses the keyframe's own view (default {d.rest_window})")
+    g.add_argument("--no-links", action="store_true",
+                   help="cluster every keyframe on its features alone, not keeping together the keyframes "
+                        "that the images show with an object unmoved and unchanged")
     g.add_argument("--max-states", type=positive_int, default=d.max_states,
                    help=f"largest number of states tried per object (default {d.max_states})")
     g.add_argument("--min-silhouette", type=number, default=d.min_silhouette,
@@ -71,6 +84,8 @@ def run(args) -> int:
     cfg = SymbolizeConfig(objects=args.objects, features=args.features, tracks=args.tracks, sigma=args.sigma,
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
+                          robot_min_still=args.robot_min_still, robot_still=args.robot_still,
+                          rest_window=args.rest_window, link_states=not args.no_links,
                           max_states=args.max_states, min_silhouette=args.min_silhouette,
                           min_separation=args.min_separation,
                           silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,

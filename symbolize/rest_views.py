@@ -1,0 +1,163 @@
+"""Rest views: for every keyframe and object, the least occluded frame that shows the object in the
+same state, so that an object's state is described by the object and not by where the hand is.
+
+A keyframe is a moment of stillness, and the robot is often still *at* an object: fingers around
+the pan's handle before lifting it, the hand resting over the bowl it just put down.  The object's
+features at that frame then describe the occluded object (half a pan), and with few episodes those
+frames are numerous enough for the clustering to call them a state of their own.  Objects at rest
+do not move, so the frames around a keyframe show the same object from the same camera; the one
+with the most of the object visible is a view of the same state without the hand in front.
+
+Two frames t and u show an object in the same state when, on the pixels that neither the robot
+nor another tracked object covers in either frame,
+
+* its masks agree (IoU >= ``rest_iou``): it has not been moved, and
+* its colors agree (at most ``rest_change`` of its commonly visible pixels differ by more than
+  :data:`CHANGED` levels): it has not changed its look (a burner that lights up).
+
+The search walks away from the keyframe on either side for at most ``rest_window`` frames and
+stops at the first frame where any tracked object is in another state than at the keyframe (so
+that the views differ by the robot only, not by a pan carried past the stove); frames where too
+little of an object is visible to tell are stepped over, never chosen for it.
+
+The same test between the rest views of consecutive keyframes links keyframes that show an object
+in one state although it looks different (a stove with and without the pan standing on it: the
+pan's pixels are left out of the comparison); :func:`symbolize.states.cluster_object` keeps linked
+keyframes together.  It reads images and masks only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from symbolize.config import SymbolizeConfig
+from symbolize.tracks import TrackSource
+
+CHANGED = 40  # a pixel whose color moved by more than this (any channel, 0..255) has changed
+MARGIN = 6  # pixels around the keyframe's mask compared (a moved object leaves this window)
+
+
+@dataclass
+class RestViews:
+    """What the images say about one episode's keyframes, per object."""
+
+    #: (n,) the frame whose view of the object stands for each keyframe
+    frames: dict[str, np.ndarray]
+    #: (n - 1,) whether the object is seen in the same state at consecutive keyframes: unmoved
+    #: and unchanged on their views.  A pan put onto the stove leaves the stove in its state,
+    #: though it looks different; a state change, or too little seen to tell, is False.
+    same: dict[str, np.ndarray]
+
+
+def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, cfg: SymbolizeConfig,
+               links: bool = True) -> RestViews:
+    """The rest views of ``episode``'s ``keyframes`` (the keyframes themselves where no better view
+    is found or ``rest_window`` is 0) and, with ``links``, which consecutive keyframes show each
+    object in one state.  Reads each needed frame once."""
+    objects = list(tracks.objects)
+    keyframes = np.asarray(keyframes, np.int64)
+    n = len(keyframes)
+    frames = {o: keyframes.copy() for o in objects}
+    same = {o: np.zeros(max(n - 1, 0), bool) for o in objects}
+    W = int(cfg.rest_window)
+    if not n or (W <= 0 and not links):
+        return RestViews(frames, same)
+    seen: dict[tuple[int, str], tuple] = {}  # (keyframe, object) -> its view's image, mask, covered
+    for lo, hi in _spans(keyframes, W, play.num_samples(episode)):
+        images = play.images(episode, slice(lo, hi))
+        masks, robot = tracks.masks(episode, slice(lo, hi), images)
+        covered = {}
+        for o in objects:  # what may hide each object: the robot and the other objects
+            c = np.zeros_like(masks[o]) if robot is None else robot.copy()
+            for q in objects:
+                if q != o:
+                    c |= masks[q]
+            covered[o] = c
+        areas = {o: masks[o].sum((1, 2)) for o in objects}
+        for i, t in enumerate(keyframes):
+            if not lo <= t < hi:
+                continue
+            best = _least_occluded(images, masks, covered, areas, int(t) - lo, W, cfg)
+            for o in objects:
+                u = best[o]
+                frames[o][i] = lo + u
+                seen[i, o] = (images[u], masks[o][u], covered[o][u])
+    if links:
+        for o in objects:
+            for i in range(n - 1):
+                img0, m0, c0 = seen[i, o]
+                img1, m1, c1 = seen[i + 1, o]
+                if m0.any() and m1.any():
+                    win = _window(m0)
+                    same[o][i] = bool(_same_state(m0[win], c0[win], img0[win], m1[win],
+                                                  c1[win], img1[win], int(m0.sum()), cfg))
+    return RestViews(frames, same)
+
+
+def _window(m: np.ndarray) -> tuple[slice, slice]:
+    """The part of the image compared: the object's box and :data:`MARGIN` pixels around it."""
+    ys, xs = np.nonzero(m)
+    H, W = m.shape
+    return (slice(max(0, ys.min() - MARGIN), min(H, ys.max() + MARGIN + 1)),
+            slice(max(0, xs.min() - MARGIN), min(W, xs.max() + MARGIN + 1)))
+
+
+def _spans(keyframes: np.ndarray, W: int, T: int) -> list[tuple[int, int]]:
+    """Merged frame ranges [lo, hi) covering every keyframe's window."""
+    spans: list[list[int]] = []
+    for t in sorted(int(v) for v in keyframes):
+        lo, hi = max(0, t - W), min(T, t + W + 1)
+        if spans and lo <= spans[-1][1]:
+            spans[-1][1] = max(spans[-1][1], hi)
+        else:
+            spans.append([lo, hi])
+    return [(a, b) for a, b in spans]
+
+
+def _least_occluded(images: np.ndarray, masks: dict[str, np.ndarray], covered: dict[str, np.ndarray],
+                    areas: dict[str, np.ndarray], t: int, W: int, cfg: SymbolizeConfig) -> dict[str, int]:
+    """Per object, the index (into the arrays) of the frame within ``W`` of ``t`` that shows the
+    most of it, among the frames where no object is in another state than at ``t``: only the
+    robot has moved, so the views differ by what the robot hides."""
+    ref = {}
+    for o, mask in masks.items():
+        m_t = mask[t]
+        area = int(m_t.sum())
+        if area == 0:
+            continue
+        win = _window(m_t)
+        ref[o] = (win, m_t[win], covered[o][t][win], images[t][win], area)
+    best = {o: (t, r[4]) for o, r in ref.items()}
+    for step in (-1, 1):
+        u = t + step
+        while 0 <= u < len(images) and abs(u - t) <= W:
+            same = {}
+            for o, (win, m0, c0, img0, area) in ref.items():
+                same[o] = _same_state(m0, c0, img0, masks[o][u][win], covered[o][u][win], images[u][win], area, cfg)
+            if any(v is False for v in same.values()):
+                break  # the scene has changed: views beyond show another state
+            for o, v in same.items():
+                a = int(areas[o][u])
+                b, b_area = best[o]
+                if v and (a > b_area or (a == b_area and abs(u - t) < abs(b - t))):
+                    best[o] = (u, a)
+            u += step
+    return {o: best[o][0] if o in best else t for o in masks}
+
+
+def _same_state(m0, c0, img0, m1, c1, img1, area_t: int, cfg: SymbolizeConfig) -> bool | None:
+    """Whether the object is in the same state in two frames (None: too little visible to tell)."""
+    free = ~(c0 | c1)
+    a, b = m0 & free, m1 & free
+    union = np.count_nonzero(a | b)
+    if union < max(12, 0.25 * area_t):
+        return None
+    both = a & b
+    shared = np.count_nonzero(both)
+    if shared < cfg.rest_iou * union:
+        return False
+    changed = cv2.absdiff(img0, img1).max(-1) > CHANGED
+    return bool(np.count_nonzero(changed & both) <= cfg.rest_change * shared)

@@ -24,9 +24,10 @@ BENCH_EPISODES = 120
 
 def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: int = 9301) -> RunDir:
     run = Path(path)
-    run.mkdir(parents=True, exist_ok=True)
     play = run / PLAY
     if not play.exists():
+        # a run directory before anything is in it: symbolize refuses a folder of other files
+        RunDir(run, create=True).update_config("benchmark", {"play_episodes": episodes, "play_seed": seed})
         assert run_command("play", episodes=episodes, seed=seed, workers=2, out=str(play)) == 0
     elif run == Path(DEFAULT_RUN):
         from sim import PlayData

@@ -2,7 +2,9 @@
 
 Extracts the features of every episode of a play set (no cache) with 1 and with 2 worker
 processes, HDF5 reading and decompression included, and prints frames/s; the SigLIP-style
-baseline is not run (no weights here).
+baseline is not run (no weights here).  Then the time the rest of the stage takes on the cached
+features, with rest views and same-state links (which read the frames around every keyframe
+again) and without them.
 
     python benchmarks/symbolize_speed.py [--episodes 12] [--seed 9101] [--play PATH]
 """
@@ -15,7 +17,10 @@ import tempfile
 import time
 
 from sim import PlayConfig, PlayData, generate_play
+from symbolize import SymbolizeConfig, symbolize
 from symbolize.extract import extract_all
+
+OBJECTS = ["bowl", "pan", "stove"]
 
 
 def main() -> None:
@@ -32,11 +37,20 @@ def main() -> None:
             frames = play.total
             for workers in (1, 2):
                 t0 = time.perf_counter()
-                extract_all(play, ["bowl", "pan", "stove"], "embedded", None, workers)
+                extract_all(play, OBJECTS, "embedded", None, workers)
                 dt = time.perf_counter() - t0
                 print(f"embedded features, {workers} worker(s): {frames / dt:7.0f} frames/s "
                       f"({frames} frames, 3 objects, {dt:.1f} s incl. process start)"
                       + ("   target >= 2000 on 2 cores" if workers == 2 else ""))
+            # the rest of the stage on cached features: with and without rest views and links
+            cache = os.path.join(tmp, "cache")
+            extract_all(play, OBJECTS, "embedded", cache, 2)
+            for name, extra in (("rest views + links (default)", {}),
+                                ("keyframe views, no links (before)", {"rest_window": 0, "link_states": False})):
+                t = symbolize(play, SymbolizeConfig(objects=OBJECTS, workers=2, **extra), cache_dir=cache).timings
+                rest = t["rest_views_s"]
+                print(f"after the features, {name:34s}: {t['total_s'] - t['features_s']:5.1f} s, of which rest "
+                      f"views {rest:5.1f} s" + (f" ({frames / rest:.0f} frames/s of play)" if rest > 0.05 else ""))
 
 
 if __name__ == "__main__":

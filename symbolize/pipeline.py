@@ -79,7 +79,8 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
 
     Reads images, segmentation and proprioception only, never the dataset's ``gt/`` group.
     ``cache_dir`` keeps per-episode features between runs; ``progress(stage, done, total)``
-    reports on the feature extraction.
+    reports on the feature extraction (stage "features" or "features (cached)"), then on the rest
+    views (stage "rest views"), one call per episode.
     """
     tracks = check_inputs(play, cfg)
     timings: dict[str, float] = {}
@@ -124,8 +125,11 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
 
     t2 = time.perf_counter()
     # each object's state at a keyframe is read from its least occluded view in that state
-    views = {ep: rest_views(play, tracks, ep, curves[ep].keyframes, cfg, links=cfg.link_states)
-             for ep in play.episodes}
+    views: dict[str, RestViews] = {}
+    for i, ep in enumerate(play.episodes):
+        views[ep] = rest_views(play, tracks, ep, curves[ep].keyframes, cfg, links=cfg.link_states)
+        if progress and (cfg.rest_window > 0 or cfg.link_states):
+            progress("rest views", i + 1, n_ep)
     groups = _groups(list(views.values()), list(cfg.objects)) if cfg.link_states else {}
     timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}

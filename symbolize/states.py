@@ -32,7 +32,7 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | Non
     """Cluster keyframe features ``X`` (N, D), rows in keyframe order (episode, time).
 
     ``groups`` (N,) ties keyframes that the images show in one state (see
-    :func:`symbolize.rest_views.same_state_links`): each group gets one label, and keyframes are
+    :attr:`symbolize.rest_views.RestViews.same`): each group gets one label, and keyframes are
     compared by the mean distance between their groups, so that what differs between the members
     of a group (a pan standing on the stove or not) cannot split a state.
     """
@@ -67,11 +67,12 @@ def _group_distances(X: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
     keyframes' groups (members of a group are then alike to everything else)."""
     D = np.clip(cosine_distances(X), 0.0, 2.0)
     if groups is not None and len(np.unique(groups)) < len(X):
+        from scipy.sparse import csr_matrix
+
         _, g = np.unique(groups, return_inverse=True)
-        M = np.zeros((len(X), g.max() + 1))
-        M[np.arange(len(X)), g] = 1.0
-        M /= M.sum(0, keepdims=True)
-        D = (M.T @ D @ M)[g][:, g]
+        size = np.bincount(g)
+        M = csr_matrix((1.0 / size[g], (np.arange(len(X)), g)), shape=(len(X), len(size)))
+        D = np.asarray((M.T @ (M.T @ D).T))[g][:, g]  # D is symmetric: M^T D M
     np.fill_diagonal(D, 0.0)
     return D
 

@@ -102,7 +102,12 @@ def run(args) -> int:
         run.check_symbols_can_change()  # before the features are computed, not after
         with tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
 
+            step = ["features"]
+
             def progress(stage: str, done: int, total: int) -> None:
+                if not stage.startswith(step[0]):  # a new stage: the bar starts again
+                    step[0] = stage
+                    bar.reset(total=total)
                 bar.set_description(stage)
                 bar.update(1)
 

@@ -134,14 +134,18 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}
     train = {}
+    at_t = np.array([t for _, t in keyframes])
     for o in cfg.objects:
-        at = np.stack([feats[ep][o][t] for ep, t in keyframes])
+        frames_o = np.concatenate([views[ep].frames[o] for ep in play.episodes])
         X = np.concatenate([feats[ep][o][views[ep].frames[o]] for ep in play.episodes])
         clusters[o] = cluster_object(X, cfg, groups.get(o))
-        clusters[o].views = np.concatenate([views[ep].frames[o] for ep in play.episodes])
+        clusters[o].views = frames_o
         y = clusters[o].labels
-        # the KNN also learns the keyframes' own (occluded) views, to label occluded frames
-        train[o] = (X, y) if cfg.rest_window == 0 else (np.concatenate([X, at]), np.concatenate([y, y]))
+        # the KNN also learns the keyframes' own views where another frame was clustered, to label
+        # occluded frames
+        moved = np.nonzero(frames_o != at_t)[0]
+        at = np.stack([feats[ep][o][t] for ep, t in (keyframes[i] for i in moved)]) if len(moved) else X[:0]
+        train[o] = (np.concatenate([X, at]), np.concatenate([y, y[moved]]))
     states = {o: clusters[o].states for o in cfg.objects}
     labeler = Labeler(list(cfg.objects), states, cfg.features, normalizers, train, cfg.knn_k)
     frame_labels: dict[str, np.ndarray] = {}

@@ -10,12 +10,13 @@ For each size and seed a play set is generated (kept in --data, reused by later 
     so a second keyframe in the same period is a false positive;
   * the graph's node count vs the distinct ground-truth combinations seen at rest;
   * feature extraction speed (frames/s, on a cold cache).
-Beside it, in the same run: the method as it was before rest views and same-state links (keyframes
-described by their own views, every keyframe clustered alone, any peak of S_t a keyframe), and the
-paper's objects-only S_t (``robot_weight=0``) as a baseline.
+Beside it, in the same run: the method keeping repeated keyframes (a stable state seen again, such
+as the pause after a missed grasp), the method as it was before rest views and same-state links
+(keyframes described by their own views, every keyframe clustered alone, any peak of S_t a
+keyframe), and the paper's objects-only S_t (``robot_weight=0``) as a baseline.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
-                                           [--fumbles 0.25] [--data runs/bench-symbols]
+                                           [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
 """
 
 from __future__ import annotations
@@ -99,7 +100,8 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
 #: best silhouette
 BEFORE = {"rest_window": 0, "link_states": False, "robot_min_still": 7, "robot_still": 0.0,
           "silhouette_tolerance": 0.03}
-ROWS = {"vis2plan": {}, "before: keyframe views, no links": BEFORE,
+ROWS = {"vis2plan": {}, "vis2plan, repeated keyframes kept": {"merge_repeats": False},
+        "before: keyframe views, no links": BEFORE,
         "baseline: paper's objects-only S_t": {"robot_weight": 0.0}}
 
 
@@ -139,32 +141,43 @@ def main() -> None:
     ap.add_argument("--fumbles", type=float, default=0.0, help="the operator's fumble rate (vis2plan play --fumbles)")
     ap.add_argument("--data", default="runs/bench-symbols", help="where the play sets are kept")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--rows", default="all", help=f"comma-separated subset of the methods, by number "
+                    f"(1-{len(ROWS)}: " + "; ".join(f"{i + 1} {n}" for i, n in enumerate(ROWS)) + ")")
     args = ap.parse_args()
+    rows = list(ROWS)
+    if args.rows != "all":
+        try:
+            picked = [int(v) for v in args.rows.split(",")]
+            if min(picked) < 1:
+                raise IndexError
+            rows = [rows[i - 1] for i in picked]
+        except (ValueError, IndexError):
+            ap.error(f"--rows takes numbers 1-{len(ROWS)}, not {args.rows!r}")
     objects = ["bowl", "pan", "stove"]
-    results: dict[str, list[dict]] = {name: [] for name in ROWS}
-    print(f"{'episodes':>8s} {'seed':>5s}  {'method':34s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)
+    results: dict[str, list[dict]] = {name: [] for name in rows}
+    print(f"{'episodes':>8s} {'seed':>5s}  {'method':36s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)
           + f" {'kf F1':>6s} {'nodes':>9s} {'feat fps':>9s}")
     for n in args.sizes:
         for seed in args.seeds:
             path = play_set(args.data, n, seed, args.fumbles, args.workers)
             with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
-                for name, extra in ROWS.items():  # later rows reuse the first's cached features
-                    cfg = SymbolizeConfig(objects=objects, workers=args.workers, **extra)
+                for name in rows:  # later rows reuse the first's cached features
+                    cfg = SymbolizeConfig(objects=objects, workers=args.workers, **ROWS[name])
                     r = evaluate(play, cfg, os.path.join(tmp, "cache"))
                     results[name].append(r)
-                    fps = f"{r['fps']:9.0f}" if name == "vis2plan" else f"{'':9s}"
-                    print(f"{n:8d} {seed:5d}  {name:34s} " + " ".join(f"{r['ari'][o]:9.3f}" for o in objects)
+                    fps = f"{r['fps']:9.0f}" if name == rows[0] else f"{'':9s}"
+                    print(f"{n:8d} {seed:5d}  {name:36s} " + " ".join(f"{r['ari'][o]:9.3f}" for o in objects)
                           + f" {r['f1']:6.3f} {r['nodes']:4d}/{r['gt_combos']:<4d} {fps}"
                           + ("" if meets(r) else "   <- misses a target"), flush=True)
     total = len(args.sizes) * len(args.seeds)
     print(f"\nover {total} play sets (sizes {args.sizes}, seeds {args.seeds}, fumbles {args.fumbles:g}):")
     for name, rs in results.items():
         worst = {o: min(r["ari"][o] for r in rs) for o in objects}
-        print(f"  {name:34s} all targets met on {sum(meets(r) for r in rs)}/{total}; worst ARI "
+        print(f"  {name:36s} all targets met on {sum(meets(r) for r in rs)}/{total}; worst ARI "
               + ", ".join(f"{o} {v:.3f}" for o, v in worst.items())
               + f"; worst F1 {min(r['f1'] for r in rs):.3f}; nodes = ground truth on "
               f"{sum(r['nodes'] == r['gt_combos'] for r in rs)}/{total}")
-    fps = [r["fps"] for r in results["vis2plan"]]
+    fps = [r["fps"] for r in results[rows[0]]]
     print(f"  feature extraction: {min(fps):.0f}-{max(fps):.0f} frames/s (target >= 2000 on 2 cores)")
 
 

@@ -16,10 +16,6 @@ import os
 import tempfile
 import time
 
-from sim import PlayConfig, PlayData, generate_play
-from symbolize import SymbolizeConfig, symbolize
-from symbolize.extract import extract_all
-
 OBJECTS = ["bowl", "pan", "stove"]
 
 
@@ -29,6 +25,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=9101)
     ap.add_argument("--play")
     args = ap.parse_args()
+    # imported here, not at the top: every worker process imports this script again on start
+    from sim import PlayConfig, PlayData, generate_play
+    from symbolize import SymbolizeConfig, symbolize
+    from symbolize.extract import extract_all
+
     with tempfile.TemporaryDirectory() as tmp:
         path = args.play or os.path.join(tmp, "play.h5")
         if not args.play:

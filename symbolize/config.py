@@ -49,6 +49,11 @@ class SymbolizeConfig:
     #: keyframes that the images show with an object unmoved and unchanged since the keyframe
     #: before share one state of it (false: every keyframe is clustered on its features alone)
     link_states: bool = True
+    #: one keyframe per stable state: a keyframe that the images show with every object unmoved and
+    #: unchanged since the keyframe before, and in no other state in between (a pause after a
+    #: missed grasp, a second peak in one pause), is that stable state seen again and is dropped
+    #: (needs ``link_states``)
+    merge_repeats: bool = True
     #: largest number of states tried per object (silhouette chooses among 2..max_states)
     max_states: int = 8
     #: the fewest states whose silhouette is within this of the best are chosen (0: the best; a

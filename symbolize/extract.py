@@ -40,7 +40,7 @@ def extract_episode(play: PlayData, tracks: TrackSource, extractor, episode: str
         sl = slice(s, min(T, s + CHUNK))
         images = play.images(episode, sl)
         masks, robot = tracks.masks(episode, sl, images)
-        codes = _codes(palette(images)) if isinstance(extractor, EmbeddedFeatures) else None
+        codes = _embedded_codes(extractor, images, masks) if isinstance(extractor, EmbeddedFeatures) else None
         for o in tracks.objects:
             others = [masks[q] for q in tracks.objects if q != o]
             if codes is not None:
@@ -48,6 +48,18 @@ def extract_episode(play: PlayData, tracks: TrackSource, extractor, episode: str
             else:
                 parts[o].append(extractor.extract(images, masks[o], robot))
     return {o: np.concatenate(v) for o, v in parts.items()}
+
+
+def _embedded_codes(extractor: EmbeddedFeatures, images: np.ndarray, masks: dict[str, np.ndarray]) -> np.ndarray:
+    """The palette codes the ``embedded`` descriptor reads, shared by all objects: computed only on
+    the part of the frames around the objects (zero elsewhere, where no object's features look)."""
+    regions = [r for r in (extractor.region(m) for m in masks.values()) if r is not None]
+    codes = np.zeros(images.shape[:3], np.int32)
+    if regions:
+        ys = slice(min(r[0].start for r in regions), max(r[0].stop for r in regions))
+        xs = slice(min(r[1].start for r in regions), max(r[1].stop for r in regions))
+        codes[:, ys, xs] = _codes(palette(images[:, ys, xs]))
+    return codes
 
 
 # ------------------------------------------------------------------------- worker processes

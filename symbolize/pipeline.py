@@ -128,8 +128,12 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     views: dict[str, RestViews] = {}
     for i, ep in enumerate(play.episodes):
         views[ep] = rest_views(play, tracks, ep, curves[ep].keyframes, cfg, links=cfg.link_states)
+        if cfg.merge_repeats:  # one keyframe per stable state, its first
+            kept, views[ep] = views[ep].without_repeats()
+            curves[ep].keyframes = curves[ep].keyframes[kept]
         if progress and (cfg.rest_window > 0 or cfg.link_states):
             progress("rest views", i + 1, n_ep)
+    keyframes = [(ep, int(t)) for ep in play.episodes for t in curves[ep].keyframes]
     groups = _groups(list(views.values()), list(cfg.objects)) if cfg.link_states else {}
     timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}

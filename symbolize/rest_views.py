@@ -23,7 +23,9 @@ little of an object is visible to tell are stepped over, never chosen for it.
 The same test between the rest views of consecutive keyframes links keyframes that show an object
 in one state although it looks different (a stove with and without the pan standing on it: the
 pan's pixels are left out of the comparison); :func:`symbolize.states.cluster_object` keeps linked
-keyframes together.  It reads images and masks only.
+keyframes together.  A keyframe linked to the one before in every object, with no frame in between
+showing a change, is the same stable state seen again (:attr:`RestViews.repeat`).  It reads images
+and masks only.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import numpy as np
 from symbolize.config import SymbolizeConfig
 from symbolize.tracks import TrackSource
 
+CHUNK = 128  # frames read at once between two keyframes
 CHANGED = 40  # a pixel whose color moved by more than this (any channel, 0..255) has changed
 MARGIN = 6  # pixels around the keyframe's mask compared (a moved object leaves this window)
 
@@ -50,6 +53,22 @@ class RestViews:
     #: and unchanged on their views.  A pan put onto the stove leaves the stove in its state,
     #: though it looks different; a state change, or too little seen to tell, is False.
     same: dict[str, np.ndarray]
+
+    #: (n,) keyframes that are their stable state seen again: every object linked to the keyframe
+    #: before, and no frame in between showing one in another state (a pause after a missed
+    #: grasp, a second peak in one pause); a missed pause in between (a stove turned on and off
+    #: again) shows the change, so the keyframe after it is kept
+    repeat: np.ndarray | None = None
+
+    def without_repeats(self) -> tuple[np.ndarray, "RestViews"]:
+        """``(kept, views)``: the mask of the keyframes that are not :attr:`repeat` and their views.
+        A kept keyframe's link is the one into it from the keyframe before it, which is the last
+        kept keyframe or a repeat of it."""
+        n = len(next(iter(self.frames.values()), []))
+        kept = np.ones(n, bool) if self.repeat is None else ~self.repeat
+        idx = np.nonzero(kept)[0]
+        return kept, RestViews({o: f[idx] for o, f in self.frames.items()},
+                               {o: s[idx[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool))
 
 
 def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, cfg: SymbolizeConfig,
@@ -94,7 +113,36 @@ def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, c
                     win = _window(m0)
                     same[o][i] = bool(_same_state(m0[win], c0[win], img0[win], m1[win],
                                                   c1[win], img1[win], int(m0.sum()), cfg))
-    return RestViews(frames, same)
+    repeat = np.zeros(n, bool)
+    for i in range(n - 1):
+        if links and all(same[o][i] for o in objects):
+            repeat[i + 1] = _unchanged_between(play, tracks, episode, int(keyframes[i]), int(keyframes[i + 1]),
+                                               {o: seen[i, o] for o in objects}, cfg)
+    return RestViews(frames, same, repeat)
+
+
+def _unchanged_between(play, tracks: TrackSource, episode: str, t0: int, t1: int, seen: dict, cfg) -> bool:
+    """Whether no frame in (t0, t1) shows an object in another state than its view ``seen`` (image,
+    mask, covered) of keyframe t0 does; frames where too little of it is visible are stepped over."""
+    objects = list(tracks.objects)
+    ref = {}
+    for o, (img, m, c) in seen.items():
+        win = _window(m)
+        ref[o] = (win, m[win], c[win], img[win], int(m.sum()))
+    for lo in range(t0 + 1, t1, CHUNK):
+        sl = slice(lo, min(t1, lo + CHUNK))
+        images = play.images(episode, sl)
+        masks, robot = tracks.masks(episode, sl, images)
+        for o in objects:
+            win, m0, c0, img0, area = ref[o]
+            c = np.zeros_like(masks[o]) if robot is None else robot.copy()
+            for q in objects:
+                if q != o:
+                    c |= masks[q]
+            for u in range(len(images)):
+                if _same_state(m0, c0, img0, masks[o][u][win], c[u][win], images[u][win], area, cfg) is False:
+                    return False
+    return True
 
 
 def _window(m: np.ndarray) -> tuple[slice, slice]:

@@ -137,20 +137,33 @@ class EmbeddedFeatures:
             return out
         codes = _codes(palette(images)) if codes is None else codes
         frames = np.nonzero(visible)[0]
+        r = self.ring_px(W)
+        windows = _crop_windows(box, self.crop_scale)
+        # everything below sees only the part of the frames around the object (its boxes, their
+        # ring and the thumbnails' crop windows): full-frame arrays made this step slow
+        ys, xs = _region(box[frames], r, windows[frames], H, W)
+        oy, ox = ys.start, xs.start
+        hull_area = np.zeros(T, np.float32)
+        geometry = np.stack([(box[:, 0] + box[:, 2]) / (2 * W), (box[:, 1] + box[:, 3]) / (2 * H),
+                             np.zeros(T), (box[:, 2] - box[:, 0]) / W, (box[:, 3] - box[:, 1]) / H], 1)
+        images, mask, codes = images[:, ys, xs], mask[:, ys, xs], codes[:, ys, xs]
+        robot = None if robot is None else robot[:, ys, xs]
+        local = box - [ox, oy, ox, oy]
         hull = np.zeros_like(mask)
         for t in frames:
-            x0, y0, x1, y1 = box[t]
+            x0, y0, x1, y1 = local[t]
             hull[t, y0:y1, x0:x1] = _convex_hull(mask[t, y0:y1, x0:x1])
         excluded = np.zeros_like(mask) if robot is None else robot.copy()
         for other in others or []:
+            area = other.sum((1, 2))  # the whole object, also where it leaves the region
+            other = other[:, ys, xs]
             inside = (other & hull).sum((1, 2))
-            load = inside > 0.5 * np.maximum(other.sum((1, 2)), 1)
+            load = inside > 0.5 * np.maximum(area, 1)
             excluded[load] |= other[load]
-        hull_area = hull.sum((1, 2)).astype(np.float32)
-        geometry = np.stack([(box[:, 0] + box[:, 2]) / (2 * W), (box[:, 1] + box[:, 3]) / (2 * H),
-                             np.sqrt(hull_area) / W, (box[:, 2] - box[:, 0]) / W, (box[:, 3] - box[:, 1]) / H], 1)
+        hull_area[:] = hull.sum((1, 2))
+        geometry[:, 2] = np.sqrt(hull_area) / W
         color = _histograms(codes, mask)
-        ring = _dilate(mask, max(2, int(round(self.ring * W)))) & ~mask & ~excluded
+        ring = _dilate(mask, r) & ~mask & ~excluded
         context = _histograms(codes, ring)
         # what is painted over in the thumbnail: robot and load inside the hull, robot outside it
         paint_in = excluded & hull
@@ -158,30 +171,47 @@ class EmbeddedFeatures:
         needs = paint_in.any((1, 2)) | paint_out.any((1, 2))
         thumbs = np.zeros((T, self.thumb * self.thumb * 3), np.float32)
         for t in frames:
-            thumbs[t] = self._thumbnail(images[t], box[t], mask[t], ring[t], paint_in[t] if needs[t] else None,
+            a0, b0, side = (int(v) for v in windows[t])
+            thumbs[t] = self._thumbnail(images[t], (a0 - ox, b0 - oy, side), mask[t], ring[t],
+                                        paint_in[t] if needs[t] else None,
                                         paint_out[t] if needs[t] else None).reshape(-1) / 255.0
-        feats = np.concatenate([geometry, color, context, thumbs], 1)
+        feats = np.concatenate([geometry.astype(np.float32), color, context, thumbs], 1)
         out[visible] = feats[visible]
         return out
 
-    def _thumbnail(self, img, box, mask, ring, paint_in, paint_out) -> np.ndarray:
-        """Square crop around the object (``crop_scale`` x its size), with what is not the object
-        painted over (inside its hull with its own mean color, outside with its surroundings'),
-        resized to ``thumb`` x ``thumb``; cut out of the small window only, for speed."""
-        a0, b0, side = _crop_window(box, self.crop_scale)
+    def ring_px(self, W: int) -> int:
+        """Width in pixels of the ring around the mask, for images ``W`` pixels wide."""
+        return max(2, int(round(self.ring * W)))
+
+    def region(self, mask: np.ndarray) -> tuple[slice, slice] | None:
+        """Rows and columns of the frames that :meth:`extract` reads for an object with ``mask``
+        (T, H, W); None where it is never visible."""
+        box, visible = bboxes(mask)
+        if not visible.any():
+            return None
+        H, W = mask.shape[1:]
+        return _region(box[visible], self.ring_px(W), _crop_windows(box[visible], self.crop_scale), H, W)
+
+    def _thumbnail(self, img, window, mask, ring, paint_in, paint_out) -> np.ndarray:
+        """Square crop ``window`` (a0, b0, side: ``crop_scale`` x the object's size, around it), with
+        what is not the object painted over (inside its hull with its own mean color, outside with
+        its surroundings'), resized to ``thumb`` x ``thumb``; cut out of the small window only, for
+        speed.  Where the window leaves the image (``img``'s edges are the image's) its edge pixels
+        are repeated."""
+        a0, b0, side = window
         H, W = mask.shape
         ca0, cb0, ca1, cb1 = max(a0, 0), max(b0, 0), min(a0 + side, W), min(b0 + side, H)
         win = img[cb0:cb1, ca0:ca1]
         if paint_in is not None:
-            win = win.copy()
-            m = mask[cb0:cb1, ca0:ca1]
-            pin = paint_in[cb0:cb1, ca0:ca1]
-            if pin.any() and m.any():
-                win[pin] = win[m].mean(0)
-            pout = paint_out[cb0:cb1, ca0:ca1]
-            r = ring[cb0:cb1, ca0:ca1]
-            if pout.any() and r.any():
-                win[pout] = win[r].mean(0)
+            pin, pout = paint_in[cb0:cb1, ca0:ca1], paint_out[cb0:cb1, ca0:ca1]
+            paint = [(pin, mask[cb0:cb1, ca0:ca1]), (pout, ring[cb0:cb1, ca0:ca1])]
+            paint = [(p, src) for p, src in paint if np.count_nonzero(p)]
+            if paint:
+                win = win.copy()
+                for p, src in paint:  # robot and load by the object's color, the robot outside by the ring's
+                    n = np.count_nonzero(src)
+                    if n:
+                        win[p] = _mean_color(win, src, n)
         pads = (cb0 - b0, b0 + side - cb1, ca0 - a0, a0 + side - ca1)
         if any(pads):
             win = cv2.copyMakeBorder(np.ascontiguousarray(win), *pads, cv2.BORDER_REPLICATE)
@@ -189,10 +219,32 @@ class EmbeddedFeatures:
         return cv2.resize(win, (self.thumb, self.thumb), interpolation=interp)
 
 
-def _crop_window(box, scale: float, min_side: int = 8) -> tuple[int, int, int]:
-    x0, y0, x1, y1 = (int(v) for v in box)
-    side = max(min_side, int(round(max(x1 - x0, y1 - y0) * scale)))
-    return int(round((x0 + x1) / 2 - side / 2)), int(round((y0 + y1) / 2 - side / 2)), side
+def _mean_color(win: np.ndarray, where: np.ndarray, n: int) -> np.ndarray:
+    """Mean color of ``win``'s ``n`` pixels in ``where``, as numpy's mean computes it (exact integer
+    sums divided by the count) but through OpenCV, which is faster on small windows: its mean is the
+    sum times 1 / count, so the sum is recovered by rounding."""
+    return np.rint(np.array(cv2.mean(win, mask=where.view(np.uint8))[:3]) * n) / n
+
+
+def _region(boxes: np.ndarray, ring: int, windows: np.ndarray, H: int, W: int) -> tuple[slice, slice]:
+    """Rows and columns of the frames that hold every box with ``ring`` pixels around it and every
+    crop window (a0, b0, side), within the image."""
+    a0, b0, side = windows.T
+    x0 = max(0, int(min(boxes[:, 0].min() - ring, a0.min())))
+    y0 = max(0, int(min(boxes[:, 1].min() - ring, b0.min())))
+    x1 = min(W, int(max(boxes[:, 2].max() + ring, (a0 + side).max())))
+    y1 = min(H, int(max(boxes[:, 3].max() + ring, (b0 + side).max())))
+    return slice(y0, y1), slice(x0, x1)
+
+
+def _crop_windows(boxes: np.ndarray, scale: float, min_side: int = 8) -> np.ndarray:
+    """(N, 3) square crop windows a0, b0, side around ``boxes`` (N, 4): ``scale`` x the longer
+    side, centred (rounded half to even, as Python's round)."""
+    b = boxes.astype(np.float64)
+    side = np.maximum(min_side, np.round(np.maximum(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]) * scale))
+    a0 = np.round((b[:, 0] + b[:, 2]) / 2 - side / 2)
+    b0 = np.round((b[:, 1] + b[:, 3]) / 2 - side / 2)
+    return np.stack([a0, b0, side], 1).astype(np.int64)
 
 
 def _convex_hull(mask: np.ndarray) -> np.ndarray:

@@ -112,3 +112,35 @@ def test_siglip2_checkpoint_errors(tmp_path):
     pytest.importorskip("transformers")
     with pytest.raises(SymbolizeError, match="cannot load"):
         get_extractor(f"siglip2:{tmp_path}")
+
+
+def test_features_computed_on_the_region_around_the_object_equal_full_frame_ones(monkeypatch):
+    import symbolize.features.embedded as emb
+
+    rng = np.random.default_rng(0)
+    T, H, W = 8, 64, 64
+    images = rng.integers(0, 255, (T, H, W, 3)).astype(np.uint8)
+    mask = np.zeros((T, H, W), bool)
+    mask[:4, 30:44, 20:30] = True
+    mask[4:, 50:64, 0:9] = True  # carried to the image's corner: its crop window leaves the image
+    load = np.zeros((T, H, W), bool)
+    load[:, 34:40, 22:28] = True  # another object lying on it
+    robot = np.zeros((T, H, W), bool)
+    robot[:, 25:35, 26:40] = True  # the hand over part of it
+    robot[6:, 45:60, 5:20] = True
+    ex = EmbeddedFeatures()
+    f = ex.extract(images, mask, robot, [load])
+    ys, xs = ex.region(mask)
+    assert (ys.stop - ys.start) * (xs.stop - xs.start) < H * W / 2  # a small part of the frames
+    monkeypatch.setattr(emb, "_region", lambda boxes, ring, windows, H, W: (slice(0, H), slice(0, W)))
+    np.testing.assert_array_equal(ex.extract(images, mask, robot, [load]), f)  # the whole frames
+
+
+def test_crop_windows_round_as_python_does():
+    from symbolize.features.embedded import _crop_windows
+
+    rng = np.random.default_rng(1)
+    boxes = np.sort(rng.integers(0, 128, (500, 2, 2)), axis=1).reshape(500, 4)  # x0, y0, x1, y1
+    for (x0, y0, x1, y1), (a0, b0, side) in zip(boxes.tolist(), _crop_windows(boxes, 1.5).tolist()):
+        s = max(8, int(round(max(x1 - x0, y1 - y0) * 1.5)))
+        assert (a0, b0, side) == (int(round((x0 + x1) / 2 - s / 2)), int(round((y0 + y1) / 2 - s / 2)), s)

@@ -131,3 +131,28 @@ def test_a_still_scene_while_the_robot_creeps_is_no_stable_state():
     assert len(kf) == 2 and kf[0] < 28 and kf[1] > 72
     kept = similarity_curves({"a": feats}, {"eef_pos": eef}, SymbolizeConfig(min_prominence=0.3, robot_still=0)).keyframes
     assert len(kept) == 3  # without the rule the creeping stretch is a keyframe too
+
+
+def test_a_keyframe_showing_every_object_as_the_one_before_is_a_repeat():
+    s = Scene()
+    s.hide(slice(28, 36), 8, 14, 30, 30)  # a missed grasp: the hand over a, nothing moves
+    v = s.views([10, 40, 70])
+    assert v.repeat.tolist() == [False, True, True]
+    kept, w = v.without_repeats()
+    assert kept.tolist() == [True, False, False] and len(w.frames["a"]) == 1 and len(w.same["a"]) == 0
+    no_links = rest_views(s, s, "demo_0", np.array([10, 40, 70]), SymbolizeConfig(), links=False)
+    assert not no_links.repeat.any()  # --no-links: nothing is a repeat
+
+
+def test_a_change_between_two_keyframes_in_one_state_keeps_the_second():
+    s = Scene()
+    s.colors["a"][25:45] = GLOW  # a lights up and goes out again between keyframes 10 and 60
+    s.boxes["b"][50:55] = (30, 40, 38, 48)  # b is lifted away and put back
+    v = s.views([10, 60])
+    assert v.same["a"].tolist() == [True] and v.same["b"].tolist() == [True]  # the end states agree
+    assert v.repeat.tolist() == [False, False]  # but the frames in between show the changes
+    s = Scene()
+    s.boxes["b"][50:55] = (30, 40, 38, 48)  # only b, lifted away and put back
+    assert s.views([10, 60]).repeat.tolist() == [False, False]
+    kept, w = s.views([10, 30, 60]).without_repeats()  # 30 repeats 10; 60 comes after b's trip
+    assert kept.tolist() == [True, False, True] and w.same["b"].tolist() == [True]

@@ -17,7 +17,8 @@ def add_parser(sub) -> None:
         "symbolize", help="find stable states, object states and the symbolic transition graph",
         description="Stage 1 of Vis2Plan on unlabeled play data: object-centric features per frame, "
                     "temporal similarity S_t with Gaussian smoothing and peak picking (keyframes = stable "
-                    "states, where the robot is at rest), agglomerative clustering of each object's keyframe "
+                    "states, where the robot is at rest; one per stable state: a keyframe showing every object as "
+                    "the one before is dropped), agglomerative clustering of each object's keyframe "
                     "features (read from its least occluded view in the same state; keyframes the images show "
                     "in one state kept together; k by silhouette), "
                     "KNN labels for every frame, and the graph of observed transitions. Writes RUN/config.toml "
@@ -57,6 +58,10 @@ def add_parser(sub) -> None:
     g.add_argument("--no-links", action="store_true",
                    help="cluster every keyframe on its features alone, not keeping together the keyframes "
                         "that the images show with an object unmoved and unchanged")
+    g.add_argument("--keep-repeats", action="store_true",
+                   help="keep a keyframe that shows every object as the keyframe before it did (by "
+                        "default it is that stable state seen again, e.g. a pause after a missed grasp, "
+                        "and is dropped)")
     g.add_argument("--max-states", type=positive_int, default=d.max_states,
                    help=f"largest number of states tried per object (default {d.max_states})")
     g.add_argument("--min-silhouette", type=number, default=d.min_silhouette,
@@ -86,6 +91,7 @@ def run(args) -> int:
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
                           robot_min_still=args.robot_min_still, robot_still=args.robot_still,
                           rest_window=args.rest_window, link_states=not args.no_links,
+                          merge_repeats=not args.keep_repeats,
                           max_states=args.max_states, min_silhouette=args.min_silhouette,
                           min_separation=args.min_separation,
                           silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,

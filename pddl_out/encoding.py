@@ -47,6 +47,10 @@ def _ident(text: str) -> str:
 
 #: names of the encodings' own types, fluents and problem, which no object, value, node or action may take
 _RESERVED = ("thing", "value", "node", "state", "in", "vis2plan_graph", "vis2plan_factored")
+#: PDDL's own words, which parsers refuse as names (a dataset may well call an object "object")
+_KEYWORDS = ("and", "or", "not", "imply", "exists", "forall", "when", "either", "object", "define", "domain",
+             "problem", "assign", "increase", "decrease", "maximize", "minimize", "oneof", "number", "at",
+             "over", "start", "end", "all", "always", "sometime", "within", "preference")
 
 
 @dataclass
@@ -63,7 +67,7 @@ class Names:
     aliases: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self._taken: set[str] = {r.lower() for r in _RESERVED}
+        self._taken: set[str] = {r.lower() for r in _RESERVED + _KEYWORDS}
         self._given: dict[tuple, str] = {}
         for o in self.graph.objects:
             self._name(("thing", o), _ident(o))

@@ -14,7 +14,7 @@ from pathlib import Path
 import h5py
 import pytest
 import tomlkit
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pddl_out import encode
@@ -84,6 +84,12 @@ def _graph(objects: list[str], states: list[list[str]]) -> SymbolicGraph:
 @given(objects=st.lists(names(), min_size=2, max_size=3, unique=True),
        states=st.lists(st.lists(names(), min_size=2, max_size=3, unique=True), min_size=3, max_size=3),
        alias=names(), alias_obj=st.integers(0, 2))
+# PDDL keywords as an object's and as a state's name (found by hypothesis, kept as fixed cases)
+@example(objects=["../../../../../pwned", "object"], states=[["../../../../../pwned", "a/b"]] * 3,
+         alias="../../../../../pwned", alias_obj=0)
+@example(objects=["../../../../../pwned", "a/b"],
+         states=[["../../../../../pwned", "a/b"], ["../../../../../pwned", "object"], ["../../../../../pwned", "a/b"]],
+         alias="../../../../../pwned", alias_obj=0)
 def test_any_names_stay_inside_the_run_and_give_parseable_pddl(objects, states, alias, alias_obj, tmp_path_factory):
     ws = tmp_path_factory.mktemp("ws")
     run_dir = ws / "runs" / "r"

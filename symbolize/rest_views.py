@@ -58,14 +58,13 @@ class RestViews:
     #: before, and no frame in between showing one in another state (a pause after a missed
     #: grasp, a second peak in one pause); a missed pause in between (a stove turned on and off
     #: again) shows the change, so the keyframe after it is kept
-    repeat: np.ndarray | None = None
+    repeat: np.ndarray
 
     def without_repeats(self) -> tuple[np.ndarray, "RestViews"]:
         """``(kept, views)``: the mask of the keyframes that are not :attr:`repeat` and their views.
         A kept keyframe's link is the one into it from the keyframe before it, which is the last
         kept keyframe or a repeat of it."""
-        n = len(next(iter(self.frames.values()), []))
-        kept = np.ones(n, bool) if self.repeat is None else ~self.repeat
+        kept = ~self.repeat
         idx = np.nonzero(kept)[0]
         return kept, RestViews({o: f[idx] for o, f in self.frames.items()},
                                {o: s[idx[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool))
@@ -83,18 +82,12 @@ def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, c
     same = {o: np.zeros(max(n - 1, 0), bool) for o in objects}
     W = int(cfg.rest_window)
     if not n or (W <= 0 and not links):
-        return RestViews(frames, same)
+        return RestViews(frames, same, np.zeros(n, bool))
     seen: dict[tuple[int, str], tuple] = {}  # (keyframe, object) -> its view's image, mask, covered
     for lo, hi in _spans(keyframes, W, play.num_samples(episode)):
         images = play.images(episode, slice(lo, hi))
         masks, robot = tracks.masks(episode, slice(lo, hi), images)
-        covered = {}
-        for o in objects:  # what may hide each object: the robot and the other objects
-            c = np.zeros_like(masks[o]) if robot is None else robot.copy()
-            for q in objects:
-                if q != o:
-                    c |= masks[q]
-            covered[o] = c
+        covered = _covered(masks, robot)
         areas = {o: masks[o].sum((1, 2)) for o in objects}
         for i, t in enumerate(keyframes):
             if not lo <= t < hi:
@@ -133,16 +126,25 @@ def _unchanged_between(play, tracks: TrackSource, episode: str, t0: int, t1: int
         sl = slice(lo, min(t1, lo + CHUNK))
         images = play.images(episode, sl)
         masks, robot = tracks.masks(episode, sl, images)
+        covered = _covered(masks, robot)
         for o in objects:
             win, m0, c0, img0, area = ref[o]
-            c = np.zeros_like(masks[o]) if robot is None else robot.copy()
-            for q in objects:
-                if q != o:
-                    c |= masks[q]
             for u in range(len(images)):
-                if _same_state(m0, c0, img0, masks[o][u][win], c[u][win], images[u][win], area, cfg) is False:
+                if _same_state(m0, c0, img0, masks[o][u][win], covered[o][u][win], images[u][win], area, cfg) is False:
                     return False
     return True
+
+
+def _covered(masks: dict[str, np.ndarray], robot: np.ndarray | None) -> dict[str, np.ndarray]:
+    """Per object, what may hide it: the robot and the other tracked objects."""
+    out = {}
+    for o, m in masks.items():
+        c = np.zeros_like(m) if robot is None else robot.copy()
+        for q, other in masks.items():
+            if q != o:
+                c |= other
+        out[o] = c
+    return out
 
 
 def _window(m: np.ndarray) -> tuple[slice, slice]:

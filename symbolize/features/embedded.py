@@ -143,9 +143,6 @@ class EmbeddedFeatures:
         # ring and the thumbnails' crop windows): full-frame arrays made this step slow
         ys, xs = _region(box[frames], r, windows[frames], H, W)
         oy, ox = ys.start, xs.start
-        hull_area = np.zeros(T, np.float32)
-        geometry = np.stack([(box[:, 0] + box[:, 2]) / (2 * W), (box[:, 1] + box[:, 3]) / (2 * H),
-                             np.zeros(T), (box[:, 2] - box[:, 0]) / W, (box[:, 3] - box[:, 1]) / H], 1)
         images, mask, codes = images[:, ys, xs], mask[:, ys, xs], codes[:, ys, xs]
         robot = None if robot is None else robot[:, ys, xs]
         local = box - [ox, oy, ox, oy]
@@ -160,8 +157,9 @@ class EmbeddedFeatures:
             inside = (other & hull).sum((1, 2))
             load = inside > 0.5 * np.maximum(area, 1)
             excluded[load] |= other[load]
-        hull_area[:] = hull.sum((1, 2))
-        geometry[:, 2] = np.sqrt(hull_area) / W
+        hull_area = hull.sum((1, 2)).astype(np.float32)
+        geometry = np.stack([(box[:, 0] + box[:, 2]) / (2 * W), (box[:, 1] + box[:, 3]) / (2 * H),
+                             np.sqrt(hull_area) / W, (box[:, 2] - box[:, 0]) / W, (box[:, 3] - box[:, 1]) / H], 1)
         color = _histograms(codes, mask)
         ring = _dilate(mask, r) & ~mask & ~excluded
         context = _histograms(codes, ring)
@@ -175,7 +173,7 @@ class EmbeddedFeatures:
             thumbs[t] = self._thumbnail(images[t], (a0 - ox, b0 - oy, side), mask[t], ring[t],
                                         paint_in[t] if needs[t] else None,
                                         paint_out[t] if needs[t] else None).reshape(-1) / 255.0
-        feats = np.concatenate([geometry.astype(np.float32), color, context, thumbs], 1)
+        feats = np.concatenate([geometry, color, context, thumbs], 1)
         out[visible] = feats[visible]
         return out
 

@@ -31,7 +31,8 @@ def _gl_context_class():
 class CameraRenderer:
     """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
 
-    def __init__(self, model: mujoco.MjModel, camera: str, size: int, geom_instance: np.ndarray):
+    def __init__(self, model: mujoco.MjModel, camera: str, size: int, geom_instance: np.ndarray,
+                 hidden_groups: tuple[int, ...] = (), sites: bool = True):
         if size > model.vis.global_.offwidth or size > model.vis.global_.offheight:
             raise ValueError(f"image size {size} exceeds the model's offscreen buffer "
                              f"({model.vis.global_.offwidth}x{model.vis.global_.offheight})")
@@ -43,9 +44,13 @@ class CameraRenderer:
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
         self._scene = mujoco.MjvScene(model, maxgeom=4 * model.ngeom + 50)
         self._opt = mujoco.MjvOption()
+        for group in hidden_groups:  # e.g. robosuite's collision geoms (group 0)
+            self._opt.geomgroup[group] = 0
+        if not sites:  # robosuite's markers (the grip site's line, regions) are not in its images
+            self._opt.sitegroup[:] = 0
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._cam.fixedcamid = model.camera(camera).id
+        self._camera = self._cam.fixedcamid = model.camera(camera).id
         self._rect = mujoco.MjrRect(0, 0, size, size)
         self._rgb = np.empty((size, size, 3), np.uint8)
         self._ids = np.empty((size, size, 3), np.uint8)
@@ -56,14 +61,20 @@ class CameraRenderer:
         # Always: another renderer being freed may have released this context.
         self._gl.make_current()
 
-    def render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """``(rgb (H, W, 3) uint8, segmentation (H, W) int16)`` of the current ``data``."""
+    def render(self, data: mujoco.MjData, segmentation: bool = True,
+               camera: int | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(rgb (H, W, 3) uint8, segmentation (H, W) int16)`` of the current ``data``
+        (segmentation None when not asked for: one pass instead of two), seen by this renderer's
+        camera or by another fixed camera id (one GL context for several cameras)."""
         self._make_current()
+        self._cam.fixedcamid = self._camera if camera is None else camera
         scn = self._scene
         mujoco.mjv_updateScene(self.model, data, self._opt, None, self._cam,
                                mujoco.mjtCatBit.mjCAT_ALL, scn)
         mujoco.mjr_render(self._rect, scn, self._ctx)
         mujoco.mjr_readPixels(self._rgb, None, self._rect, self._ctx)
+        if not segmentation:
+            return self._rgb[::-1].copy(), None
         scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         mujoco.mjr_render(self._rect, scn, self._ctx)

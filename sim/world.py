@@ -89,7 +89,7 @@ class World(Protocol):
 
 
 #: world name -> "module:class" (or the class itself)
-WORLDS = {"kitchen": "sim.kitchen.world:KitchenWorld"}
+WORLDS = {"kitchen": "sim.kitchen.world:KitchenWorld", "libero": "sim.libero.world:LiberoWorld"}
 
 
 class UnknownWorld(ValueError):

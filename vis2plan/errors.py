@@ -15,7 +15,7 @@ _USER_ERRORS = (
     ("sim.names", "BadNameError"), ("sim.playdata", "PlayDataError"), ("symbolize.tracks", "SymbolizeError"),
     ("vis2plan.rundir", "RunError"), ("pddl_out.goal", "GoalError"), ("pddl_out.encoding", "EncodeError"),
     ("planners.request", "PlannerError"), ("planners.solver", "PlanFileError"),
-    ("grounding.visual_plan", "GroundingError"),
+    ("grounding.visual_plan", "GroundingError"), ("sim.libero.scene", "LiberoUnavailable"),
 )
 _BUILTIN = (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError, FileExistsError)
 

@@ -32,7 +32,8 @@ class CameraRenderer:
     """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
 
     def __init__(self, model: mujoco.MjModel, camera: str, size: int, geom_instance: np.ndarray,
-                 hidden_groups: tuple[int, ...] = (), sites: bool = True):
+                 hidden_groups: tuple[int, ...] = (), sites: bool = True,
+                 site_instance: np.ndarray | None = None):
         if size > model.vis.global_.offwidth or size > model.vis.global_.offheight:
             raise ValueError(f"image size {size} exceeds the model's offscreen buffer "
                              f"({model.vis.global_.offwidth}x{model.vis.global_.offheight})")
@@ -55,6 +56,7 @@ class CameraRenderer:
         self._rgb = np.empty((size, size, 3), np.uint8)
         self._ids = np.empty((size, size, 3), np.uint8)
         self._geom_instance = geom_instance  # geom id -> instance id
+        self._site_instance = site_instance  # site id -> instance id (a site drawn as part of an object)
         self._scene_lut = np.zeros(self._scene.maxgeom + 1, np.int16)
 
     def _make_current(self) -> None:
@@ -85,7 +87,12 @@ class CameraRenderer:
         lut = self._scene_lut
         for i in range(scn.ngeom):
             g = scn.geoms[i]
-            lut[i + 1] = self._geom_instance[g.objid] if g.objtype == mujoco.mjtObj.mjOBJ_GEOM else 0
+            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                lut[i + 1] = self._geom_instance[g.objid]
+            elif g.objtype == mujoco.mjtObj.mjOBJ_SITE and self._site_instance is not None:
+                lut[i + 1] = self._site_instance[g.objid]
+            else:
+                lut[i + 1] = 0
         ids = self._ids[::-1]
         if scn.ngeom < 255:
             seg = lut[ids[:, :, 0]]

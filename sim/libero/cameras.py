@@ -20,7 +20,7 @@ class SceneCameras:
     """Both cameras of the LIBERO world at ``size`` x ``size``."""
 
     def __init__(self, physics: mujoco.MjModel, xml: str, size: int, geom_instance: np.ndarray,
-                 settings: DecimateSettings = DecimateSettings()):
+                 settings: DecimateSettings = DecimateSettings(), shown_sites: tuple[int, ...] = ()):
         model, before, after = camera_model(xml, physics, settings)
         self.faces = (before, after)
         # no shadows, reflections or multisampling, buffers the size of the image
@@ -29,14 +29,23 @@ class SceneCameras:
         model.vis.global_.offwidth = model.vis.global_.offheight = size
         model.mat_reflectance[:] = 0  # a reflective floor would draw the scene twice
         model.light_castshadow[:] = 0
+        # sites are markers: only LIBERO's visual cues (a burner that glows when the stove is on,
+        # its alpha toggled by LIBERO in the physics model) are drawn, as LIBERO's cameras show them
+        self._sites = np.asarray(shown_sites, int)
+        model.site_rgba[:, 3] = 0
         self.model, self.data = model, mujoco.MjData(model)
         self._groups = model.geom_group.copy()
         # geoms that may be culled: drawn ones with a finite bounding sphere (not the floor plane)
         self._cullable = np.flatnonzero((self._groups != COLLISION_GROUP) & (self._groups != HIDDEN_GROUP)
                                         & (model.geom_rbound > 0))
         # one GL context for both cameras (switching contexts costs more than a small picture)
-        self.renderer = CameraRenderer(model, scene.AGENTVIEW, size, geom_instance,
-                                       hidden_groups=(COLLISION_GROUP,), sites=False)
+        # a cue site is part of its object in the segmentation (the site's body's instance)
+        site_instance = np.zeros(model.nsite, np.int16)
+        for site in self._sites:
+            body_geoms = np.flatnonzero(model.geom_bodyid == model.site_bodyid[site])
+            site_instance[site] = geom_instance[body_geoms[0]] if len(body_geoms) else 0
+        self.renderer = CameraRenderer(model, scene.AGENTVIEW, size, geom_instance, hidden_groups=(COLLISION_GROUP,),
+                                       site_instance=site_instance)
         self._cam_ids = {scene.AGENTVIEW: model.camera(scene.AGENTVIEW).id,
                          scene.EYE_IN_HAND: model.camera(scene.EYE_IN_HAND).id}
 
@@ -59,6 +68,7 @@ class SceneCameras:
     def render(self, physics: mujoco.MjModel, pdata: mujoco.MjData, eye: bool = True):
         """``(agentview rgb, agentview segmentation, eye-in-hand rgb or None)`` of the physics now."""
         copy_pose(physics, pdata, self.model, self.data)
+        self.model.site_rgba[self._sites] = physics.site_rgba[self._sites]
         self._cull(scene.AGENTVIEW)
         rgb, seg = self.renderer.render(self.data)
         eye_rgb = None

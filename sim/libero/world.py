@@ -83,7 +83,7 @@ class LiberoWorld:
             if decimate is None:  # the task objects keep their shape up close
                 decimate = DecimateSettings(detail_bodies=tuple(scene.INSTANCES[o] for o in ("bowl", "pan", "stove")))
             self._cameras = SceneCameras(self.env.sim.model._model, self.env.sim.model.get_xml(),
-                                         image_size, self._geom_instances(), decimate)
+                                         image_size, self._geom_instances(), decimate, self._cue_sites())
             self.camera_faces = self._cameras.faces
 
     # ------------------------------------------------------------------ set-up
@@ -100,6 +100,14 @@ class LiberoWorld:
         table = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name == scene.TABLE_BODY]
         lut[table] = scene.SEGMENTATION_IDS["table"]
         return lut
+
+    def _cue_sites(self) -> tuple[int, ...]:
+        """The sites LIBERO shows or hides as a visual cue of an object's state (the stove's burner)."""
+        env, ids = self.env, []
+        for name in getattr(env, "visualization_sites_list", ()):
+            for site, _ in env.get_object(name).object_properties["vis_site_names"].values():
+                ids.append(env.sim.model.site_name2id(site))
+        return tuple(ids)
 
     # ------------------------------------------------------------------ what the method may use
     def reset(self, seed: int | None = None) -> LiberoObservation:

@@ -103,12 +103,20 @@ def test_the_judge_is_libero_s_bddl_predicates(world):
     world.reset(0)
     assert not world.predicate("Turnon", "flat_stove_1")
     assert not world.predicate("on", "white_bowl_1", "flat_stove_1_cook_region")
-    # the stove's knob turned by hand (in the simulator): Turnon, and the world says "on"
+    off, seg_off = world.render()
+    # the stove's knob turned by hand (in the simulator): Turnon, the world says "on", and the
+    # burner glows in the picture as LIBERO shows it
     sim = world.env.sim
     joint = world.env.get_object("flat_stove_1").joints[0]
     sim.data.qpos[sim.model.get_joint_qpos_addr(joint)] = 1.0
     sim.forward()
     assert world.object_states()["stove"] == "on" and world.grasped() is None
+    obs = world.step(np.r_[np.zeros(6), -1.0])[0]
+    on, stove = obs.agentview_image, seg_off == scene.SEGMENTATION_IDS["stove"]
+    redder = on[..., 0].astype(int) - on[..., 2] - (off[..., 0].astype(int) - off[..., 2])
+    assert (redder[stove] > 40).sum() > 10
+    # the glowing burner is the stove's in the segmentation too
+    assert (obs.agentview_segmentation[stove] == scene.SEGMENTATION_IDS["stove"]).mean() > 0.95
 
 
 @pytest.mark.libero

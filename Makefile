@@ -54,6 +54,7 @@ bench: install
 
 bench-libero: install-libero
 	$(LPY) benchmarks/libero_render_speed.py
+	$(LPY) benchmarks/skill_success.py --world libero --workers 2
 
 clean:
 	rm -rf $(VENV) $(LIBERO_VENV) .pytest_cache build *.egg-info

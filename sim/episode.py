@@ -31,6 +31,8 @@ class Episode:
     object_states: list = field(default_factory=list)
     skill: list = field(default_factory=list)
     skills_run: list = field(default_factory=list)
+    #: more observation streams, recorded as ``obs/<key>`` (e.g. LIBERO's eye-in-hand camera)
+    extra: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -46,4 +48,5 @@ class Episode:
             "states": np.asarray(self.states, np.float64),
             "object_states": np.asarray(self.object_states, np.int16),
             "skill": np.asarray(self.skill, np.int16),
+            **{f"obs/{k}": np.asarray(v) for k, v in self.extra.items()},
         }

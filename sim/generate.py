@@ -70,7 +70,7 @@ def generate_play(cfg: PlayConfig, out: str | os.PathLike,
 
     out = Path(out)
     world = world_class(cfg.world)  # its description only: the simulator starts in the workers
-    env_args = {"image_size": cfg.image_size, "control_hz": 10, "seed": cfg.seed,
+    env_args = {"image_size": cfg.image_size, "control_hz": getattr(world, "control_hz", 10), "seed": cfg.seed,
                 "operator": asdict(cfg.operator), "objects": list(world.task_objects), "world": cfg.world}
     discarded: list[str] = []
     frames = 0

@@ -153,6 +153,11 @@ class PlayWriter:
         g.create_dataset(STATES, data=arrays["states"].astype(np.float64))
         g.create_dataset(GT_OBJECT_STATES, data=arrays["object_states"].astype(np.int16))
         g.create_dataset(GT_SKILL, data=arrays["skill"].astype(np.int16))
+        for key, value in arrays.items():  # a world's further streams (an eye-in-hand camera)
+            if key.startswith("obs/"):
+                image = value.ndim == 4 and value.dtype == np.uint8
+                g.create_dataset(key, data=value, **(dict(chunks=(min(T, 32),) + value.shape[1:], **comp)
+                                                      if image else {}))
         self._count += 1
         self._total += T
         return name

@@ -20,27 +20,53 @@ from sim.play_config import OperatorConfig
 _OPEN = 1.0
 
 
-def _state_codes(states: dict[str, str | None], last: list[int]) -> list[int]:
+def _state_codes(states: dict[str, str | None], last: list[int], objects=TASK_OBJECTS,
+                 names=predicates.OBJECT_STATES) -> list[int]:
     """Integer codes of the objects' states; an object resting nowhere keeps its last state."""
     out = []
-    for k, obj in enumerate(TASK_OBJECTS):
+    for k, obj in enumerate(objects):
         s = states[obj]
-        out.append(predicates.OBJECT_STATES[obj].index(s) if s is not None else last[k])
+        out.append(names[obj].index(s) if s is not None else last[k])
     return out
 
 
 class PlayOperator:
-    """Drives a :class:`KitchenEnv` like a teleoperator and records the episode."""
+    """Drives a :class:`KitchenEnv` like a teleoperator and records the episode.
+
+    Another world's operator overrides the hooks below (its skills, its fall check, its pauses,
+    the extra streams it records); the episode loop and its checks stay one."""
+
+    skills = SKILLS
+    objects = TASK_OBJECTS
+    state_names = predicates.OBJECT_STATES
+    open_grip = _OPEN
 
     def __init__(self, env: KitchenEnv, config: OperatorConfig | None = None):
         self.env = env
         self.config = config or OperatorConfig()
 
+    # ------------------------------------------------------------------------------ the world's hooks
+    def fallen(self) -> str | None:
+        return predicates.off_table(self.env)
+
+    def skill_actions(self, name: str, rng: np.random.Generator):
+        return run_skill(name, self.env, rng)
+
+    def fumble_actions(self, name: str, rng: np.random.Generator):
+        return fumble(name, self.env, rng)
+
+    def extra_streams(self, obs) -> dict[str, np.ndarray]:
+        """Observation streams recorded beside the kitchen's (``obs/<key>``)."""
+        return {}
+
     # ------------------------------------------------------------------------------ recording
     def _record_and_step(self, ep: Episode, obs, action: np.ndarray, skill_id: int):
         env = self.env
         states = env.object_states()
-        codes = _state_codes(states, ep.object_states[-1] if ep.object_states else [0, 0, 0])
+        codes = _state_codes(states, ep.object_states[-1] if ep.object_states else [0] * len(self.objects),
+                             self.objects, self.state_names)
+        for key, value in self.extra_streams(obs).items():
+            ep.extra.setdefault(key, []).append(value)
         ep.actions.append(np.asarray(action, np.float32))
         ep.images.append(obs.agentview_image)
         ep.segmentation.append(obs.agentview_segmentation)
@@ -51,10 +77,10 @@ class PlayOperator:
         ep.object_states.append(codes)
         ep.skill.append(skill_id)
         obs, *_ = env.step(action)
-        fallen = predicates.off_table(env)
+        fallen = self.fallen()
         if fallen:
             raise EpisodeFailed(f"the {fallen} fell over or off the table",
-                                SKILLS[skill_id] if skill_id >= 0 else None)
+                                self.skills[skill_id] if skill_id >= 0 else None)
         return obs
 
     def pause(self, ep: Episode, obs, rng: np.random.Generator):
@@ -82,24 +108,24 @@ class PlayOperator:
     def run_skill(self, ep: Episode, obs, name: str, rng: np.random.Generator):
         """Execute one sub-skill, recording it, and check that it achieved its predicate."""
         env = self.env
-        sid = SKILLS.index(name)
+        sid = self.skills.index(name)
         before = env.object_states()
         if self.config.fumble_prob > 0 and rng.random() < self.config.fumble_prob:
-            for a in fumble(name, env, rng):  # recorded as part of the sub-skill under way
+            for a in self.fumble_actions(name, rng):  # recorded as part of the sub-skill under way
                 obs = self._record_and_step(ep, obs, a, sid)
             if env.object_states() != before:
                 raise EpisodeFailed(f"a fumbled {name} changed the scene", name)
-        for a in run_skill(name, env, rng):
+        for a in self.skill_actions(name, rng):
             obs = self._record_and_step(ep, obs, a, sid)
         for _ in range(self.config.settle_steps):
             a = np.zeros(7)
-            a[6] = _OPEN if skill_effect(name)[0] != "stove" else -1.0
+            a[6] = self.open_grip if skill_effect(name)[0] != "stove" else -self.open_grip
             obs = self._record_and_step(ep, obs, a, sid)
         after = env.object_states()
         obj, target = skill_effect(name)
         if after[obj] != target:
             raise EpisodeFailed(f"{name} left the {obj} {after[obj] or 'nowhere'}", name)
-        for other in TASK_OBJECTS:
+        for other in self.objects:
             if other != obj and after[other] != before[other]:
                 raise EpisodeFailed(f"{name} moved the {other} ({before[other]} -> {after[other]})", name)
         ep.skills_run.append(name)

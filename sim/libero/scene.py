@@ -20,6 +20,8 @@ INSTANCES = {
     "pan": "chefmate_8_frypan_1",
     "bowl": "white_bowl_1",
 }
+#: the stove's knob (a hinge about the vertical; LIBERO's Turnon from 0.5 rad)
+KNOB_JOINT = "flat_stove_1_button"
 #: the body of the table's geoms (LIBERO's arena, not one of its instances)
 TABLE_BODY = "table"
 #: LIBERO's robot instances, shown as one ``robot`` id (the arm, its mount and the gripper)

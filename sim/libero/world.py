@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.libero import scene
+from sim.kitchen.skills import SKILLS
 from sim.libero.decimate import DecimateSettings
+from sim.libero.skills import OSC_STEP
 
-#: metres per step at action 1.0 (robosuite's OSC_POSE output_max for position)
-OSC_STEP = 0.05
 #: the gripper's home position in KITCHEN_SCENE9 (above the table's centre, as LIBERO's init
 #: states hold it)
 HOME_POS = np.array([-0.20, 0.0, 1.16])
@@ -55,7 +55,8 @@ class LiberoWorld:
     tasks: dict = {}  # the paper's LIBERO tasks come with the LIBERO closed loop
     task_objects = scene.TASK_OBJECTS
     object_state_names = scene.OBJECT_STATES
-    skills: tuple[str, ...] = ()
+    skills = tuple(SKILLS)
+    control_hz = scene.CONTROL_HZ
     action_high = (1.0,) * 7  # OSC_POSE takes normalised deltas; the gripper -1 open, +1 closed
 
     def __init__(self, image_size: int = scene.IMAGE_SIZE, render: bool = True,
@@ -75,6 +76,7 @@ class LiberoWorld:
         self._fixtures = (m.body_pos.copy(), m.body_quat.copy())
         self._init_states = _init_states(core)
         self.rng = np.random.default_rng(0)
+        self.home_yaw = 0.0
         self._cameras = None
         self.camera_faces = None  # (faces before, faces after) of the cameras' copy
         if render:
@@ -129,6 +131,7 @@ class LiberoWorld:
         obs = None
         for _ in range(_SETTLE_STEPS):
             obs = self.step(np.r_[np.zeros(6), -1.0])[0]
+        self.home_yaw = self.eef_yaw()  # the init states' heading: fingers closing along y
         return obs
 
     def step(self, action: np.ndarray):
@@ -164,6 +167,35 @@ class LiberoWorld:
     def eef_pos(self) -> np.ndarray:
         """The gripper's position (proprioception)."""
         return np.array(self.env.sim.data.site_xpos[self.env.robots[0].eef_site_id], np.float64)
+
+    def eef_yaw(self) -> float:
+        """The gripper's heading about the vertical (proprioception)."""
+        r = self.env.sim.data.site_xmat[self.env.robots[0].eef_site_id].reshape(3, 3)
+        return float(np.arctan2(r[1, 0], r[0, 0]))
+
+    # ------------------------------------------------------------------ what the scripted operator reads
+    # (PRIVILEGED: object poses, as a person watching the scene knows them; never the method's)
+    def body_pos(self, obj: str) -> np.ndarray:
+        return np.array(self.env.sim.data.body_xpos[self.env.obj_body_id[scene.INSTANCES[obj]]])
+
+    def site_pos(self, name: str) -> np.ndarray:
+        return np.array(self.env.sim.data.site_xpos[self.env.sim.model.site_name2id(name)])
+
+    def table_top(self) -> float:
+        return float(self.env.sim.data.body_xpos[self.env.sim.model.body_name2id(scene.TABLE_BODY)][2])
+
+    def pan_handle(self) -> np.ndarray:
+        from sim.libero.skills import PAN_HANDLE_GEOM
+
+        return np.array(self.env.sim.data.geom_xpos[self.env.sim.model.geom_name2id(PAN_HANDLE_GEOM)])
+
+    def knob_axis(self) -> np.ndarray:
+        m = self.env.sim.model._model
+        return np.array(self.env.sim.data._data.xanchor[m.joint(scene.KNOB_JOINT).id])
+
+    def knob_angle(self) -> float:
+        m = self.env.sim.model._model
+        return float(self.env.sim.data._data.qpos[m.jnt_qposadr[m.joint(scene.KNOB_JOINT).id]])
 
     def goto_actions(self, target: np.ndarray, gripper: float, tol: float = 0.01, max_steps: int = 60):
         """OSC actions that move the gripper to ``target`` (metres) holding ``gripper`` (-1 open,
@@ -253,7 +285,21 @@ class LiberoWorld:
             self.set_state(now)
 
     def play_operator(self, config=None):
-        raise scene.LiberoUnavailable("scripted play in LIBERO is not in this version yet")
+        """The scripted, curious teleoperator that records play in this world."""
+        from sim.libero.operator import LiberoPlayOperator
+
+        return LiberoPlayOperator(self, config)
+
+    def off_table(self) -> str | None:
+        """PRIVILEGED (the operator's check): a movable object that fell off the table or tipped over."""
+        held = self.grasped()
+        for obj in ("bowl", "pan"):
+            body = self.env.obj_body_id[scene.INSTANCES[obj]]
+            pos = self.env.sim.data.body_xpos[body]
+            up = self.env.sim.data.body_xmat[body].reshape(3, 3)[2, 2]
+            if pos[2] < self.table_top() - 0.05 or (up < 0.5 and held != obj):
+                return obj
+        return None
 
     def goal_images(self, task, seed: int):
         raise scene.LiberoUnavailable("LIBERO goal images need the scripted skills, not in this version yet")

@@ -158,3 +158,41 @@ def test_a_bowl_held_by_its_rim_is_in_no_state_and_lifts(world):
     assert world.grasped() == "bowl" and world.object_states()["bowl"] is None
     go(rim + [0, 0, 0.15], 1.0, 60)
     assert bowl()[2] - start[2] > 0.08 and world.object_states()["bowl"] is None
+
+
+@pytest.mark.libero
+@needs_libero
+def test_play_in_libero_records_the_layout_and_symbolizes(tmp_path):
+    """`vis2plan play --world libero`, then `symbolize` unchanged on what it wrote."""
+    from sim import PlayData
+    from vis2plan.cli import main
+
+    play, run = tmp_path / "play.h5", tmp_path / "run"
+    assert main(["play", "--world", "libero", "--episodes", "2", "--skills", "3-3", "--seed", "3",
+                 "--workers", "2", "--out", str(play)]) == 0
+    with PlayData(play) as p:
+        assert p.env_name == scene.ENV_NAME and p.env_args["world"] == "libero" and p.env_args["control_hz"] == 20
+        ep = p.episodes[0]
+        frames = p.images(ep, slice(0, 5))
+        assert frames.shape[1:] == (scene.IMAGE_SIZE, scene.IMAGE_SIZE, 3)
+    import h5py
+
+    with h5py.File(play) as f:
+        g = f["data/demo_0"]
+        n = len(g["actions"])
+        assert g["obs/robot0_eye_in_hand_image"].shape == (n, scene.IMAGE_SIZE, scene.IMAGE_SIZE, 3)
+        assert g["obs/robot0_joint_pos"].shape == (n, 7) and g["states"].shape[0] == n
+        assert (g["gt/skill"][:] >= 0).sum() > 50  # the sub-skills ran and were recorded
+        # every state replays to the predicates recorded beside it (first and last frame)
+        from sim.libero import LiberoWorld
+
+        w = LiberoWorld(render=False)
+        names = scene.OBJECT_STATES
+        for t in (0, n - 1):
+            recorded = {o: names[o][c] for o, c in zip(scene.TASK_OBJECTS, g["gt/object_states"][t])}
+            replayed = w.states_of(g["states"][t])
+            assert all(replayed[o] in (None, recorded[o]) for o in recorded)
+        w.close()
+    assert main(["symbolize", str(play), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
+                 "--plot-episodes", "0"]) == 0
+    assert (run / "symbols").is_dir()

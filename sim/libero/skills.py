@@ -1,0 +1,196 @@
+"""Scripted sub-skills in LIBERO's KITCHEN_SCENE9, for the Panda under OSC_POSE control.
+
+The same sub-skills as the kitchen (``sim.kitchen.skills.SKILLS``, same names and effects).  Each
+is a generator of 7-D OSC_POSE actions that reads the simulator like a person watching the scene
+(object poses, the knob's angle: the operator is privileged) and steers the gripper through
+waypoints with a per-execution :class:`Style`, so no two executions look the same:
+
+* the stove: the fingers close on the knob's bar over its hinge and the wrist twists it (LIBERO's
+  ``Turnon`` holds from 0.5 rad; on is turned to about 1.1, off back to about 0.1);
+* the bowl: held by its rim (2.2 cm off its centre: a centred grasp wedges), carried above the
+  shelf's top when it goes there;
+* the pan: held by its handle, the wrist turned across it; into the shelf's upper compartment it
+  goes in front of the opening at the middle board's height and slides in.
+
+OSC tracks a command with a lag (about 1 cm per step at full action), so waypoints are reached by
+a proportional command with a tolerance rather than by fixed steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Iterator
+
+import numpy as np
+
+from sim.kitchen.skills import SKILLS, feasible, feasible_skills, skill_effect  # noqa: F401  (one list)
+from sim.libero import scene
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sim.libero.world import LiberoWorld
+
+OPEN, CLOSED = -1.0, 1.0  # robosuite's gripper command
+OSC_STEP = 0.05  # metres per step at action 1.0 (OSC_POSE's output_max)
+YAW_STEP = 0.5  # radians per step at action 1.0
+BOWL_RIM = np.array([0.0, 0.022, 0.02])  # grasp point from the bowl's origin (world frame)
+KNOB_ON, KNOB_OFF = 1.1, 0.1  # knob angles the stove skills turn to (Turnon from 0.5)
+KNOB_GRASP_Z = 0.035  # above the knob's hinge: the fingers close on its bar
+PAN_HANDLE_GEOM = "chefmate_8_frypan_1_g1"  # the handle's collision box
+PAN_GRASP_UP = 0.002  # grasp height above the handle box's centre
+#: put-down spots: table spots around the objects' init regions (half-widths, m)
+BOWL_TABLE = (np.array([-0.15, 0.10]), np.array([0.04, 0.03]))
+PAN_TABLE = (np.array([0.05, 0.0]), np.array([0.03, 0.03]))
+SHELF_BOARD_Z = 0.991  # the shelf's middle board (the upper compartment's floor)
+
+
+@dataclass
+class Style:
+    """How a teleoperator happens to perform one sub-skill."""
+
+    gain: float  # metres of error that command a full-speed step (smaller: brisker)
+    approach: float  # height above a grasp/place point where the descent starts
+    carry: float  # lift above the table while carrying
+    place: np.ndarray  # offset of a put-down from the spot's centre (x, y)
+    noise: float  # std of the hand's jitter on each command (action units)
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator) -> "Style":
+        return cls(gain=float(rng.uniform(0.015, 0.03)), approach=float(rng.uniform(0.07, 0.12)),
+                   carry=float(rng.uniform(0.12, 0.18)), place=rng.uniform(-1, 1, 2),
+                   noise=float(rng.uniform(0.0, 0.05)))
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def goto(world: "LiberoWorld", rng, target, grip: float, style: Style, yaw: float | None = None,
+         tol: float = 0.005, max_steps: int = 90, gain: float | None = None) -> Iterator[np.ndarray]:
+    """Proportional OSC commands to ``target`` (and the wrist to ``yaw``) until within ``tol``."""
+    target = np.asarray(target, float)
+    g = style.gain if gain is None else gain
+    for _ in range(max_steps):
+        delta = target - world.eef_pos()
+        dyaw = 0.0 if yaw is None else _wrap(yaw - world.eef_yaw())
+        if np.linalg.norm(delta) < tol and abs(dyaw) < 0.05:
+            return
+        a = np.zeros(7)
+        a[:3] = np.clip(delta / g + rng.normal(0.0, style.noise, 3), -1.0, 1.0)
+        a[5] = np.clip(dyaw / (2 * YAW_STEP), -1.0, 1.0)
+        a[6] = grip
+        yield a
+
+
+def hold(steps: int, grip: float) -> Iterator[np.ndarray]:
+    for _ in range(steps):
+        yield np.r_[np.zeros(6), grip]
+
+
+def _lift(world, rng, style, grip, up: float, yaw=None) -> Iterator[np.ndarray]:
+    p = world.eef_pos()
+    yield from goto(world, rng, p + [0, 0, up], grip, style, yaw, tol=0.01, max_steps=40)
+
+
+# ---------------------------------------------------------------------------------- stove
+def turn_stove(world: "LiberoWorld", rng, style: Style, on: bool) -> Iterator[np.ndarray]:
+    axis, angle = world.knob_axis(), world.knob_angle()
+    yaw = world.home_yaw + angle  # the fingers across the bar wherever it points now
+    grasp = axis + [0, 0, KNOB_GRASP_Z]
+    yield from goto(world, rng, grasp + [0, 0, style.approach], OPEN, style, yaw)
+    yield from goto(world, rng, grasp, OPEN, style, yaw, tol=0.003, max_steps=50)
+    yield from hold(8, CLOSED)
+    goal, sign = (KNOB_ON, 1.0) if on else (KNOB_OFF, -1.0)
+    for _ in range(60):
+        if sign * (world.knob_angle() - goal) >= 0:
+            break
+        a = np.zeros(7)
+        a[:3] = np.clip((grasp - world.eef_pos()) / 0.02, -1, 1)
+        a[5], a[6] = 0.3 * sign, CLOSED
+        yield a
+    yield from hold(5, OPEN)
+    yield from _lift(world, rng, style, OPEN, style.approach)
+
+
+# ----------------------------------------------------------------------------------- bowl
+def _bowl_spot(world: "LiberoWorld", style: Style, where: str) -> np.ndarray:
+    if where == "on_table":
+        c, half = BOWL_TABLE
+        xy = c + style.place * half
+        return np.r_[xy, world.table_top() + 0.024]
+    if where == "on_stove":
+        return world.site_pos("flat_stove_1_cook_region") + np.r_[style.place * 0.01, 0.03]
+    return world.site_pos("wooden_two_layer_shelf_1_top_side") + np.r_[style.place * [0.03, 0.02], 0.03]
+
+
+def move_bowl(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np.ndarray]:
+    grasp = world.body_pos("bowl") + BOWL_RIM
+    yaw = world.home_yaw
+    yield from goto(world, rng, grasp + [0, 0, style.approach], OPEN, style, yaw)
+    yield from goto(world, rng, grasp, OPEN, style, yaw, tol=0.003, max_steps=60)
+    yield from hold(10, CLOSED)
+    spot = _bowl_spot(world, style, where) + BOWL_RIM - [0, 0, BOWL_RIM[2]]
+    high = max(grasp[2], spot[2]) + style.carry
+    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01)
+    yield from goto(world, rng, np.r_[spot[:2], high], CLOSED, style, yaw, tol=0.01)
+    yield from goto(world, rng, spot, CLOSED, style, yaw, tol=0.004, max_steps=60)
+    yield from hold(8, OPEN)
+    yield from _lift(world, rng, style, OPEN, style.approach)
+
+
+# ------------------------------------------------------------------------------------ pan
+def _pan_spot(world: "LiberoWorld", style: Style, where: str) -> np.ndarray:
+    """Where the pan's origin goes."""
+    if where == "on_table":
+        c, half = PAN_TABLE
+        return np.r_[c + style.place * half, world.table_top() + 0.024]
+    if where == "on_stove":
+        return world.site_pos("flat_stove_1_cook_region") + np.r_[style.place * 0.01, 0.0]
+    region = world.site_pos("wooden_two_layer_shelf_1_top_region")
+    return np.r_[region[:2] + style.place * [0.02, 0.01], SHELF_BOARD_Z + 0.006]
+
+
+def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np.ndarray]:
+    origin, handle = world.body_pos("pan"), world.pan_handle()
+    out = handle - origin  # the handle from the pan's origin, kept while carrying
+    yaw = world.home_yaw + np.arctan2(out[1], out[0])  # the fingers across the handle
+    in_shelf = world.object_states()["pan"] == "in_shelf"
+    grasp = handle + [0, 0, PAN_GRASP_UP]
+    yield from goto(world, rng, grasp + [0, 0, style.approach], OPEN, style, yaw, max_steps=120)
+    yield from goto(world, rng, grasp, OPEN, style, yaw, tol=0.003, max_steps=60)
+    yield from hold(10, CLOSED)
+    if in_shelf:  # slide it out of the compartment first, at the board's height
+        front = grasp + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.01]
+        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006)
+        grasp = front
+    spot = _pan_spot(world, style, where)
+    hold_at = spot + out + [0, 0, PAN_GRASP_UP]
+    high = max(grasp[2], hold_at[2]) + style.carry
+    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01)
+    if where == "in_shelf":  # in front of the opening, at the board's height, then in
+        front = hold_at + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.012]
+        yield from goto(world, rng, np.r_[front[:2], high], CLOSED, style, yaw, tol=0.01)
+        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006)
+        yield from goto(world, rng, hold_at + [0, 0, 0.012], CLOSED, style, yaw, tol=0.005, gain=0.04)
+    else:
+        yield from goto(world, rng, np.r_[hold_at[:2], high], CLOSED, style, yaw, tol=0.01)
+    yield from goto(world, rng, hold_at, CLOSED, style, yaw, tol=0.004, max_steps=60)
+    yield from hold(8, OPEN)
+    if where == "in_shelf":  # back out of the opening before going up
+        yield from goto(world, rng, world.eef_pos() + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.06, 0.0],
+                        OPEN, style, tol=0.01, max_steps=30)
+    yield from _lift(world, rng, style, OPEN, style.approach)
+
+
+def run_skill(name: str, world: "LiberoWorld", rng: np.random.Generator) -> Iterator[np.ndarray]:
+    """The actions of sub-skill ``name`` from the current scene, in a freshly sampled style."""
+    style = Style.sample(rng)
+    obj, target = skill_effect(name)
+    if obj == "stove":
+        yield from turn_stove(world, rng, style, target == "on")
+    elif obj == "bowl":
+        yield from move_bowl(world, rng, style, target)
+    else:
+        yield from move_pan(world, rng, style, target)
+
+
+__all__ = ["SKILLS", "Style", "feasible", "feasible_skills", "run_skill", "skill_effect", "scene"]

@@ -32,8 +32,7 @@ class CameraRenderer:
     """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
 
     def __init__(self, model: mujoco.MjModel, camera: str, size: int, geom_instance: np.ndarray,
-                 hidden_groups: tuple[int, ...] = (), sites: bool = True,
-                 site_instance: np.ndarray | None = None):
+                 hidden_groups: tuple[int, ...] = (), site_instance: np.ndarray | None = None):
         if size > model.vis.global_.offwidth or size > model.vis.global_.offheight:
             raise ValueError(f"image size {size} exceeds the model's offscreen buffer "
                              f"({model.vis.global_.offwidth}x{model.vis.global_.offheight})")
@@ -47,8 +46,6 @@ class CameraRenderer:
         self._opt = mujoco.MjvOption()
         for group in hidden_groups:  # e.g. robosuite's collision geoms (group 0)
             self._opt.geomgroup[group] = 0
-        if not sites:  # robosuite's markers (the grip site's line, regions) are not in its images
-            self._opt.sitegroup[:] = 0
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._camera = self._cam.fixedcamid = model.camera(camera).id

@@ -21,7 +21,7 @@ import numpy as np
 from sim.libero import scene
 from sim.kitchen.skills import SKILLS
 from sim.libero.decimate import DecimateSettings
-from sim.libero.skills import OSC_STEP
+from sim.libero.skills import OPEN, OSC_STEP, PAN_HANDLE_GEOM, Style, goto, hold
 
 #: the gripper's home position in KITCHEN_SCENE9 (above the table's centre, as LIBERO's init
 #: states hold it)
@@ -185,8 +185,6 @@ class LiberoWorld:
         return float(self.env.sim.data.body_xpos[self.env.sim.model.body_name2id(scene.TABLE_BODY)][2])
 
     def pan_handle(self) -> np.ndarray:
-        from sim.libero.skills import PAN_HANDLE_GEOM
-
         return np.array(self.env.sim.data.geom_xpos[self.env.sim.model.geom_name2id(PAN_HANDLE_GEOM)])
 
     def knob_axis(self) -> np.ndarray:
@@ -197,23 +195,16 @@ class LiberoWorld:
         m = self.env.sim.model._model
         return float(self.env.sim.data._data.qpos[m.jnt_qposadr[m.joint(scene.KNOB_JOINT).id]])
 
-    def goto_actions(self, target: np.ndarray, gripper: float, tol: float = 0.01, max_steps: int = 60):
-        """OSC actions that move the gripper to ``target`` (metres) holding ``gripper`` (-1 open,
-        +1 closed); they read only the robot's own position."""
-        for _ in range(max_steps):
-            delta = np.asarray(target) - self.eef_pos()
-            if np.linalg.norm(delta) < tol:
-                return
-            yield np.r_[np.clip(delta / OSC_STEP, -1.0, 1.0), np.zeros(3), gripper]
-
     def withdraw(self, rng: np.random.Generator, jitter: np.ndarray):
-        """Open the hand, lift it and go back near the home pose, ``jitter`` away per axis."""
-        for _ in range(3):
-            yield np.r_[np.zeros(6), -1.0]
+        """Open the hand, lift it and go back near the home pose, ``jitter`` away per axis; the
+        moves read only the robot's own position (the skills' ``goto``, without a style's jitter)."""
+        steady = Style(gain=OSC_STEP, approach=0.0, carry=0.0, place=np.zeros(2), noise=0.0)
+        yield from hold(3, OPEN)
         up = self.eef_pos()
         up[2] = HOME_POS[2]
-        yield from self.goto_actions(up, -1.0, max_steps=20)
-        yield from self.goto_actions(HOME_POS + rng.uniform(-1, 1, 3) * np.asarray(jitter), -1.0, max_steps=30)
+        yield from goto(self, rng, up, OPEN, steady, tol=0.01, max_steps=20)
+        home = HOME_POS + rng.uniform(-1, 1, 3) * np.asarray(jitter)
+        yield from goto(self, rng, home, OPEN, steady, tol=0.01, max_steps=30)
 
     # ------------------------------------------------------------------ the judge: BDDL predicates
     def predicate(self, *atom: str) -> bool:

@@ -10,7 +10,9 @@ long-horizon averages, next to the targets (short >= 0.90, long >= 0.80).
 Each seed's policy lives in RUN/policy-seeds/seed-S/, a run folder that links to RUN's play data,
 symbols, frame cache, C and R and holds only its own policy (made with ``vis2plan train
 --what policy --seed S``, its log beside it). A seed already trained there is reused. Seeds train
-``--workers`` at a time, one torch thread each; about 18 minutes for two on 2 cores.
+``--train-workers`` at a time (default ``--workers``), the machine's cores shared among them: on
+2 cores one training with both threads ran at about 15 steps/s, two side by side at about 5 each,
+so ``--train-workers 1`` is the faster choice there.
 
     python benchmarks/policy_seeds.py [--run runs/bench-grounding] [--seeds 0,1,2] [--trials 20]
 """
@@ -77,7 +79,8 @@ def seed_run(run_path: Path, seed: int) -> Path:
 
 
 def train_seeds(dirs: dict[int, Path], workers: int) -> None:
-    """Trains the policies that are missing, ``workers`` at a time, each with one torch thread."""
+    """Trains the policies that are missing, ``workers`` at a time, the cores shared among them."""
+    threads = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
     todo = [(s, d) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
     running: list[tuple[int, Path, subprocess.Popen, float, object]] = []
     while todo or running:
@@ -85,8 +88,8 @@ def train_seeds(dirs: dict[int, Path], workers: int) -> None:
             s, d = todo.pop(0)
             log = open(d / "train.log", "w")
             cmd = [sys.executable, "-m", "vis2plan", "train", str(d), "--what", "policy",
-                   "--seed", str(s), "--threads", "1"]
-            env = {**os.environ, "OMP_NUM_THREADS": "1"}
+                   "--seed", str(s), "--threads", threads]
+            env = {**os.environ, "OMP_NUM_THREADS": threads}
             running.append((s, d, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env),
                             time.perf_counter(), log))
             print(f"training the policy with seed {s} (log: {d / 'train.log'})", flush=True)
@@ -108,7 +111,9 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1,2", help="comma-separated training seeds of the policy")
     ap.add_argument("--trials", type=int, default=20, help="trials per task (default 20, as success.py)")
     ap.add_argument("--tasks", default="short,long", help="short, long or task names (default short,long)")
-    ap.add_argument("--workers", type=int, default=2, help="trainings and evaluations in parallel")
+    ap.add_argument("--workers", type=int, default=2, help="evaluations in parallel (default 2)")
+    ap.add_argument("--train-workers", type=int, default=None,
+                    help="trainings in parallel, the cores shared among them (default --workers)")
     args = ap.parse_args()
     try:
         seeds = list(dict.fromkeys(int(s) for s in args.seeds.split(",")))
@@ -120,7 +125,7 @@ def main() -> None:
     own = (_policy_settings(run.path) or {}).get("seed")  # the run's own policy serves its seed
     dirs = {s: (run.path if s == own else seed_run(run.path, s)) for s in seeds}
     _check_reused(run.path, dirs)
-    train_seeds({s: d for s, d in dirs.items() if d != run.path}, args.workers)
+    train_seeds({s: d for s, d in dirs.items() if d != run.path}, args.train_workers or args.workers)
 
     import multiprocessing as mp
 

@@ -66,10 +66,11 @@ def generate_play(cfg: PlayConfig, out: str | os.PathLike,
     """
     if cfg.episodes < 1:
         raise PlayDataError(f"--episodes must be at least 1, got {cfg.episodes}")
-    from sim.world import world_class
+    from sim.world import check_available, world_class
 
     out = Path(out)
     world = world_class(cfg.world)  # its description only: the simulator starts in the workers
+    check_available(cfg.world)
     env_args = {"image_size": cfg.image_size, "control_hz": getattr(world, "control_hz", 10), "seed": cfg.seed,
                 "operator": asdict(cfg.operator), "objects": list(world.task_objects), "world": cfg.world}
     discarded: list[str] = []

@@ -103,6 +103,14 @@ def world_class(name: str):
     return resolve(WORLDS[name])
 
 
+def check_available(name: str) -> None:
+    """Raise the world's own one-line error if its simulator cannot start here (a world whose
+    simulator comes from an optional install says so); before worker processes are started."""
+    check = getattr(world_class(name), "check_available", None)
+    if check is not None:
+        check()
+
+
 def make_world(name: str = "kitchen", **kwargs) -> World:
     """A new world of the registered kind ``name``."""
     return world_class(name)(**kwargs)

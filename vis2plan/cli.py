@@ -13,7 +13,7 @@ import importlib
 import os
 import sys
 
-from vis2plan.commands import COMMANDS
+from vis2plan.commands import COMMANDS, module_name
 from vis2plan.errors import user_errors
 
 
@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "play -> symbolize -> export/solve/compare -> train -> plan -> eval, or all of it with demo.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        importlib.import_module(f"vis2plan.commands.{name}").add_parser(sub)
+        importlib.import_module(module_name(name)).add_parser(sub)
     return parser
 
 

@@ -7,10 +7,13 @@ how to install it.
 
 from __future__ import annotations
 
+import os
+
 #: the scene's BDDL problem; every KITCHEN_SCENE9 task shares its objects, fixtures and regions
 SUITE = "libero_90"
 BDDL_FILE = "KITCHEN_SCENE9_turn_on_the_stove.bddl"
 ENV_NAME = "LIBERO-KITCHEN_SCENE9"
+SCENE = "KITCHEN_SCENE9"
 
 #: toolkit name -> LIBERO instance name (the same names as the kitchen where they mean the same)
 INSTANCES = {
@@ -51,6 +54,31 @@ AGENTVIEW = "agentview"
 EYE_IN_HAND = "robot0_eye_in_hand"
 IMAGE_SIZE = 128
 CONTROL_HZ = 20  # LIBERO's control rate (its datasets are recorded at it)
+
+def bddl_names(attrs: dict) -> list[str]:
+    """The BDDL files a dataset's ``data`` attributes name (LIBERO writes ``bddl_file_name`` and
+    ``env_args["bddl_file"]``; robomimic-style files ``env_args["env_kwargs"]["bddl_file_name"]``)."""
+    env_args = attrs.get("env_args") if isinstance(attrs.get("env_args"), dict) else {}
+    kwargs = env_args.get("env_kwargs") if isinstance(env_args.get("env_kwargs"), dict) else {}
+    found = [attrs.get("bddl_file_name"), env_args.get("bddl_file"), kwargs.get("bddl_file_name")]
+    return [str(b) for b in found if isinstance(b, str) and b]
+
+
+def dataset_mismatch(attrs: dict) -> str | None:
+    """Why a dataset is not of KITCHEN_SCENE9 (every ``KITCHEN_SCENE9_*`` task shares its objects
+    and fixtures), or None."""
+    env_args = attrs.get("env_args") if isinstance(attrs.get("env_args"), dict) else {}
+    if attrs.get("env_name") == ENV_NAME or env_args.get("world") == "libero":
+        return None
+    names = bddl_names(attrs)
+    if not names:
+        return ("names no BDDL problem (data.attrs bddl_file_name, or env_args bddl_file): "
+                f"cannot tell whether it is {SCENE}")
+    base = os.path.basename(names[0].replace("\\", "/"))
+    if not base.startswith(SCENE + "_"):
+        return f"it is of the BDDL problem {base}, not of {SCENE} (KITCHEN_SCENE9_*.bddl): another scene"
+    return None
+
 
 INSTALL_HINT = "install it with `make install-libero` (a second environment, .venv-libero) and run there"
 

@@ -58,6 +58,19 @@ class LiberoWorld:
     skills = tuple(SKILLS)
     control_hz = scene.CONTROL_HZ
     action_high = (1.0,) * 7  # OSC_POSE takes normalised deltas; the gripper -1 open, +1 closed
+    image_size_default = scene.IMAGE_SIZE
+
+    @classmethod
+    def check_available(cls) -> None:
+        """:class:`scene.LiberoUnavailable` (one line) unless LIBERO can be imported here: callers
+        check before starting worker processes, which could only fail one by one."""
+        scene.libero_modules()
+
+    @classmethod
+    def dataset_mismatch(cls, attrs: dict) -> str | None:
+        """Why a dataset file (its ``data`` attributes) is not of KITCHEN_SCENE9, or None: LIBERO's
+        and Mimicplay's files name their BDDL problem; the toolkit's own LIBERO play names the world."""
+        return scene.dataset_mismatch(attrs)
 
     def __init__(self, image_size: int = scene.IMAGE_SIZE, render: bool = True,
                  decimate: DecimateSettings | None = None):

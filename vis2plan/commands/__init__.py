@@ -2,7 +2,15 @@
 ``run(args)``, which imports what the command needs and calls the library."""
 
 #: the commands, in the order ``vis2plan --help`` lists them
-COMMANDS = ("play", "symbolize", "graph", "export", "solve", "compare", "train", "plan", "eval", "demo", "report")
+COMMANDS = ("play", "import", "symbolize", "graph", "export", "solve", "compare", "train", "plan", "eval", "demo", "report")
+
+#: a command whose module is not named as the command (``import`` is a Python keyword)
+_MODULES = {"import": "import_data"}
+
+
+def module_name(name: str) -> str:
+    """The module of command ``name``."""
+    return f"vis2plan.commands.{_MODULES.get(name, name)}"
 
 
 def settings(name: str, **values):
@@ -15,7 +23,7 @@ def settings(name: str, **values):
     if name not in COMMANDS:
         raise ValueError(f"unknown command {name!r}")
     sub = argparse.ArgumentParser().add_subparsers()
-    importlib.import_module(f"vis2plan.commands.{name}").add_parser(sub)
+    importlib.import_module(module_name(name)).add_parser(sub)
     parser = sub.choices[name]
     defaults = {a.dest: a.default for a in parser._actions if a.dest != "help"}
     args = argparse.Namespace(command=name, **defaults, **parser._defaults)  # _defaults: set_defaults(func=run)

@@ -51,6 +51,9 @@ def run(args) -> int:
         if args.preview_episode >= args.episodes:
             raise PlayDataError(f"--preview-episode {args.preview_episode} is not among the "
                                 f"{args.episodes} episodes (0..{args.episodes - 1})")
+    from sim.world import check_available
+
+    check_available(args.world)  # before the progress bar: one line, nothing else
     lo, hi = args.skills
     cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=args.workers, world=args.world,
                      operator=OperatorConfig(min_skills=lo, max_skills=hi, fumble_prob=args.fumbles))

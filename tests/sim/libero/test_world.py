@@ -162,14 +162,12 @@ def test_a_bowl_held_by_its_rim_is_in_no_state_and_lifts(world):
 
 @pytest.mark.libero
 @needs_libero
-def test_play_in_libero_records_the_layout_and_symbolizes(tmp_path):
-    """`vis2plan play --world libero`, then `symbolize` unchanged on what it wrote."""
+def test_play_in_libero_records_the_layout_and_symbolizes(libero_play, tmp_path):
+    """`vis2plan play --world libero` (the fixture), then `symbolize` unchanged on what it wrote."""
     from sim import PlayData
     from vis2plan.cli import main
 
-    play, run = tmp_path / "play.h5", tmp_path / "run"
-    assert main(["play", "--world", "libero", "--episodes", "2", "--skills", "3-3", "--seed", "3",
-                 "--workers", "2", "--out", str(play)]) == 0
+    play, run = libero_play, tmp_path / "run"
     with PlayData(play) as p:
         assert p.env_name == scene.ENV_NAME and p.env_args["world"] == "libero" and p.env_args["control_hz"] == 20
         ep = p.episodes[0]

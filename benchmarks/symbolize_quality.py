@@ -17,6 +17,11 @@ keyframe), and the paper's objects-only S_t (``robot_weight=0``) as a baseline.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
+    .venv-libero/bin/python benchmarks/symbolize_quality.py --world libero   # 40 episodes, seed 9401
+
+In LIBERO (``--world libero``) the ground truth is LIBERO's BDDL predicates and play is recorded at
+20 Hz; a rest period is 0.5 s whatever the rate.  Its default is one held-out play set of 40
+episodes (seed 9401, never used in development; about 20 minutes to generate on 2 cores).
 """
 
 from __future__ import annotations
@@ -32,10 +37,17 @@ from sklearn.metrics import adjusted_rand_score
 from sim import PlayConfig, PlayData, generate_play
 from symbolize import SymbolizeConfig, symbolize
 
-MIN_REST = 5  # frames = 0.5 s at 10 Hz
+MIN_REST_S = 0.5  # the shortest rest period (seconds)
+#: sizes and seeds swept by default, per world
+DEFAULTS = {"kitchen": ([6, 12, 20, 40, 120], [9001, 9002, 9003]), "libero": ([40], [9401])}
 
 
-def rest_periods(skill: np.ndarray, min_len: int = MIN_REST) -> list[tuple[int, int]]:
+def min_rest(play: PlayData) -> int:
+    """:data:`MIN_REST_S` in frames at the dataset's control rate."""
+    return max(1, int(round(MIN_REST_S * float(play.env_args.get("control_hz", 10)))))
+
+
+def rest_periods(skill: np.ndarray, min_len: int = 5) -> list[tuple[int, int]]:
     """Maximal runs [start, stop) of skill == -1 lasting at least ``min_len`` frames."""
     out, t, T = [], 0, len(skill)
     while t < T:
@@ -53,7 +65,7 @@ def rest_periods(skill: np.ndarray, min_len: int = MIN_REST) -> list[tuple[int, 
 def keyframe_scores(keyframes_by_episode: dict[str, list[int]], play: PlayData) -> dict[str, float]:
     tp = fp = n_periods = 0
     for ep, kfs in keyframes_by_episode.items():
-        periods = rest_periods(play.ground_truth(ep).skill)
+        periods = rest_periods(play.ground_truth(ep).skill, min_rest(play))
         n_periods += len(periods)
         hit: set[int] = set()
         for k in kfs:
@@ -87,7 +99,7 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
     combos = set()
     for ep in play.episodes:
         gt = play.ground_truth(ep)
-        for s, e in rest_periods(gt.skill):
+        for s, e in rest_periods(gt.skill, min_rest(play)):
             combos.add(tuple(gt.object_states[s]))
     t = symbols.timings
     return {"ari": ari, "states": {o: len(symbols.clusters[o].states) for o in cfg.objects}, **scores,
@@ -115,14 +127,15 @@ def _int_list(text: str) -> list[int]:
     return out
 
 
-def play_set(folder: str, episodes: int, seed: int, fumbles: float, workers: int) -> str:
-    """The play set of (episodes, seed, fumbles), generated once into ``folder``."""
+def play_set(folder: str, episodes: int, seed: int, fumbles: float, workers: int, world: str = "kitchen") -> str:
+    """The play set of (world, episodes, seed, fumbles), generated once into ``folder``."""
     from dataclasses import replace
 
-    path = os.path.join(folder, f"play_e{episodes}_s{seed}" + (f"_f{fumbles:g}" if fumbles else "") + ".h5")
+    prefix = "play" if world == "kitchen" else f"play_{world}"
+    path = os.path.join(folder, f"{prefix}_e{episodes}_s{seed}" + (f"_f{fumbles:g}" if fumbles else "") + ".h5")
     if not os.path.exists(path):
         os.makedirs(folder, exist_ok=True)
-        cfg = PlayConfig(episodes=episodes, seed=seed, workers=workers)
+        cfg = PlayConfig(episodes=episodes, seed=seed, workers=workers, world=world)
         cfg = replace(cfg, operator=replace(cfg.operator, fumble_prob=fumbles))
         t0 = time.perf_counter()
         generate_play(cfg, path)
@@ -136,14 +149,21 @@ def meets(r: dict) -> bool:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=_int_list, default=[6, 12, 20, 40, 120], help="episodes per play set")
-    ap.add_argument("--seeds", type=_int_list, default=[9001, 9002, 9003], help="play seeds")
+    ap.add_argument("--world", choices=sorted(DEFAULTS), default="kitchen", help="the world played in (default kitchen)")
+    ap.add_argument("--sizes", type=_int_list, default=None,
+                    help="episodes per play set (default " + "; ".join(f"{w}: {','.join(map(str, d[0]))}"
+                                                                      for w, d in DEFAULTS.items()) + ")")
+    ap.add_argument("--seeds", type=_int_list, default=None,
+                    help="play seeds (default " + "; ".join(f"{w}: {','.join(map(str, d[1]))}"
+                                                          for w, d in DEFAULTS.items()) + ")")
     ap.add_argument("--fumbles", type=float, default=0.0, help="the operator's fumble rate (vis2plan play --fumbles)")
     ap.add_argument("--data", default="runs/bench-symbols", help="where the play sets are kept")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--rows", default="all", help=f"comma-separated subset of the methods, by number "
                     f"(1-{len(ROWS)}: " + "; ".join(f"{i + 1} {n}" for i, n in enumerate(ROWS)) + ")")
     args = ap.parse_args()
+    args.sizes = args.sizes or DEFAULTS[args.world][0]
+    args.seeds = args.seeds or DEFAULTS[args.world][1]
     rows = list(ROWS)
     if args.rows != "all":
         try:
@@ -153,13 +173,16 @@ def main() -> None:
             rows = [rows[i - 1] for i in picked]
         except (ValueError, IndexError):
             ap.error(f"--rows takes numbers 1-{len(ROWS)}, not {args.rows!r}")
-    objects = ["bowl", "pan", "stove"]
+    from sim.world import check_available, world_class
+
+    check_available(args.world)
+    objects = list(world_class(args.world).task_objects)
     results: dict[str, list[dict]] = {name: [] for name in rows}
     print(f"{'episodes':>8s} {'seed':>5s}  {'method':36s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)
           + f" {'kf F1':>6s} {'nodes':>9s} {'feat fps':>9s}")
     for n in args.sizes:
         for seed in args.seeds:
-            path = play_set(args.data, n, seed, args.fumbles, args.workers)
+            path = play_set(args.data, n, seed, args.fumbles, args.workers, args.world)
             with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
                 for name in rows:  # later rows reuse the first's cached features
                     cfg = SymbolizeConfig(objects=objects, workers=args.workers, **ROWS[name])
@@ -170,7 +193,7 @@ def main() -> None:
                           + f" {r['f1']:6.3f} {r['nodes']:4d}/{r['gt_combos']:<4d} {fps}"
                           + ("" if meets(r) else "   <- misses a target"), flush=True)
     total = len(args.sizes) * len(args.seeds)
-    print(f"\nover {total} play sets (sizes {args.sizes}, seeds {args.seeds}, fumbles {args.fumbles:g}):")
+    print(f"\nover {total} {args.world} play sets (sizes {args.sizes}, seeds {args.seeds}, fumbles {args.fumbles:g}):")
     for name, rs in results.items():
         worst = {o: min(r["ari"][o] for r in rs) for o in objects}
         print(f"  {name:36s} all targets met on {sum(meets(r) for r in rs)}/{total}; worst ARI "

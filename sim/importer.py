@@ -172,8 +172,13 @@ def _replay(job: tuple[str, str]) -> tuple[str, dict[str, np.ndarray]]:
 def _replayed(path: Path, names: list[str], world: str, image_size: int, workers: int) -> Iterator:
     jobs = [(str(path), n) for n in names]
     if workers <= 1:
+        global _world
         _init(world, image_size)
-        yield from map(_replay, jobs)
+        try:
+            yield from map(_replay, jobs)
+        finally:  # its GL context freed now, not by the interpreter's teardown
+            _world.close()
+            _world = None
         return
     with mp.get_context("spawn").Pool(workers, initializer=_init, initargs=(world, image_size)) as pool:
         yield from pool.imap(_replay, jobs)

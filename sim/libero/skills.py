@@ -60,23 +60,33 @@ class Style:
                    noise=float(rng.uniform(0.0, 0.05)))
 
 
-def _wrap(a: float) -> float:
-    return float((a + np.pi) % (2 * np.pi) - np.pi)
+def upright_turn(world: "LiberoWorld", yaw: float | None = None) -> np.ndarray:
+    """The rotation (axis x angle, world frame) from the gripper's orientation now to pointing
+    straight down, heading ``yaw`` (None: its heading now).  OSC_POSE is only ever given deltas,
+    so the hand's tilt drifts under loads (a twisted knob, a pan held by its handle) unless it is
+    steered back: a hand tilted by 10-40 degrees lets a pan pivot out of level in the fingers."""
+    from scipy.spatial.transform import Rotation
+
+    heading = world.eef_yaw() if yaw is None else yaw
+    c, s = np.cos(heading), np.sin(heading)
+    want = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])  # columns: x, y, z (down)
+    return Rotation.from_matrix(want @ world.eef_rot().T).as_rotvec()
 
 
 def goto(world: "LiberoWorld", rng, target, grip: float, style: Style, yaw: float | None = None,
          tol: float = 0.005, max_steps: int = 90, gain: float | None = None) -> Iterator[np.ndarray]:
-    """Proportional OSC commands to ``target`` (and the wrist to ``yaw``) until within ``tol``."""
+    """Proportional OSC commands to ``target`` (the hand kept pointing down, the wrist turned to
+    ``yaw``) until within ``tol``."""
     target = np.asarray(target, float)
     g = style.gain if gain is None else gain
     for _ in range(max_steps):
         delta = target - world.eef_pos()
-        dyaw = 0.0 if yaw is None else _wrap(yaw - world.eef_yaw())
-        if np.linalg.norm(delta) < tol and abs(dyaw) < 0.05:
+        turn = upright_turn(world, yaw)
+        if np.linalg.norm(delta) < tol and np.linalg.norm(turn) < 0.05:
             return
         a = np.zeros(7)
         a[:3] = np.clip(delta / g + rng.normal(0.0, style.noise, 3), -1.0, 1.0)
-        a[5] = np.clip(dyaw / (2 * YAW_STEP), -1.0, 1.0)
+        a[3:6] = np.clip(turn / (2 * YAW_STEP), -1.0, 1.0)
         a[6] = grip
         yield a
 

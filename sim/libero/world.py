@@ -181,6 +181,10 @@ class LiberoWorld:
         """The gripper's position (proprioception)."""
         return np.array(self.env.sim.data.site_xpos[self.env.robots[0].eef_site_id], np.float64)
 
+    def eef_rot(self) -> np.ndarray:
+        """The gripper's orientation, a 3 x 3 rotation (columns: its axes in the world; proprioception)."""
+        return np.array(self.env.sim.data.site_xmat[self.env.robots[0].eef_site_id], np.float64).reshape(3, 3)
+
     def eef_yaw(self) -> float:
         """The gripper's heading about the vertical (proprioception)."""
         r = self.env.sim.data.site_xmat[self.env.robots[0].eef_site_id].reshape(3, 3)

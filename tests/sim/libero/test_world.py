@@ -194,3 +194,23 @@ def test_play_in_libero_records_the_layout_and_symbolizes(libero_play, tmp_path)
     assert main(["symbolize", str(play), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
                  "--plot-episodes", "0"]) == 0
     assert (run / "symbols").is_dir()
+
+
+@pytest.mark.libero
+@needs_libero
+def test_the_skills_steer_a_tilted_hand_back_to_pointing_down(world):
+    """OSC_POSE takes deltas only, so a hand tilted by a load stays tilted unless the skills steer
+    it back (a tilted hand let the pan pivot out of level and miss the shelf)."""
+    from sim.libero.skills import OPEN, Style, goto
+
+    world.reset(0)
+    for _ in range(6):  # tilt the hand by about 25 degrees about x and y
+        world.step(np.r_[0, 0, 0, 0.3, 0.3, 0, OPEN])
+    assert world.eef_rot()[:, 2] @ [0, 0, -1] < np.cos(np.radians(15))
+    steady = Style(gain=0.03, approach=0.1, carry=0.1, place=np.zeros(2), noise=0.0)
+    target = world.eef_pos() + [0.05, 0.0, -0.03]
+    for a in goto(world, np.random.default_rng(0), target, OPEN, steady, yaw=world.home_yaw + 0.5):
+        world.step(a)
+    assert world.eef_rot()[:, 2] @ [0, 0, -1] > np.cos(np.radians(4))
+    turned = (world.eef_yaw() - world.home_yaw - 0.5 + np.pi) % (2 * np.pi) - np.pi
+    assert abs(turned) < 0.06 and np.linalg.norm(world.eef_pos() - target) < 0.01

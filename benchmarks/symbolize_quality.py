@@ -13,7 +13,9 @@ For each size and seed a play set is generated (kept in --data, reused by later 
 Beside it, in the same run: the method keeping repeated keyframes (a stable state seen again, such
 as the pause after a missed grasp), the method as it was before rest views and same-state links
 (keyframes described by their own views, every keyframe clustered alone, any peak of S_t a
-keyframe), and the paper's objects-only S_t (``robot_weight=0``) as a baseline.
+keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, and last the change
+LIBERO needs, not the default yet (a hand holding something is no stable state; an object's
+surroundings leave out every other tracked object but its support).
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
@@ -107,6 +109,10 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
             "fps": t["frames"] / max(t["features_s"], 1e-9)}
 
 
+#: the symbolizer as LIBERO needs it (not the default yet: the kitchen's sweep is to be measured
+#: again with it): a hand holding something is no stable state, and an object's surroundings leave
+#: out every other tracked object but its support (a neighbour beside it, not only a load)
+PROPOSED = {"hold_rule": True, "features": "embedded:support-only"}
 #: the symbolizer before issue 19: keyframes described by their own (possibly occluded) views,
 #: every keyframe clustered alone, any peak of S_t a keyframe, the fewest states within 0.03 of the
 #: best silhouette
@@ -114,7 +120,8 @@ BEFORE = {"rest_window": 0, "link_states": False, "robot_min_still": 7, "robot_s
           "silhouette_tolerance": 0.03}
 ROWS = {"vis2plan": {}, "vis2plan, repeated keyframes kept": {"merge_repeats": False},
         "before: keyframe views, no links": BEFORE,
-        "baseline: paper's objects-only S_t": {"robot_weight": 0.0}}
+        "baseline: paper's objects-only S_t": {"robot_weight": 0.0},
+        "proposed: hold rule, support only": PROPOSED}
 
 
 def _int_list(text: str) -> list[int]:

@@ -37,6 +37,13 @@ class SymbolizeConfig:
     #: a keyframe needs the robot term at least this high (the robot at rest: moving less than
     #: ln 2 x robot_speed per frame at 0.5); 0 keeps every peak of S_t
     robot_still: float = 0.5
+    #: a hand holding something is no stable state: the robot's stillness counts only while its
+    #: fingers are not stopped between ``hold_low`` and ``hold_high`` of the dataset's range of
+    #: finger widths (fully closed .. fully open; from ``obs/robot0_gripper_qpos``).  Off by default
+    #: until the kitchen's sweep is measured again with it (README, "Symbols in LIBERO")
+    hold_rule: bool = False
+    hold_low: float = 0.05
+    hold_high: float = 0.9
 
     # --- object states
     #: frames searched on either side of a keyframe for the least occluded view of each object in
@@ -95,6 +102,10 @@ class SymbolizeConfig:
         need("robot_weight", lambda v: v >= 0, "0 or more")
         need("robot_speed", lambda v: v > 0, "more than 0 (m per frame)")
         need("robot_still", lambda v: 0 <= v <= 1, "between 0 and 1")
+        need("hold_low", lambda v: 0 <= v <= 1, "between 0 and 1 (a fraction of the finger range)")
+        need("hold_high", lambda v: 0 <= v <= 1, "between 0 and 1 (a fraction of the finger range)")
+        if self.hold_rule and self.hold_low >= self.hold_high:
+            raise SymbolizeError(f"hold-low ({self.hold_low}) must be below hold-high ({self.hold_high})")
         need("robot_min_still", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
         need("rest_window", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more (frames)")
         need("rest_iou", lambda v: 0 < v <= 1, "more than 0 and at most 1")

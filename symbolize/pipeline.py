@@ -17,7 +17,7 @@ from symbolize.graph import ObjectInfo, SymbolicGraph, build_graph
 from symbolize.labeler import Labeler
 from symbolize.normalize import BlockNormalizer
 from symbolize.rest_views import RestViews, rest_views
-from symbolize.stable import Curves, similarity_curves
+from symbolize.stable import Curves, finger_width, hold_band, similarity_curves
 from symbolize.states import ObjectClusters, cluster_object
 from symbolize.tracks import SymbolizeError, TrackSource, make_tracks, track_source
 
@@ -35,6 +35,8 @@ class Symbols:
     curves: dict[str, Curves]
     clusters: dict[str, ObjectClusters]
     timings: dict[str, float] = field(default_factory=dict)
+    #: finger widths at which the hand was taken to hold something (see :func:`symbolize.stable.hold_band`)
+    hold_band: tuple[float, float] | None = None
 
     @property
     def objects(self) -> list[str]:
@@ -111,9 +113,14 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
 
     curves: dict[str, Curves] = {}
     keyframes: list[tuple[str, int]] = []
+    proprio = {ep: play.proprio(ep) for ep in play.episodes} if cfg.robot_weight > 0 else {}
+    hold = None
+    if cfg.hold_rule and proprio and all("gripper_qpos" in p for p in proprio.values()):
+        # the fingers' fully closed and fully open widths are the whole dataset's
+        hold = hold_band(np.concatenate([finger_width(p["gripper_qpos"]) for p in proprio.values()]),
+                         cfg.hold_low, cfg.hold_high)
     for ep in play.episodes:
-        proprio = play.proprio(ep) if cfg.robot_weight > 0 else None
-        c = similarity_curves(feats[ep], proprio, cfg)
+        c = similarity_curves(feats[ep], proprio.get(ep), cfg, hold)
         # a keyframe must show every object
         visible = np.all([~np.isnan(feats[ep][o][c.keyframes]).any(1) for o in cfg.objects], axis=0)
         c.keyframes = c.keyframes[visible]
@@ -162,4 +169,4 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
                                   for i, (ep, t) in enumerate(keyframes)])
     timings["states_graph_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
-    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings)
+    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings, hold)

@@ -17,6 +17,13 @@ rule the stove's appearance would say what stands on it, not whether it is on.  
 robot and load pixels are painted over with the object's own mean color (inside its hull) or its
 surroundings' mean color (outside), so that a gripper hovering in front of an object at rest does
 not make it look like another state.
+
+``embedded:support-only`` (``EmbeddedFeatures(loads_only=False)``) goes further: every other
+tracked object is left out but the one this object rests on (its *support*: this object lies
+mostly within the other's box, the stove under a pan), a neighbour beside it too.  In LIBERO the
+pan resting on the table beside the stove split the stove's "off" in two with the load rule alone;
+the other objects' places are their own symbols.  It is not the default until the kitchen's sweep
+has been measured again with it.
 """
 
 from __future__ import annotations
@@ -108,6 +115,10 @@ class EmbeddedFeatures:
     w_color: float = 1.0
     w_context: float = 1.0
     w_thumb: float = 1.0
+    #: leave out of the surroundings only a load (another object mostly inside the hull; the default
+    #: until the kitchen's sweep is measured again), or else every other tracked object but the
+    #: object's support (``embedded:support-only``)
+    loads_only: bool = True
     name: str = "embedded"
 
     def fingerprint(self) -> str:
@@ -151,12 +162,20 @@ class EmbeddedFeatures:
             x0, y0, x1, y1 = local[t]
             hull[t, y0:y1, x0:x1] = _convex_hull(mask[t, y0:y1, x0:x1])
         excluded = np.zeros_like(mask) if robot is None else robot.copy()
+        own = None if self.loads_only else mask.sum((1, 2))
         for other in others or []:
-            area = other.sum((1, 2))  # the whole object, also where it leaves the region
+            if self.loads_only:
+                area = other.sum((1, 2))  # the whole object, also where it leaves the region
+                other = other[:, ys, xs]
+                load = (other & hull).sum((1, 2)) > 0.5 * np.maximum(area, 1)
+                excluded[load] |= other[load]
+                continue
+            # every other object but this one's support (this object mostly within its box: a pan
+            # on the stove keeps the stove as its surroundings)
             other = other[:, ys, xs]
-            inside = (other & hull).sum((1, 2))
-            load = inside > 0.5 * np.maximum(area, 1)
-            excluded[load] |= other[load]
+            box_o, seen = bboxes(other)
+            support = seen & (_pixels_within(mask, own, local, box_o) > 0.5 * np.maximum(own, 1))
+            excluded[~support] |= other[~support]
         hull_area = hull.sum((1, 2)).astype(np.float32)
         geometry = np.stack([(box[:, 0] + box[:, 2]) / (2 * W), (box[:, 1] + box[:, 3]) / (2 * H),
                              np.sqrt(hull_area) / W, (box[:, 2] - box[:, 0]) / W, (box[:, 3] - box[:, 1]) / H], 1)
@@ -222,6 +241,19 @@ def _mean_color(win: np.ndarray, where: np.ndarray, n: int) -> np.ndarray:
     sums divided by the count) but through OpenCV, which is faster on small windows: its mean is the
     sum times 1 / count, so the sum is recovered by rounding."""
     return np.rint(np.array(cv2.mean(win, mask=where.view(np.uint8))[:3]) * n) / n
+
+
+def _pixels_within(mask: np.ndarray, own: np.ndarray, box: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Per frame, how many of ``mask``'s pixels (``own`` of them, within its boxes ``box``) lie
+    within the boxes ``other``; only frames whose boxes overlap in part are counted pixel by pixel."""
+    lo, hi = np.maximum(box[:, :2], other[:, :2]), np.minimum(box[:, 2:], other[:, 2:])
+    out = np.zeros(len(mask), np.int64)
+    overlap = (hi > lo).all(1)
+    whole = overlap & (lo == box[:, :2]).all(1) & (hi == box[:, 2:]).all(1)
+    out[whole] = own[whole]
+    for t in np.nonzero(overlap & ~whole)[0]:
+        out[t] = np.count_nonzero(mask[t, lo[t, 1]:hi[t, 1], lo[t, 0]:hi[t, 0]])
+    return out
 
 
 def _region(boxes: np.ndarray, ring: int, windows: np.ndarray, H: int, W: int) -> tuple[slice, slice]:

@@ -70,6 +70,50 @@ def test_a_load_does_not_change_the_stoves_surroundings(env):
         assert d_rule < factor * d_plain, name
 
 
+BESIDE = 0.13
+
+
+def test_a_neighbour_does_not_change_an_objects_surroundings_but_its_support_does(env):
+    """A pan put down beside the bowl is left out of the bowl's context (its place is the pan's own
+    symbol); the stove under the bowl is the bowl's support and stays its surroundings."""
+    env.reset(3)
+    lay = env.layout
+    ex, loads_only = get_extractor("embedded:support-only"), get_extractor("embedded")
+    ctx = next(b for b in ex.blocks() if b.name == "context")
+
+    def bowl(extractor):
+        rgb, seg = _frame(env)
+        return extractor.extract(rgb, seg == 5, seg == 6, [seg == 4, seg == 2])[0][ctx.start:ctx.stop]
+
+    pan_home = env.body_pos("pan")
+    alone, alone_before = bowl(ex), bowl(loads_only)
+    bx, by = env.body_pos("bowl")[:2]
+    _place(env, "pan", bx + BESIDE, by, pan_home[2])  # right beside it
+    beside, beside_before = bowl(ex), bowl(loads_only)
+    assert np.linalg.norm(beside - alone) < 0.5 * np.linalg.norm(beside_before - alone_before)
+    _place(env, "pan", *pan_home)
+    _place(env, "bowl", *lay.stove_xy, lay.stove_top)
+    on_stove = bowl(ex)
+    np.testing.assert_allclose(on_stove, bowl(loads_only))  # the stove stays in its surroundings
+    assert np.linalg.norm(on_stove - alone) > 0.1
+
+
+def test_pixels_within_boxes_count_as_brute_force_does():
+    from symbolize.features.base import bboxes
+    from symbolize.features.embedded import _pixels_within
+
+    rng = np.random.default_rng(1)
+    mask = rng.random((40, 20, 24)) < 0.3
+    mask[:, :3] = False
+    mask[5] = False
+    box, _ = bboxes(mask)
+    other = np.sort(rng.integers(0, 25, (40, 2, 2)), axis=1).reshape(40, 4)[:, [0, 2, 1, 3]]
+    other[:3] = box[:3]  # whole
+    got = _pixels_within(mask, mask.sum((1, 2)), box, other)
+    want = [mask[t, y0:y1, x0:x1].sum() for t, (x0, y0, x1, y1) in enumerate(other)]
+    np.testing.assert_array_equal(got, want)
+
+
 def test_invisible_object_gives_nan(env):
     env.reset(0)
     rgb, seg = _frame(env)
@@ -82,6 +126,10 @@ def test_unknown_or_incomplete_feature_specs():
         get_extractor("resnet")
     with pytest.raises(SymbolizeError, match="needs a checkpoint directory"):
         get_extractor("siglip2")
+    with pytest.raises(SymbolizeError, match="unknown feature extractor"):
+        get_extractor("embedded:loads")
+    assert get_extractor("embedded:support-only").fingerprint() != get_extractor("embedded").fingerprint()
+    assert get_extractor("embedded:loads-only") == get_extractor("embedded")
 
 
 @pytest.fixture(scope="module")

@@ -90,6 +90,7 @@ def test_bad_inputs_are_one_line_errors_and_write_nothing(small_play, tiny_play,
     assert "expected comma-separated names" in run(tiny_play, ",")
     msg = run(tiny_play, "bowl", "--sigma", "2000")
     assert "fewer than the smoothing window" in msg and "demo_0" in msg
+    assert "must be below hold-high" in run(tiny_play, "bowl", "--hold-rule", "--hold-low", "0.9", "--hold-high", "0.5")
 
 
 def test_object_absent_from_every_frame(tiny_play, tmp_path):
@@ -131,3 +132,22 @@ def test_siglip2_features_run_the_whole_stage(small_play, tmp_path):
     with PlayData(small_play) as play:
         s = symbolize(play, SymbolizeConfig(objects=["bowl", "stove"], features=f"siglip2:{ckpt}"))
     assert s.graph.nodes and s.labeler.features.startswith("siglip2:")
+
+
+def test_the_hold_rule_takes_no_keyframe_while_the_hand_holds_something(small_play):
+    """With --hold-rule no keyframe falls where the fingers are stopped part-way (they are on
+    something), and the symbols still agree with the ground truth."""
+    from sklearn.metrics import adjusted_rand_score
+
+    from symbolize.stable import holding
+
+    with PlayData(small_play) as play:
+        s = symbolize(play, SymbolizeConfig(objects=["bowl", "pan", "stove"], hold_rule=True, plot_episodes=0))
+        assert s.hold_band is not None
+        grips = {ep: play.proprio(ep)["gripper_qpos"] for ep in play.episodes}
+        held = [bool(holding(grips[k.episode], s.hold_band)[k.t]) for k in s.graph.keyframes]
+        assert len(held) > 10 and not any(held)
+        assert sum(holding(g, s.hold_band).sum() for g in grips.values()) > 100  # the rule had frames to act on
+        gt = np.array([play.ground_truth(k.episode).object_states[k.t] for k in s.graph.keyframes])
+        for j, o in enumerate(s.objects):
+            assert adjusted_rand_score(gt[:, j], s.clusters[o].labels) > 0.9, o

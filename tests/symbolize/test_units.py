@@ -97,3 +97,31 @@ def test_similarity_curves_without_robot_are_the_papers():
     f = {"a": np.tile(np.array([[1.0, 0.0]], np.float32), (40, 1))}
     c = similarity_curves(f, {"eef_pos": np.zeros((40, 3))}, cfg)
     assert c.robot is None and np.allclose(c.total, 1.0)
+
+
+def test_a_hand_holding_something_is_no_stable_state():
+    """Two pauses of a still scene: the hand holding an object pressed onto the table (fingers
+    stopped part-way), then resting with its fingers shut on nothing. Only the second is a stable
+    state; without the hold rule both are."""
+    from symbolize.stable import finger_width, hold_band, holding
+
+    T = 120
+    feats = {"a": np.tile(np.array([[1.0, 0.0]], np.float32), (T, 1))}
+    eef = np.zeros((T, 3))
+    eef[:, 2] = np.concatenate([np.linspace(0.3, 0.1, 30), np.full(25, 0.1), np.linspace(0.1, 0.3, 20),
+                                np.full(25, 0.3), np.linspace(0.3, 0.5, 20)])
+    width = np.full(T, 0.04)  # open while moving
+    width[25:58] = 0.011  # closed on the object, before, during and after the first pause
+    width[75:100] = 0.0  # shut on nothing while resting
+    grip = np.stack([width / 2, -width / 2], 1)
+    np.testing.assert_allclose(finger_width(grip), width)
+    band = hold_band(np.concatenate([width, [0.0, 0.04]]), 0.05, 0.9)
+    assert band[0] < 0.011 < band[1] and not holding(grip, band)[85] and not holding(grip, band)[0]
+    cfg = SymbolizeConfig(sigma=1.0, min_prominence=0.3, nms_window=5)
+    proprio = {"eef_pos": eef, "gripper_qpos": grip}
+    with_rule = similarity_curves(feats, proprio, cfg, band).keyframes
+    without = similarity_curves(feats, proprio, cfg).keyframes
+    assert [bool(30 <= k < 55) for k in without].count(True) == 1
+    assert not any(30 <= k < 55 for k in with_rule)
+    assert sum(75 <= k < 100 for k in with_rule) == 1
+    assert hold_band(np.full(10, 0.04), 0.05, 0.9) is None  # fingers that never move

@@ -127,6 +127,7 @@ SETTINGS = [
     ("--sigma", "0"), ("--sigma", "-1"), ("--sigma", "nan"), ("--silhouette-tolerance", "nan"),
     ("--min-prominence", "-5"), ("--min-width", "-1"), ("--robot-weight", "-1"), ("--min-silhouette", "5"),
     ("--min-separation", "-1"), ("--robot-speed", "0"), ("--sigma", "inf"),
+    ("--hold-low", "2"), ("--hold-high", "-1"),
 ]
 
 

@@ -51,6 +51,14 @@ def add_parser(sub) -> None:
     g.add_argument("--robot-still", type=number, default=d.robot_still,
                    help="least robot stillness at a keyframe: a still scene while the hand creeps up on an "
                         f"object is no stable state; 0 keeps every peak (default {d.robot_still})")
+    g.add_argument("--hold-rule", action="store_true",
+                   help="a hand holding something is no stable state: the robot counts as still only while "
+                        "its fingers are not stopped part-way (see --hold-low/--hold-high); off by default")
+    g.add_argument("--hold-low", type=number, default=d.hold_low,
+                   help="with --hold-rule: fingers stopped between --hold-low and --hold-high of the dataset's "
+                        f"closed..open range of widths hold something (default {d.hold_low})")
+    g.add_argument("--hold-high", type=number, default=d.hold_high,
+                   help=f"see --hold-low (default {d.hold_high})")
     g = p.add_argument_group("object states")
     g.add_argument("--rest-window", type=nonneg_int, default=d.rest_window,
                    help="frames searched either side of a keyframe for each object's least occluded view "
@@ -90,6 +98,7 @@ def run(args) -> int:
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
                           robot_min_still=args.robot_min_still, robot_still=args.robot_still,
+                          hold_rule=args.hold_rule, hold_low=args.hold_low, hold_high=args.hold_high,
                           rest_window=args.rest_window, link_states=not args.no_links,
                           merge_repeats=not args.keep_repeats,
                           max_states=args.max_states, min_silhouette=args.min_silhouette,

@@ -7,6 +7,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def state_codes(states: dict[str, str | None], last: list[int], objects, names) -> list[int]:
+    """Integer codes of the objects' states (``names[obj].index(state)``); an object held or
+    resting nowhere (state None) keeps its last code."""
+    return [names[o].index(states[o]) if states[o] is not None else last[k] for k, o in enumerate(objects)]
+
+
 class EpisodeFailed(RuntimeError):
     """The episode went wrong and must not be written."""
 

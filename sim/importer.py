@@ -27,6 +27,7 @@ from typing import Callable, Iterator
 import h5py
 import numpy as np
 
+from sim.episode import state_codes
 from sim.playdata import PlayDataError, PlayWriter, check_writable
 
 #: the file's end-effector positions, by the names LIBERO and robomimic give them
@@ -125,11 +126,6 @@ def _init(world: str, image_size: int) -> None:
     _world = make_world(world, image_size=image_size)
 
 
-def _state_codes(states: dict, last: list[int], objects, names) -> list[int]:
-    """Integer codes of the objects' states; an object held or resting nowhere keeps its last."""
-    return [names[o].index(states[o]) if states[o] is not None else last[k] for k, o in enumerate(objects)]
-
-
 def _replay(job: tuple[str, str]) -> tuple[str, dict[str, np.ndarray]]:
     """One episode's arrays in the ``play.h5`` layout, rendered from its stored states."""
     path, name = job
@@ -150,7 +146,7 @@ def _replay(job: tuple[str, str]) -> tuple[str, dict[str, np.ndarray]]:
     for state in states:
         world.set_state(state)
         obs = world.observe().as_dict()
-        last = _state_codes(world.object_states(), last, objects, names)
+        last = state_codes(world.object_states(), last, objects, names)
         obs["object_states"] = np.asarray(last, np.int16)
         for k, v in obs.items():
             cols.setdefault(k, []).append(v)

@@ -40,7 +40,7 @@ class SymbolizeConfig:
     #: a hand holding something is no stable state: the robot's stillness counts only while its
     #: fingers are not stopped between ``hold_low`` and ``hold_high`` of the dataset's range of
     #: finger widths (fully closed .. fully open; from ``obs/robot0_gripper_qpos``).  Off by default
-    #: until the kitchen's sweep is measured again with it (README, "Symbols in LIBERO")
+    #: until the kitchen's sweep is measured again with it (README, "The LIBERO world")
     hold_rule: bool = False
     hold_low: float = 0.05
     hold_high: float = 0.9

@@ -11,23 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.episode import Episode, EpisodeFailed
+from sim.episode import Episode, EpisodeFailed, state_codes
 from sim.kitchen import predicates
 from sim.kitchen.env import TASK_OBJECTS, KitchenEnv
 from sim.kitchen.skills import SKILLS, feasible_skills, fumble, run_skill, skill_effect
 from sim.play_config import OperatorConfig
 
 _OPEN = 1.0
-
-
-def _state_codes(states: dict[str, str | None], last: list[int], objects=TASK_OBJECTS,
-                 names=predicates.OBJECT_STATES) -> list[int]:
-    """Integer codes of the objects' states; an object resting nowhere keeps its last state."""
-    out = []
-    for k, obj in enumerate(objects):
-        s = states[obj]
-        out.append(names[obj].index(s) if s is not None else last[k])
-    return out
 
 
 class PlayOperator:
@@ -63,7 +53,7 @@ class PlayOperator:
     def _record_and_step(self, ep: Episode, obs, action: np.ndarray, skill_id: int):
         env = self.env
         states = env.object_states()
-        codes = _state_codes(states, ep.object_states[-1] if ep.object_states else [0] * len(self.objects),
+        codes = state_codes(states, ep.object_states[-1] if ep.object_states else [0] * len(self.objects),
                              self.objects, self.state_names)
         for key, value in self.extra_streams(obs).items():
             ep.extra.setdefault(key, []).append(value)

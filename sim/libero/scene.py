@@ -102,3 +102,12 @@ def libero_modules():
     except ImportError as e:  # ModuleNotFoundError, or an asset package missing
         raise LiberoUnavailable(f"the LIBERO world needs LIBERO ({e}); {INSTALL_HINT}") from None
     return core, envs
+
+
+def available() -> bool:
+    """Whether LIBERO can be imported here (see :func:`libero_modules`)."""
+    try:
+        libero_modules()
+        return True
+    except LiberoUnavailable:
+        return False

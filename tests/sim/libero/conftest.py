@@ -7,18 +7,10 @@ import pytest
 from sim.libero import scene
 
 
-def libero_here() -> bool:
-    try:
-        scene.libero_modules()
-        return True
-    except scene.LiberoUnavailable:
-        return False
-
-
 @pytest.fixture(scope="session")
 def libero_play(tmp_path_factory):
     """`vis2plan play --world libero`: two episodes of three sub-skills (two workers)."""
-    if not libero_here():
+    if not scene.available():
         pytest.skip("LIBERO is not installed here (make install-libero)")
     from vis2plan.cli import main
 

@@ -14,15 +14,7 @@ import pytest
 from sim.libero import scene
 
 
-def _libero_here() -> bool:
-    try:
-        scene.libero_modules()
-        return True
-    except scene.LiberoUnavailable:
-        return False
-
-
-needs_libero = pytest.mark.skipif(not _libero_here(), reason="LIBERO is not installed here (make install-libero)")
+needs_libero = pytest.mark.skipif(not scene.available(), reason="LIBERO is not installed here (make install-libero)")
 
 
 def test_without_libero_the_world_says_how_to_install_it_in_one_line(tmp_path):

@@ -13,9 +13,12 @@ For each size and seed a play set is generated (kept in --data, reused by later 
 Beside it, in the same run: the method keeping repeated keyframes (a stable state seen again, such
 as the pause after a missed grasp), the method as it was before rest views and same-state links
 (keyframes described by their own views, every keyframe clustered alone, any peak of S_t a
-keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, and last the change
-LIBERO needs, not the default yet (a hand holding something is no stable state; an object's
-surroundings leave out every other tracked object but its support).
+keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, the settings LIBERO's
+play is symbolized with (a hand holding something is no stable state; an object's surroundings
+leave out every other tracked object but its support) and the toolkit's defaults.  Every row starts
+from the world's own settings, as ``vis2plan symbolize`` does (the kitchen has none; LIBERO's are
+the hold rule and support-only surroundings), so in the kitchen the last row repeats the first and
+in LIBERO the fifth does.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
@@ -23,7 +26,7 @@ surroundings leave out every other tracked object but its support).
 
 In LIBERO (``--world libero``) the ground truth is LIBERO's BDDL predicates and play is recorded at
 20 Hz; a rest period is 0.5 s whatever the rate.  Its default is one held-out play set of 40
-episodes (seed 9401, never used in development; about 20 minutes to generate on 2 cores).
+episodes (seed 9401, never used in development; 47 minutes to generate on 2 cores shared with other work).
 """
 
 from __future__ import annotations
@@ -109,19 +112,23 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
             "fps": t["frames"] / max(t["features_s"], 1e-9)}
 
 
-#: the symbolizer as LIBERO needs it (not the default yet: the kitchen's sweep is to be measured
-#: again with it): a hand holding something is no stable state, and an object's surroundings leave
-#: out every other tracked object but its support (a neighbour beside it, not only a load)
+#: a hand holding something is no stable state, and an object's surroundings leave out every other
+#: tracked object but its support (a neighbour beside it, not only a load): what the LIBERO world
+#: asks for (sim.libero.LiberoWorld.symbolize_settings)
 PROPOSED = {"hold_rule": True, "features": "embedded:support-only"}
+#: the toolkit's own defaults, whatever the world asks for
+TOOLKIT = {"hold_rule": False, "features": "embedded"}
 #: the symbolizer before issue 19: keyframes described by their own (possibly occluded) views,
 #: every keyframe clustered alone, any peak of S_t a keyframe, the fewest states within 0.03 of the
 #: best silhouette
 BEFORE = {"rest_window": 0, "link_states": False, "robot_min_still": 7, "robot_still": 0.0,
           "silhouette_tolerance": 0.03}
+#: every row is the world's own settings (as ``vis2plan symbolize`` takes them) with its changes
 ROWS = {"vis2plan": {}, "vis2plan, repeated keyframes kept": {"merge_repeats": False},
         "before: keyframe views, no links": BEFORE,
         "baseline: paper's objects-only S_t": {"robot_weight": 0.0},
-        "proposed: hold rule, support only": PROPOSED}
+        "hold rule, support only": PROPOSED,
+        "toolkit defaults (no world settings)": TOOLKIT}
 
 
 def _int_list(text: str) -> list[int]:
@@ -180,10 +187,12 @@ def main() -> None:
             rows = [rows[i - 1] for i in picked]
         except (ValueError, IndexError):
             ap.error(f"--rows takes numbers 1-{len(ROWS)}, not {args.rows!r}")
-    from sim.world import check_available, world_class
+    from sim.world import check_available, symbolize_settings, world_class
 
     check_available(args.world)
     objects = list(world_class(args.world).task_objects)
+    own = symbolize_settings(args.world)  # what `vis2plan symbolize` takes for this world's play
+    print(f"{args.world}'s own symbolize settings: {own or 'none (the toolkit defaults)'}")
     results: dict[str, list[dict]] = {name: [] for name in rows}
     print(f"{'episodes':>8s} {'seed':>5s}  {'method':36s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)
           + f" {'kf F1':>6s} {'nodes':>9s} {'feat fps':>9s}")
@@ -192,7 +201,7 @@ def main() -> None:
             path = play_set(args.data, n, seed, args.fumbles, args.workers, args.world)
             with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
                 for name in rows:  # later rows reuse the first's cached features
-                    cfg = SymbolizeConfig(objects=objects, workers=args.workers, **ROWS[name])
+                    cfg = SymbolizeConfig(objects=objects, workers=args.workers, **{**own, **ROWS[name]})
                     r = evaluate(play, cfg, os.path.join(tmp, "cache"))
                     results[name].append(r)
                     fps = f"{r['fps']:9.0f}" if name == rows[0] else f"{'':9s}"

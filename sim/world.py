@@ -47,6 +47,9 @@ class World(Protocol):
     skills: tuple[str, ...]
     #: the largest |action| per dimension (the policy scales its actions by them)
     action_high: tuple[float, ...]
+    #: settings of ``vis2plan symbolize`` (``SymbolizeConfig`` field -> value) that this world's
+    #: play is symbolized with where the command line leaves them unset; optional, {} by default
+    symbolize_settings: dict
 
     def play_operator(self, config=None):
         """The scripted teleoperator that records play here (``.episode(seed)``)."""
@@ -114,6 +117,11 @@ def check_available(name: str) -> None:
 def make_world(name: str = "kitchen", **kwargs) -> World:
     """A new world of the registered kind ``name``."""
     return world_class(name)(**kwargs)
+
+
+def symbolize_settings(name: str) -> dict:
+    """The symbolize settings world ``name`` asks for (see :attr:`World.symbolize_settings`)."""
+    return dict(getattr(world_class(name), "symbolize_settings", None) or {})
 
 
 def world_name_of(play) -> str:

@@ -40,7 +40,7 @@ class SymbolizeConfig:
     #: a hand holding something is no stable state: the robot's stillness counts only while its
     #: fingers are not stopped between ``hold_low`` and ``hold_high`` of the dataset's range of
     #: finger widths (fully closed .. fully open; from ``obs/robot0_gripper_qpos``).  Off by default
-    #: until the kitchen's sweep is measured again with it (README, "The LIBERO world")
+    #: (the LIBERO world's play turns it on: README, "The LIBERO world")
     hold_rule: bool = False
     hold_low: float = 0.05
     hold_high: float = 0.9
@@ -82,6 +82,9 @@ class SymbolizeConfig:
     workers: int = 1
     #: episodes whose similarity curves are plotted
     plot_episodes: int = 3
+    #: the world whose own symbolize settings (``sim.world.symbolize_settings``) filled in what the
+    #: command line left unset; "" where none did
+    world_settings: str = ""
 
     def check(self) -> None:
         """Raise :class:`~symbolize.tracks.SymbolizeError` (one line) on a setting out of its range."""
@@ -124,3 +127,20 @@ class SymbolizeConfig:
     def smoothing_window(self) -> int:
         """Frames spanned by the smoothing kernel (scipy truncates at 4 sigma)."""
         return 2 * int(4.0 * self.sigma + 0.5) + 1
+
+
+def with_world_settings(cfg: SymbolizeConfig, play, given: set[str] = frozenset()) -> tuple[SymbolizeConfig, dict]:
+    """``(cfg, taken)``: ``cfg`` with the settings that the world ``play`` was recorded in asks for
+    (:func:`sim.world.symbolize_settings`; LIBERO's: the hold rule, support-only surroundings)
+    wherever ``given`` (the settings a user gave) does not name them, and the settings so taken."""
+    import dataclasses
+
+    from sim.world import symbolize_settings, world_name_of
+
+    world = world_name_of(play)
+    taken = {k: v for k, v in symbolize_settings(world).items() if k not in given and getattr(cfg, k) != v}
+    if not taken:
+        return cfg, {}
+    cfg = dataclasses.replace(cfg, **taken, world_settings=world)
+    cfg.check()
+    return cfg, taken

@@ -19,7 +19,7 @@ a proportional command with a tolerance rather than by fixed steps.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterator
+from typing import TYPE_CHECKING, Callable, Iterator
 
 import numpy as np
 
@@ -73,15 +73,27 @@ def upright_turn(world: "LiberoWorld", yaw: float | None = None) -> np.ndarray:
     return Rotation.from_matrix(want @ world.eef_rot().T).as_rotvec()
 
 
+def level_turn(up: np.ndarray) -> np.ndarray:
+    """The rotation (axis x angle, world frame) that turns a load's up axis ``up`` to vertical."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    axis = np.cross(up, [0.0, 0.0, 1.0])
+    s = float(np.linalg.norm(axis))
+    return axis / s * np.arctan2(s, up[2]) if s > 1e-9 else np.zeros(3)
+
+
 def goto(world: "LiberoWorld", rng, target, grip: float, style: Style, yaw: float | None = None,
-         tol: float = 0.005, max_steps: int = 90, gain: float | None = None) -> Iterator[np.ndarray]:
+         tol: float = 0.005, max_steps: int = 90, gain: float | None = None,
+         level: Callable[[], np.ndarray] | None = None) -> Iterator[np.ndarray]:
     """Proportional OSC commands to ``target`` (the hand kept pointing down, the wrist turned to
-    ``yaw``) until within ``tol``."""
+    ``yaw``) until within ``tol``.  With ``level`` (the held load's up axis, read each step) the
+    hand tilts to keep the load level instead of pointing straight down."""
     target = np.asarray(target, float)
     g = style.gain if gain is None else gain
     for _ in range(max_steps):
         delta = target - world.eef_pos()
         turn = upright_turn(world, yaw)
+        if level is not None:  # the load level, the heading kept
+            turn = level_turn(level()) + [0.0, 0.0, turn[2]]
         if np.linalg.norm(delta) < tol and np.linalg.norm(turn) < 0.05:
             return
         a = np.zeros(7)
@@ -168,22 +180,25 @@ def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np
     yield from goto(world, rng, grasp + [0, 0, style.approach], OPEN, style, yaw, max_steps=120)
     yield from goto(world, rng, grasp, OPEN, style, yaw, tol=0.003, max_steps=60)
     yield from hold(10, CLOSED)
+    # the pan hangs from its handle and pivots in the fingers as it is carried (10-15 degrees
+    # after a brisk carry, enough for its far rim to catch on the shelf's board): the hand keeps it level
+    level = lambda: world.body_up("pan")  # noqa: E731
     if in_shelf:  # slide it out of the compartment first, at the board's height
         front = grasp + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.01]
-        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006)
+        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006, level=level)
         grasp = front
     spot = _pan_spot(world, style, where)
     hold_at = spot + out + [0, 0, PAN_GRASP_UP]
     high = max(grasp[2], hold_at[2]) + style.carry
-    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01)
+    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01, level=level)
     if where == "in_shelf":  # in front of the opening, at the board's height, then in
         front = hold_at + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.012]
-        yield from goto(world, rng, np.r_[front[:2], high], CLOSED, style, yaw, tol=0.01)
-        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006)
-        yield from goto(world, rng, hold_at + [0, 0, 0.012], CLOSED, style, yaw, tol=0.005, gain=0.04)
+        yield from goto(world, rng, np.r_[front[:2], high], CLOSED, style, yaw, tol=0.01, level=level)
+        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006, level=level)
+        yield from goto(world, rng, hold_at + [0, 0, 0.012], CLOSED, style, yaw, tol=0.005, gain=0.04, level=level)
     else:
-        yield from goto(world, rng, np.r_[hold_at[:2], high], CLOSED, style, yaw, tol=0.01)
-    yield from goto(world, rng, hold_at, CLOSED, style, yaw, tol=0.004, max_steps=60)
+        yield from goto(world, rng, np.r_[hold_at[:2], high], CLOSED, style, yaw, tol=0.01, level=level)
+    yield from goto(world, rng, hold_at, CLOSED, style, yaw, tol=0.004, max_steps=60, level=level)
     yield from hold(8, OPEN)
     if where == "in_shelf":  # back out of the opening before going up
         yield from goto(world, rng, world.eef_pos() + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.06, 0.0],

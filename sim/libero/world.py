@@ -59,6 +59,11 @@ class LiberoWorld:
     control_hz = scene.CONTROL_HZ
     action_high = (1.0,) * 7  # OSC_POSE takes normalised deltas; the gripper -1 open, +1 closed
     image_size_default = scene.IMAGE_SIZE
+    #: symbolize LIBERO play with the hold rule (its put-downs press the held bowl or pan onto the
+    #: table until the descent stalls: robot and scene still, fingers closed on the load) and
+    #: support-only surroundings (the pan rests right beside the stove, inside the stove's
+    #: surroundings); the kitchen keeps the toolkit's defaults (README, "The LIBERO world")
+    symbolize_settings = {"hold_rule": True, "features": "embedded:support-only"}
 
     @classmethod
     def check_available(cls) -> None:
@@ -200,6 +205,11 @@ class LiberoWorld:
 
     def table_top(self) -> float:
         return float(self.env.sim.data.body_xpos[self.env.sim.model.body_name2id(scene.TABLE_BODY)][2])
+
+    def body_up(self, obj: str) -> np.ndarray:
+        """The up axis of task object ``obj`` (its body frame's z) in the world frame."""
+        xmat = self.env.sim.data.body_xmat[self.env.obj_body_id[scene.INSTANCES[obj]]]
+        return np.array(xmat, np.float64).reshape(3, 3)[:, 2]
 
     def pan_handle(self) -> np.ndarray:
         return np.array(self.env.sim.data.geom_xpos[self.env.sim.model.geom_name2id(PAN_HANDLE_GEOM)])

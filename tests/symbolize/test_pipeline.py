@@ -151,3 +151,33 @@ def test_the_hold_rule_takes_no_keyframe_while_the_hand_holds_something(small_pl
         gt = np.array([play.ground_truth(k.episode).object_states[k.t] for k in s.graph.keyframes])
         for j, o in enumerate(s.objects):
             assert adjusted_rand_score(gt[:, j], s.clusters[o].labels) > 0.9, o
+
+
+def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_play, tmp_path, capsys):
+    """Play of a world that asks for settings (LIBERO: the hold rule, support-only surroundings) is
+    symbolized with them unless the command line says otherwise; the run records which were taken."""
+    import json
+
+    from sim.world import symbolize_settings
+
+    asked = symbolize_settings("libero")
+    assert asked == {"hold_rule": True, "features": "embedded:support-only"} and symbolize_settings("kitchen") == {}
+
+    def as_libero(f):
+        args = json.loads(f["data"].attrs["env_args"])
+        f["data"].attrs["env_args"] = json.dumps({**args, "world": "libero"})
+
+    libero = _bad_copy(tiny_play, tmp_path, as_libero)
+    common = ["--objects", "bowl,stove", "--workers", "1", "--plot-episodes", "0", "--no-cache"]
+    assert main(["symbolize", str(libero), "--out", str(tmp_path / "taken"), *common]) == 0
+    taken = RunDir(tmp_path / "taken").config()["symbolize"]
+    assert (taken["hold_rule"], taken["features"], taken["world_settings"]) == (True, "embedded:support-only", "libero")
+    assert "libero play: symbolizing with its world's settings --hold-rule, --features embedded:support-only" \
+        in capsys.readouterr().err
+    assert main(["symbolize", str(libero), "--out", str(tmp_path / "told"), "--no-hold-rule", "--features", "embedded",
+                 *common]) == 0
+    told = RunDir(tmp_path / "told").config()["symbolize"]
+    assert (told["hold_rule"], told["features"], told["world_settings"]) == (False, "embedded", "")
+    assert main(["symbolize", str(tiny_play), "--out", str(tmp_path / "kitchen"), *common]) == 0
+    kitchen = RunDir(tmp_path / "kitchen").config()["symbolize"]
+    assert (kitchen["hold_rule"], kitchen["features"], kitchen["world_settings"]) == (False, "embedded", "")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from vis2plan.commands.common import name_list, nonneg_int, number, positive_int
@@ -27,8 +28,10 @@ def add_parser(sub) -> None:
     p.add_argument("--objects", required=True, type=name_list,
                    help="comma-separated task objects, named as in the dataset's segmentation_ids")
     p.add_argument("--out", required=True, metavar="RUN", help="run directory (created if missing)")
-    p.add_argument("--features", default=d.features,
-                   help="feature extractor: embedded (default, offline) or siglip2:PATH (local checkpoint)")
+    p.add_argument("--features", default=None,
+                   help=f"feature extractor: embedded (offline), embedded:support-only (surroundings without "
+                        f"other tracked objects but the support) or siglip2:PATH (a local checkpoint); default "
+                        f"{d.features}, or what the dataset's world asks for (LIBERO: embedded:support-only)")
     p.add_argument("--tracks", default=d.tracks,
                    help=f"where the objects' masks come from: {', '.join(sorted(TRACK_SOURCES))} (default {d.tracks}: "
                         "the dataset's instance segmentation)")
@@ -51,9 +54,10 @@ def add_parser(sub) -> None:
     g.add_argument("--robot-still", type=number, default=d.robot_still,
                    help="least robot stillness at a keyframe: a still scene while the hand creeps up on an "
                         f"object is no stable state; 0 keeps every peak (default {d.robot_still})")
-    g.add_argument("--hold-rule", action="store_true",
+    g.add_argument("--hold-rule", action=argparse.BooleanOptionalAction, default=None,
                    help="a hand holding something is no stable state: the robot counts as still only while "
-                        "its fingers are not stopped part-way (see --hold-low/--hold-high); off by default")
+                        "its fingers are not stopped part-way (see --hold-low/--hold-high); off by default, "
+                        "on for play of a world that asks for it (LIBERO)")
     g.add_argument("--hold-low", type=number, default=d.hold_low,
                    help="with --hold-rule: fingers stopped between --hold-low and --hold-high of the dataset's "
                         f"closed..open range of widths hold something (default {d.hold_low})")
@@ -88,25 +92,38 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _flag(name: str, value) -> str:
+    """A setting as the command line gives it."""
+    name = name.replace("_", "-")
+    return f"--{name}" if value is True else f"--no-{name}" if value is False else f"--{name} {value}"
+
+
 def run(args) -> int:
     from pathlib import Path
 
     from sim.playdata import PlayData
-    from symbolize.config import SymbolizeConfig
+    from symbolize.config import SymbolizeConfig, with_world_settings
 
-    cfg = SymbolizeConfig(objects=args.objects, features=args.features, tracks=args.tracks, sigma=args.sigma,
+    # what the command line gave; the rest may come from the dataset's world, once it is read
+    given = {k: v for k, v in (("features", args.features), ("hold_rule", args.hold_rule)) if v is not None}
+    cfg = SymbolizeConfig(objects=args.objects, tracks=args.tracks, sigma=args.sigma,
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
                           robot_min_still=args.robot_min_still, robot_still=args.robot_still,
-                          hold_rule=args.hold_rule, hold_low=args.hold_low, hold_high=args.hold_high,
+                          hold_low=args.hold_low, hold_high=args.hold_high,
                           rest_window=args.rest_window, link_states=not args.no_links,
                           merge_repeats=not args.keep_repeats,
                           max_states=args.max_states, min_silhouette=args.min_silhouette,
                           min_separation=args.min_separation,
                           silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,
-                          seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes)
+                          seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes, **given)
     cfg.check()
     with PlayData(args.play, image_key=args.image_key, segmentation_key=args.segmentation_key) as play:
+        cfg, taken = with_world_settings(cfg, play, set(given))
+        if taken:
+            print(f"{cfg.world_settings} play: symbolizing with its world's settings "
+                  f"{', '.join(_flag(k, v) for k, v in taken.items())} (give them on the command line to change)",
+                  file=sys.stderr)
         from tqdm import tqdm  # the heavy imports come after the cheap checks
 
         from symbolize import check_inputs, symbol_pictures, symbolize

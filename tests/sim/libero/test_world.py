@@ -206,3 +206,37 @@ def test_the_skills_steer_a_tilted_hand_back_to_pointing_down(world):
     assert world.eef_rot()[:, 2] @ [0, 0, -1] > np.cos(np.radians(4))
     turned = (world.eef_yaw() - world.home_yaw - 0.5 + np.pi) % (2 * np.pi) - np.pi
     assert abs(turned) < 0.06 and np.linalg.norm(world.eef_pos() - target) < 0.01
+
+
+def test_level_turn_brings_a_tilted_up_axis_to_vertical():
+    from scipy.spatial.transform import Rotation
+
+    from sim.libero.skills import level_turn
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        up = Rotation.from_rotvec(rng.normal(0, 0.4, 3)).apply([0, 0, 1])
+        assert np.allclose(Rotation.from_rotvec(level_turn(up)).apply(up), [0, 0, 1], atol=1e-9)
+    assert np.allclose(level_turn([0, 0, 1]), 0)
+
+
+@pytest.mark.libero
+@needs_libero
+def test_a_briskly_carried_pan_is_kept_level_and_slides_into_the_shelf():
+    """The pan hangs from its handle and pivots in the fingers; carried briskly without the hand
+    levelling it, it tilted by 10 degrees and more and its far rim caught on the shelf's board."""
+    from sim.libero import LiberoWorld, skills
+
+    w = LiberoWorld(render=False)
+    brisk = skills.Style(gain=0.015, approach=0.1, carry=0.18, place=np.zeros(2), noise=0.0)
+    for seed in range(3):
+        w.reset(seed)
+        tilts = []
+        for a in skills.move_pan(w, np.random.default_rng(seed), brisk, "in_shelf"):
+            w.step(a)
+            if w.grasped() == "pan":
+                tilts.append(np.degrees(np.arccos(np.clip(w.body_up("pan")[2], -1, 1))))
+        for _ in range(10):
+            w.step(np.r_[np.zeros(6), skills.OPEN])
+        assert w.object_states()["pan"] == "in_shelf" and len(tilts) > 50 and max(tilts) < 7, (seed, max(tilts))
+    w.close()

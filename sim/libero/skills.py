@@ -41,6 +41,7 @@ PAN_GRASP_UP = 0.002  # grasp height above the handle box's centre
 BOWL_TABLE = (np.array([-0.15, 0.10]), np.array([0.04, 0.03]))
 PAN_TABLE = (np.array([0.05, 0.0]), np.array([0.03, 0.03]))
 SHELF_BOARD_Z = 0.991  # the shelf's middle board (the upper compartment's floor)
+BOWL_SPEED = 0.5  # the fastest carry of the bowl, as a share of OSC's full step
 
 
 @dataclass
@@ -83,10 +84,11 @@ def level_turn(up: np.ndarray) -> np.ndarray:
 
 def goto(world: "LiberoWorld", rng, target, grip: float, style: Style, yaw: float | None = None,
          tol: float = 0.005, max_steps: int = 90, gain: float | None = None,
-         level: Callable[[], np.ndarray] | None = None) -> Iterator[np.ndarray]:
+         level: Callable[[], np.ndarray] | None = None, speed: float = 1.0) -> Iterator[np.ndarray]:
     """Proportional OSC commands to ``target`` (the hand kept pointing down, the wrist turned to
-    ``yaw``) until within ``tol``.  With ``level`` (the held load's up axis, read each step) the
-    hand tilts to keep the load level instead of pointing straight down."""
+    ``yaw``) until within ``tol``, at most ``speed`` x :data:`OSC_STEP` per step and axis.  With
+    ``level`` (the held load's up axis, read each step) the hand tilts to keep the load level
+    instead of pointing straight down."""
     target = np.asarray(target, float)
     g = style.gain if gain is None else gain
     for _ in range(max_steps):
@@ -97,7 +99,7 @@ def goto(world: "LiberoWorld", rng, target, grip: float, style: Style, yaw: floa
         if np.linalg.norm(delta) < tol and np.linalg.norm(turn) < 0.05:
             return
         a = np.zeros(7)
-        a[:3] = np.clip(delta / g + rng.normal(0.0, style.noise, 3), -1.0, 1.0)
+        a[:3] = np.clip(delta / g + rng.normal(0.0, style.noise, 3), -speed, speed)
         a[3:6] = np.clip(turn / (2 * YAW_STEP), -1.0, 1.0)
         a[6] = grip
         yield a
@@ -152,9 +154,11 @@ def move_bowl(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[n
     yield from hold(10, CLOSED)
     spot = _bowl_spot(world, style, where) + BOWL_RIM - [0, 0, BOWL_RIM[2]]
     high = max(grasp[2], spot[2]) + style.carry
-    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01)
-    yield from goto(world, rng, np.r_[spot[:2], high], CLOSED, style, yaw, tol=0.01)
-    yield from goto(world, rng, spot, CLOSED, style, yaw, tol=0.004, max_steps=60)
+    # held by the rim, the bowl slipped out of the fingers on a full-speed carry (1 m/s) high
+    # above the table on its way to the shelf: it is carried at most at half that
+    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01, speed=BOWL_SPEED)
+    yield from goto(world, rng, np.r_[spot[:2], high], CLOSED, style, yaw, tol=0.01, speed=BOWL_SPEED)
+    yield from goto(world, rng, spot, CLOSED, style, yaw, tol=0.004, max_steps=60, speed=BOWL_SPEED)
     yield from hold(8, OPEN)
     yield from _lift(world, rng, style, OPEN, style.approach)
 

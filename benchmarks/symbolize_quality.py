@@ -41,6 +41,7 @@ from sklearn.metrics import adjusted_rand_score
 
 from sim import PlayConfig, PlayData, generate_play
 from symbolize import SymbolizeConfig, symbolize
+from symbolize.config import with_world_settings
 
 MIN_REST_S = 0.5  # the shortest rest period (seconds)
 #: sizes and seeds swept by default, per world
@@ -201,7 +202,9 @@ def main() -> None:
             path = play_set(args.data, n, seed, args.fumbles, args.workers, args.world)
             with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
                 for name in rows:  # later rows reuse the first's cached features
-                    cfg = SymbolizeConfig(objects=objects, workers=args.workers, **{**own, **ROWS[name]})
+                    # the row's own settings as a user's, the rest as `vis2plan symbolize` fills them in
+                    cfg, _ = with_world_settings(SymbolizeConfig(objects=objects, workers=args.workers, **ROWS[name]),
+                                                 play, set(ROWS[name]))
                     r = evaluate(play, cfg, os.path.join(tmp, "cache"))
                     results[name].append(r)
                     fps = f"{r['fps']:9.0f}" if name == rows[0] else f"{'':9s}"

@@ -187,22 +187,26 @@ def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np
     # the pan hangs from its handle and pivots in the fingers as it is carried (10-15 degrees
     # after a brisk carry, enough for its far rim to catch on the shelf's board): the hand keeps it level
     level = lambda: world.body_up("pan")  # noqa: E731
+
+    def carry(target, **kw):  # a move with the pan held, and levelled
+        return goto(world, rng, target, CLOSED, style, yaw, level=level, **kw)
+
     if in_shelf:  # slide it out of the compartment first, at the board's height
         front = grasp + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.01]
-        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006, level=level)
+        yield from carry(front, tol=0.006)
         grasp = front
     spot = _pan_spot(world, style, where)
     hold_at = spot + out + [0, 0, PAN_GRASP_UP]
     high = max(grasp[2], hold_at[2]) + style.carry
-    yield from goto(world, rng, np.r_[grasp[:2], high], CLOSED, style, yaw, tol=0.01, level=level)
+    yield from carry(np.r_[grasp[:2], high], tol=0.01)
     if where == "in_shelf":  # in front of the opening, at the board's height, then in
         front = hold_at + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.012]
-        yield from goto(world, rng, np.r_[front[:2], high], CLOSED, style, yaw, tol=0.01, level=level)
-        yield from goto(world, rng, front, CLOSED, style, yaw, tol=0.006, level=level)
-        yield from goto(world, rng, hold_at + [0, 0, 0.012], CLOSED, style, yaw, tol=0.005, gain=0.04, level=level)
+        yield from carry(np.r_[front[:2], high], tol=0.01)
+        yield from carry(front, tol=0.006)
+        yield from carry(hold_at + [0, 0, 0.012], tol=0.005, gain=0.04)
     else:
-        yield from goto(world, rng, np.r_[hold_at[:2], high], CLOSED, style, yaw, tol=0.01, level=level)
-    yield from goto(world, rng, hold_at, CLOSED, style, yaw, tol=0.004, max_steps=60, level=level)
+        yield from carry(np.r_[hold_at[:2], high], tol=0.01)
+    yield from carry(hold_at, tol=0.004, max_steps=60)
     yield from hold(8, OPEN)
     if where == "in_shelf":  # back out of the opening before going up
         yield from goto(world, rng, world.eef_pos() + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.06, 0.0],

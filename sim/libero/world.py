@@ -47,6 +47,41 @@ class LiberoObservation:
         return dict(self.__dict__)
 
 
+def _advance(env, action: np.ndarray):
+    """robosuite's ``step`` (``MujocoEnv.step``), bit for bit, at two thirds of its cost.
+
+    robosuite runs ``mj_forward`` before every substep and its OSC controller runs it again on
+    the same state (LIBERO's controller update), and then ``mj_step`` computes the same
+    position and velocity stages a third time.  Here each substep is ``mj_step1`` (those stages,
+    once), the controller on that data, and ``mj_step2`` (actuation, constraints, integration):
+    the same computations on the same inputs, so states and observations are identical
+    (tests/sim/libero/test_world.py compares them with ``env.step``).  ``(raw obs, reward, info)``.
+    """
+    import mujoco
+
+    sim = env.sim
+    m, d = sim.model._model, sim.data._data
+    env.timestep += 1
+    policy_step = True
+    sim.forward = _no_forward  # the controller's own forward: the data is current after mj_step1
+    try:
+        for _ in range(int(env.control_timestep / env.model_timestep)):
+            mujoco.mj_step1(m, d)
+            env._pre_action(action, policy_step)
+            mujoco.mj_step2(m, d)
+            env._update_observables()
+            policy_step = False
+    finally:
+        del sim.forward  # the class's method again
+    env.cur_time += env.control_timestep
+    reward, _, info = env._post_action(action)
+    return env._get_observations(), reward, info
+
+
+def _no_forward() -> None:
+    pass
+
+
 class LiberoWorld:
     """KITCHEN_SCENE9 with the World methods (see :class:`sim.world.World`)."""
 
@@ -155,7 +190,7 @@ class LiberoWorld:
     def step(self, action: np.ndarray):
         """Apply one OSC_POSE action; ``(observation, reward, terminated, truncated, info)``."""
         action = np.clip(np.asarray(action, np.float64), -1.0, 1.0)
-        raw, reward, _, info = self.env.step(action)
+        raw, reward, info = _advance(self.env, action)
         return self.observe(raw), float(reward), False, False, info
 
     def observe(self, raw: dict | None = None) -> LiberoObservation:

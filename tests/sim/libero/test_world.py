@@ -240,3 +240,27 @@ def test_a_briskly_carried_pan_is_kept_level_and_slides_into_the_shelf():
             w.step(np.r_[np.zeros(6), skills.OPEN])
         assert w.object_states()["pan"] == "in_shelf" and len(tilts) > 50 and max(tilts) < 7, (seed, max(tilts))
     w.close()
+
+
+@pytest.mark.libero
+@needs_libero
+def test_the_world_steps_exactly_as_robosuite_does():
+    """The world's step (mj_step1, controller, mj_step2) against LIBERO's own ``env.step`` on the
+    same actions, through a grasp, a carry and a put-down: every state and proprioceptive
+    observation identical, bit for bit."""
+    from sim.libero import LiberoWorld, skills
+
+    ours, theirs = LiberoWorld(render=False), LiberoWorld(render=False)
+    ours.reset(1), theirs.reset(1)
+    rng = np.random.default_rng(0)
+    n = 0
+    for a in skills.run_skill("bowl_to_stove", ours, rng):
+        obs = ours.step(a)[0]
+        raw = theirs.env.step(np.clip(a, -1, 1))[0]
+        n += 1
+        assert np.array_equal(ours.env.sim.get_state().flatten(), theirs.env.sim.get_state().flatten()), n
+        assert np.array_equal(obs.robot0_eef_pos, np.asarray(raw["robot0_eef_pos"], np.float32)), n
+        assert np.array_equal(obs.robot0_joint_pos, np.asarray(raw["robot0_joint_pos"], np.float32)), n
+    assert n > 100 and ours.object_states() == theirs.object_states()
+    assert ours.object_states()["bowl"] == "on_stove"
+    ours.close(), theirs.close()

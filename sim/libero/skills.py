@@ -37,6 +37,10 @@ KNOB_ON, KNOB_OFF = 1.1, 0.1  # knob angles the stove skills turn to (Turnon fro
 KNOB_GRASP_Z = 0.035  # above the knob's hinge: the fingers close on its bar
 PAN_HANDLE_GEOM = "chefmate_8_frypan_1_g1"  # the handle's collision box
 PAN_GRASP_UP = 0.002  # grasp height above the handle box's centre
+#: how far from the robot's base (horizontally) the arm still points the hand straight down over
+#: the pan's handle; a handle beyond it (on the stove, pointing away) is held nearer the pan
+PAN_REACH = 0.72
+PAN_GRASP_SHIFT = 0.05  # at most this far from the handle's middle (the box is 13 cm long)
 #: put-down spots: table spots around the objects' init regions (half-widths, m)
 BOWL_TABLE = (np.array([-0.15, 0.10]), np.array([0.04, 0.03]))
 PAN_TABLE = (np.array([0.05, 0.0]), np.array([0.03, 0.03]))
@@ -175,8 +179,18 @@ def _pan_spot(world: "LiberoWorld", style: Style, where: str) -> np.ndarray:
     return np.r_[region[:2] + style.place * [0.02, 0.01], SHELF_BOARD_Z + 0.006]
 
 
+def _pan_grasp(world: "LiberoWorld") -> np.ndarray:
+    """Where on the handle the fingers close: its middle, or up to :data:`PAN_GRASP_SHIFT` nearer
+    the pan where the middle lies beyond :data:`PAN_REACH`.  A stretched arm could not point the
+    hand down there (it stayed tilted by 15-20 degrees, 1.5-3 cm off): the pan then slipped or
+    pivoted out of level, or stuck in the opened fingers."""
+    handle = world.pan_handle()
+    beyond = np.linalg.norm(handle[:2] - world.robot_base()[:2]) - PAN_REACH
+    return handle + world.pan_handle_inward() * float(np.clip(beyond, 0.0, PAN_GRASP_SHIFT))
+
+
 def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np.ndarray]:
-    origin, handle = world.body_pos("pan"), world.pan_handle()
+    origin, handle = world.body_pos("pan"), _pan_grasp(world)
     out = handle - origin  # the handle from the pan's origin, kept while carrying
     yaw = world.home_yaw + np.arctan2(out[1], out[0])  # the fingers across the handle
     in_shelf = world.object_states()["pan"] == "in_shelf"

@@ -249,6 +249,15 @@ class LiberoWorld:
     def pan_handle(self) -> np.ndarray:
         return np.array(self.env.sim.data.geom_xpos[self.env.sim.model.geom_name2id(PAN_HANDLE_GEOM)])
 
+    def pan_handle_inward(self) -> np.ndarray:
+        """Unit vector along the pan's handle (its box's long axis), from the handle towards the pan."""
+        g = self.env.sim.model.geom_name2id(PAN_HANDLE_GEOM)
+        axis = np.array(self.env.sim.data.geom_xmat[g], np.float64).reshape(3, 3)[:, 2]
+        return axis if axis @ (self.body_pos("pan") - self.pan_handle()) > 0 else -axis
+
+    def robot_base(self) -> np.ndarray:
+        return np.array(self.env.sim.data.body_xpos[self.env.sim.model.body_name2id("robot0_base")])
+
     def knob_axis(self) -> np.ndarray:
         m = self.env.sim.model._model
         return np.array(self.env.sim.data._data.xanchor[m.joint(scene.KNOB_JOINT).id])

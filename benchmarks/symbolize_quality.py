@@ -13,12 +13,12 @@ For each size and seed a play set is generated (kept in --data, reused by later 
 Beside it, in the same run: the method keeping repeated keyframes (a stable state seen again, such
 as the pause after a missed grasp), the method as it was before rest views and same-state links
 (keyframes described by their own views, every keyframe clustered alone, any peak of S_t a
-keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, the settings LIBERO's
-play is symbolized with (a hand holding something is no stable state; an object's surroundings
-leave out every other tracked object but its support) and the toolkit's defaults.  Every row starts
-from the world's own settings, as ``vis2plan symbolize`` does (the kitchen has none; LIBERO's are
-the hold rule and support-only surroundings), so in the kitchen the last row repeats the first and
-in LIBERO the fifth does.
+keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, the method without
+objects' parts (:mod:`symbolize.parts`: links needing a part in sight, parts clustered beside the
+features, keyframes dropped whose views show an object by fewer than 12 pixels) and the toolkit's
+defaults.  Every row starts from the world's own settings, as ``vis2plan symbolize`` does (the
+kitchen has none; LIBERO's are the hold rule, support-only surroundings and the parts), so in the
+kitchen the last row repeats the first and the fifth changes nothing.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
@@ -26,7 +26,8 @@ in LIBERO the fifth does.
 
 In LIBERO (``--world libero``) the ground truth is LIBERO's BDDL predicates and play is recorded at
 20 Hz; a rest period is 0.5 s whatever the rate.  Its default is one held-out play set of 40
-episodes (seed 9401, never used in development; 47 minutes to generate on 2 cores shared with other work).
+episodes (seed 9403: 9401 and 9402 were each measured once as held-out and then used in
+development; about 36 minutes to generate on 2 cores).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from symbolize.config import with_world_settings
 
 MIN_REST_S = 0.5  # the shortest rest period (seconds)
 #: sizes and seeds swept by default, per world
-DEFAULTS = {"kitchen": ([6, 12, 20, 40, 120], [9001, 9002, 9003]), "libero": ([40], [9401])}
+DEFAULTS = {"kitchen": ([6, 12, 20, 40, 120], [9001, 9002, 9003]), "libero": ([40], [9403])}
 
 
 def min_rest(play: PlayData) -> int:
@@ -113,10 +114,9 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
             "fps": t["frames"] / max(t["features_s"], 1e-9)}
 
 
-#: a hand holding something is no stable state, and an object's surroundings leave out every other
-#: tracked object but its support (a neighbour beside it, not only a load): what the LIBERO world
-#: asks for (sim.libero.LiberoWorld.symbolize_settings)
-PROPOSED = {"hold_rule": True, "features": "embedded:support-only"}
+#: no parts (links and clustering on the views' features alone) and any view, however little of an
+#: object it shows: what the LIBERO world asked for before symbolize.parts
+NO_PARTS = {"state_parts": False, "min_view_px": 1}
 #: the toolkit's own defaults, whatever the world asks for
 TOOLKIT = {"hold_rule": False, "features": "embedded"}
 #: the symbolizer before issue 19: keyframes described by their own (possibly occluded) views,
@@ -128,7 +128,7 @@ BEFORE = {"rest_window": 0, "link_states": False, "robot_min_still": 7, "robot_s
 ROWS = {"vis2plan": {}, "vis2plan, repeated keyframes kept": {"merge_repeats": False},
         "before: keyframe views, no links": BEFORE,
         "baseline: paper's objects-only S_t": {"robot_weight": 0.0},
-        "hold rule, support only": PROPOSED,
+        "without parts (state_parts, min_view_px off)": NO_PARTS,
         "toolkit defaults (no world settings)": TOOLKIT}
 
 

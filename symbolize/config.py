@@ -56,6 +56,15 @@ class SymbolizeConfig:
     #: keyframes that the images show with an object unmoved and unchanged since the keyframe
     #: before share one state of it (false: every keyframe is clustered on its features alone)
     link_states: bool = True
+    #: an object's parts that change in place (a knob, a burner: where its pixels changed between
+    #: unmoved views anywhere in the dataset, see :mod:`symbolize.parts`) decide its links (both
+    #: views must show one) and are clustered beside its features: a stove with a pan standing on
+    #: it shows on or off only by its knob.  Off by default (the LIBERO world's play turns it on:
+    #: README, "The LIBERO world"; needs ``link_states``)
+    state_parts: bool = False
+    #: a keyframe whose view of some object shows fewer of its pixels than this is dropped (a hand
+    #: resting over the bowl it just put down, 3-7 pixels of it in sight, made a state of its own)
+    min_view_px: int = 1
     #: one keyframe per stable state: a keyframe that the images show with every object unmoved and
     #: unchanged since the keyframe before, and in no other state in between (a pause after a
     #: missed grasp, a second peak in one pause), is that stable state seen again and is dropped
@@ -113,6 +122,7 @@ class SymbolizeConfig:
         need("rest_window", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more (frames)")
         need("rest_iou", lambda v: 0 < v <= 1, "more than 0 and at most 1")
         need("rest_change", lambda v: 0 <= v <= 1, "between 0 and 1")
+        need("min_view_px", lambda v: v >= 1 and v == int(v), "a whole number of at least 1 (pixels)")
         need("max_states", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
         need("silhouette_tolerance", lambda v: 0 <= v <= 2, "between 0 and 2")
         need("min_silhouette", lambda v: -1 <= v <= 1, "between -1 and 1 (a silhouette score)")

@@ -16,7 +16,8 @@ from symbolize.features import get_extractor
 from symbolize.graph import ObjectInfo, SymbolicGraph, build_graph
 from symbolize.labeler import Labeler
 from symbolize.normalize import BlockNormalizer
-from symbolize.rest_views import RestViews, rest_views
+from symbolize.parts import find_parts, part_descriptors, unlink_unseen
+from symbolize.rest_views import RestViews, read_views, rest_views
 from symbolize.stable import Curves, finger_width, hold_band, similarity_curves
 from symbolize.states import ObjectClusters, cluster_object
 from symbolize.tracks import SymbolizeError, TrackSource, make_tracks, track_source
@@ -135,12 +136,24 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     views: dict[str, RestViews] = {}
     for i, ep in enumerate(play.episodes):
         views[ep] = rest_views(play, tracks, ep, curves[ep].keyframes, cfg, links=cfg.link_states)
+        if progress and (cfg.rest_window > 0 or cfg.link_states):
+            progress("rest views", i + 1, n_ep)
+    parts: dict[str, np.ndarray] = {}
+    if cfg.link_states and cfg.state_parts:  # the parts that tell a state are the whole dataset's
+        parts = find_parts(list(views.values()), list(cfg.objects))
+        unlink_unseen(list(views.values()), parts)
+    for ep in play.episodes:
         if cfg.merge_repeats:  # one keyframe per stable state, its first
             kept, views[ep] = views[ep].without_repeats()
             curves[ep].keyframes = curves[ep].keyframes[kept]
-        if progress and (cfg.rest_window > 0 or cfg.link_states):
-            progress("rest views", i + 1, n_ep)
+        if cfg.min_view_px > 1 and views[ep].visible_px is not None:  # every object in sight in its view
+            kept = np.all([views[ep].visible_px[o] >= cfg.min_view_px for o in cfg.objects], axis=0)
+            views[ep] = views[ep].keeping(kept)
+            curves[ep].keyframes = curves[ep].keyframes[kept]
     keyframes = [(ep, int(t)) for ep in play.episodes for t in curves[ep].keyframes]
+    if not keyframes:
+        raise SymbolizeError(f"no keyframe's view shows every object by {cfg.min_view_px} pixels; "
+                             "try a lower --min-view-px")
     groups = _groups(list(views.values()), list(cfg.objects)) if cfg.link_states else {}
     timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}
@@ -149,7 +162,11 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     for o in cfg.objects:
         frames_o = np.concatenate([views[ep].frames[o] for ep in play.episodes])
         X = np.concatenate([feats[ep][o][views[ep].frames[o]] for ep in play.episodes])
-        clusters[o] = cluster_object(X, cfg, groups.get(o))
+        P = None
+        if parts.get(o) is not None and parts[o].any():  # what its parts show, beside its features
+            P = np.concatenate([part_descriptors(*read_views(play, tracks, ep, views[ep].frames[o], o), parts[o])
+                                for ep in play.episodes])
+        clusters[o] = cluster_object(X, cfg, groups.get(o), P)
         clusters[o].views = frames_o
         y = clusters[o].labels
         # the KNN also learns the keyframes' own views where another frame was clustered, to label

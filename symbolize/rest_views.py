@@ -36,10 +36,10 @@ import cv2
 import numpy as np
 
 from symbolize.config import SymbolizeConfig
+from symbolize.parts import CHANGED, link_evidence
 from symbolize.tracks import TrackSource
 
 CHUNK = 128  # frames read at once between two keyframes
-CHANGED = 40  # a pixel whose color moved by more than this (any channel, 0..255) has changed
 MARGIN = 6  # pixels around the keyframe's mask compared (a moved object leaves this window)
 
 
@@ -59,6 +59,11 @@ class RestViews:
     #: grasp, a second peak in one pause); a missed pause in between (a stove turned on and off
     #: again) shows the change, so the keyframe after it is kept
     repeat: np.ndarray
+    #: per object, for every consecutive pair (n - 1), what the comparison saw of the object's parts
+    #: (:func:`symbolize.parts.link_evidence`); None where it was not seen in both views
+    evidence: dict | None = None
+    #: per object, (n,) pixels of it that each view shows
+    visible_px: dict | None = None
 
     def without_repeats(self) -> tuple[np.ndarray, "RestViews"]:
         """``(kept, views)``: the mask of the keyframes that are not :attr:`repeat` and their views.
@@ -66,8 +71,32 @@ class RestViews:
         kept keyframe or a repeat of it."""
         kept = ~self.repeat
         idx = np.nonzero(kept)[0]
+        px = None if self.visible_px is None else {o: a[idx] for o, a in self.visible_px.items()}
         return kept, RestViews({o: f[idx] for o, f in self.frames.items()},
-                               {o: s[idx[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool))
+                               {o: s[idx[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool),
+                               visible_px=px)
+
+
+    def keeping(self, keep: np.ndarray) -> "RestViews":
+        """The views of the keyframes ``keep`` marks; the link between two kept keyframes holds
+        where every link between them held."""
+        idx = np.nonzero(keep)[0]
+        same = {o: np.array([bool(s[a:b].all()) for a, b in zip(idx[:-1], idx[1:])], bool) for o, s in self.same.items()}
+        px = None if self.visible_px is None else {o: a[idx] for o, a in self.visible_px.items()}
+        return RestViews({o: f[idx] for o, f in self.frames.items()}, same, self.repeat[idx], visible_px=px)
+
+
+def read_views(play, tracks: TrackSource, episode: str, frames: np.ndarray, obj: str):
+    """``(images, masks, covered)`` of ``obj`` at ``frames`` of ``episode``: the images, its masks
+    and what may hide it there (the robot, the other tracked objects)."""
+    images, masks, covered = [], [], []
+    for t in np.asarray(frames, np.int64):
+        img = play.images(episode, slice(int(t), int(t) + 1))
+        m, robot = tracks.masks(episode, slice(int(t), int(t) + 1), img)
+        images.append(img[0])
+        masks.append(m[obj][0])
+        covered.append(_covered(m, robot)[obj][0])
+    return np.array(images), np.array(masks), np.array(covered)
 
 
 def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, cfg: SymbolizeConfig,
@@ -80,6 +109,7 @@ def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, c
     n = len(keyframes)
     frames = {o: keyframes.copy() for o in objects}
     same = {o: np.zeros(max(n - 1, 0), bool) for o in objects}
+    evidence = {o: [None] * max(n - 1, 0) for o in objects}
     W = int(cfg.rest_window)
     if not n or (W <= 0 and not links):
         return RestViews(frames, same, np.zeros(n, bool))
@@ -106,12 +136,14 @@ def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, c
                     win = _window(m0)
                     same[o][i] = bool(_same_state(m0[win], c0[win], img0[win], m1[win],
                                                   c1[win], img1[win], int(m0.sum()), cfg))
+                    evidence[o][i] = link_evidence(m0, c0, img0, m1, c1, img1, cfg)
     repeat = np.zeros(n, bool)
     for i in range(n - 1):
         if links and all(same[o][i] for o in objects):
             repeat[i + 1] = _unchanged_between(play, tracks, episode, int(keyframes[i]), int(keyframes[i + 1]),
                                                {o: seen[i, o] for o in objects}, cfg)
-    return RestViews(frames, same, repeat)
+    px = {o: np.array([int(seen[i, o][1].sum()) if (i, o) in seen else 0 for i in range(n)]) for o in objects}
+    return RestViews(frames, same, repeat, evidence, px)
 
 
 def _unchanged_between(play, tracks: TrackSource, episode: str, t0: int, t1: int, seen: dict, cfg) -> bool:

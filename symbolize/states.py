@@ -28,19 +28,25 @@ class ObjectClusters:
     views: np.ndarray | None = None
 
 
-def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | None = None) -> ObjectClusters:
+def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | None = None,
+                   parts: np.ndarray | None = None) -> ObjectClusters:
     """Cluster keyframe features ``X`` (N, D), rows in keyframe order (episode, time).
 
     ``groups`` (N,) ties keyframes that the images show in one state (see
     :attr:`symbolize.rest_views.RestViews.same`): each group gets one label, and keyframes are
     compared by the mean distance between their groups, so that what differs between the members
     of a group (a pan standing on the stove or not) cannot split a state.
+
+    ``parts`` (N, P) describes the object's parts (:func:`symbolize.parts.part_descriptors`, NaN
+    where hidden): two keyframes are then as far apart as the mean of their features' distance
+    and their parts' distance on what both show (a stove on with a pan hiding its burner is near
+    a stove on by its knob alone).
     """
     n = len(X)
     scores: dict[int, float] = {}
     best_k, best_labels, best_score = 1, np.zeros(n, np.int64), None
     if n >= 3 and np.ptp(X, axis=0).max() > 1e-9:
-        D = _group_distances(X, groups)
+        D = _group_distances(X, groups, parts)
         n_groups = n if groups is None else len(np.unique(groups))
         found: dict[int, np.ndarray] = {}
         for k in range(2, min(cfg.max_states, n_groups - 1) + 1):
@@ -62,10 +68,14 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | Non
                           None if best_score is None else round(best_score, 4), scores)
 
 
-def _group_distances(X: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
-    """(N, N) cosine distances between keyframes; with ``groups``, the mean distance between the
-    keyframes' groups (members of a group are then alike to everything else)."""
+def _group_distances(X: np.ndarray, groups: np.ndarray | None, parts: np.ndarray | None = None) -> np.ndarray:
+    """(N, N) cosine distances between keyframes, averaged with their parts' distances where they
+    have parts both show; with ``groups``, the mean distance between the keyframes' groups
+    (members of a group are then alike to everything else)."""
     D = np.clip(cosine_distances(X), 0.0, 2.0)
+    if parts is not None:
+        P, both = _shared_cosine_distances(parts)
+        D = np.where(both, (D + P) / 2, D)
     if groups is not None and len(np.unique(groups)) < len(X):
         from scipy.sparse import csr_matrix
 
@@ -75,6 +85,25 @@ def _group_distances(X: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
         D = np.asarray((M.T @ (M.T @ D).T))[g][:, g]  # D is symmetric: M^T D M
     np.fill_diagonal(D, 0.0)
     return D
+
+
+def _shared_cosine_distances(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(D, defined)``: cosine distances between rows of ``parts`` over the columns both rows
+    show (not NaN), every column standardized over the rows that show it; ``defined`` where the
+    two rows share at least one column."""
+    V = ~np.isnan(parts)
+    shown = np.where(V, parts, np.nan)
+    with np.errstate(all="ignore"):
+        mean = np.nan_to_num(np.nanmean(shown, 0))
+        std = np.nan_to_num(np.nanstd(shown, 0))
+    A = np.where(V, (np.nan_to_num(parts) - mean) / np.where(std > 1e-9, std, 1.0), 0.0)
+    W = V.astype(np.float64)
+    dot = A @ A.T
+    sq = (A * A) @ W.T  # |a_i|^2 over the columns row j shows
+    norm = np.sqrt(sq * sq.T)
+    cos = np.divide(dot, norm, out=np.ones_like(dot), where=norm > 1e-12)
+    defined = (W @ W.T) > 0
+    return np.clip(1.0 - cos, 0.0, 2.0), defined
 
 
 def _min_separation(X: np.ndarray, labels: np.ndarray) -> float:

@@ -95,10 +95,13 @@ class LiberoWorld:
     action_high = (1.0,) * 7  # OSC_POSE takes normalised deltas; the gripper -1 open, +1 closed
     image_size_default = scene.IMAGE_SIZE
     #: symbolize LIBERO play with the hold rule (its put-downs press the held bowl or pan onto the
-    #: table until the descent stalls: robot and scene still, fingers closed on the load) and
+    #: table until the descent stalls: robot and scene still, fingers closed on the load),
     #: support-only surroundings (the pan rests right beside the stove, inside the stove's
-    #: surroundings); the kitchen keeps the toolkit's defaults (README, "The LIBERO world")
-    symbolize_settings = {"hold_rule": True, "features": "embedded:support-only"}
+    #: surroundings), the objects' parts (a pan on the stove leaves only the knob to say on or off)
+    #: and keyframes whose views show each object by 12 pixels at least (a hand resting over the
+    #: bowl it put down); the kitchen keeps the toolkit's defaults (README, "The LIBERO world")
+    symbolize_settings = {"hold_rule": True, "features": "embedded:support-only", "state_parts": True,
+                          "min_view_px": 12}
 
     @classmethod
     def check_available(cls) -> None:

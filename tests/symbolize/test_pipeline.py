@@ -161,7 +161,8 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
     from sim.world import symbolize_settings
 
     asked = symbolize_settings("libero")
-    assert asked == {"hold_rule": True, "features": "embedded:support-only"} and symbolize_settings("kitchen") == {}
+    assert asked == {"hold_rule": True, "features": "embedded:support-only", "state_parts": True, "min_view_px": 12}
+    assert symbolize_settings("kitchen") == {}
 
     def as_libero(f):
         args = json.loads(f["data"].attrs["env_args"])
@@ -171,11 +172,12 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
     common = ["--objects", "bowl,stove", "--workers", "1", "--plot-episodes", "0", "--no-cache"]
     assert main(["symbolize", str(libero), "--out", str(tmp_path / "taken"), *common]) == 0
     taken = RunDir(tmp_path / "taken").config()["symbolize"]
-    assert (taken["hold_rule"], taken["features"], taken["world_settings"]) == (True, "embedded:support-only", "libero")
-    assert "libero play: symbolizing with its world's settings --hold-rule, --features embedded:support-only" \
-        in capsys.readouterr().err
+    assert (taken["hold_rule"], taken["features"], taken["state_parts"], taken["min_view_px"],
+            taken["world_settings"]) == (True, "embedded:support-only", True, 12, "libero")
+    assert "libero play: symbolizing with its world's settings --hold-rule, --features embedded:support-only, " \
+           "--state-parts, --min-view-px 12" in capsys.readouterr().err
     assert main(["symbolize", str(libero), "--out", str(tmp_path / "told"), "--no-hold-rule", "--features", "embedded",
-                 *common]) == 0
+                 "--no-state-parts", "--min-view-px", "1", *common]) == 0
     told = RunDir(tmp_path / "told").config()["symbolize"]
     assert (told["hold_rule"], told["features"], told["world_settings"]) == (False, "embedded", "")
     assert main(["symbolize", str(tiny_play), "--out", str(tmp_path / "kitchen"), *common]) == 0

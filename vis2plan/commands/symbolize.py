@@ -70,6 +70,13 @@ def add_parser(sub) -> None:
     g.add_argument("--no-links", action="store_true",
                    help="cluster every keyframe on its features alone, not keeping together the keyframes "
                         "that the images show with an object unmoved and unchanged")
+    g.add_argument("--state-parts", action=argparse.BooleanOptionalAction, default=None,
+                   help="find the parts of each object that change in place (a knob, a burner) from the "
+                        "dataset; a link needs both views to show one, and keyframes are clustered on them "
+                        "beside their features; off by default, on for play of a world that asks for it (LIBERO)")
+    g.add_argument("--min-view-px", type=positive_int, default=None,
+                   help=f"drop a keyframe whose view of some object shows fewer of its pixels (default "
+                        f"{d.min_view_px}, or what the dataset's world asks for: LIBERO 12)")
     g.add_argument("--keep-repeats", action="store_true",
                    help="keep a keyframe that shows every object as the keyframe before it did (by "
                         "default it is that stable state seen again, e.g. a pause after a missed grasp, "
@@ -105,7 +112,8 @@ def run(args) -> int:
     from symbolize.config import SymbolizeConfig, with_world_settings
 
     # what the command line gave; the rest may come from the dataset's world, once it is read
-    given = {k: v for k, v in (("features", args.features), ("hold_rule", args.hold_rule)) if v is not None}
+    given = {k: v for k, v in (("features", args.features), ("hold_rule", args.hold_rule),
+                               ("state_parts", args.state_parts), ("min_view_px", args.min_view_px)) if v is not None}
     cfg = SymbolizeConfig(objects=args.objects, tracks=args.tracks, sigma=args.sigma,
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,

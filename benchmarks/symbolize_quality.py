@@ -22,7 +22,7 @@ kitchen the last row repeats the first and the fifth changes nothing.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
-    .venv-libero/bin/python benchmarks/symbolize_quality.py --world libero   # 40 episodes, seed 9401
+    .venv-libero/bin/python benchmarks/symbolize_quality.py --world libero   # 40 episodes, seed 9403
 
 In LIBERO (``--world libero``) the ground truth is LIBERO's BDDL predicates and play is recorded at
 20 Hz; a rest period is 0.5 s whatever the rate.  Its default is one held-out play set of 40

@@ -76,7 +76,6 @@ class RestViews:
                                {o: s[idx[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool),
                                visible_px=px)
 
-
     def keeping(self, keep: np.ndarray) -> "RestViews":
         """The views of the keyframes ``keep`` marks; the link between two kept keyframes holds
         where every link between them held."""
@@ -136,7 +135,8 @@ def rest_views(play, tracks: TrackSource, episode: str, keyframes: np.ndarray, c
                     win = _window(m0)
                     same[o][i] = bool(_same_state(m0[win], c0[win], img0[win], m1[win],
                                                   c1[win], img1[win], int(m0.sum()), cfg))
-                    evidence[o][i] = link_evidence(m0, c0, img0, m1, c1, img1, cfg)
+                    if cfg.state_parts:
+                        evidence[o][i] = link_evidence(m0, c0, img0, m1, c1, img1, cfg)
     repeat = np.zeros(n, bool)
     for i in range(n - 1):
         if links and all(same[o][i] for o in objects):

@@ -112,6 +112,8 @@ def part_descriptors(images: np.ndarray, masks: np.ndarray, covered: np.ndarray,
     where the cell is mostly covered, and for every cell of a view whose box is more than
     :data:`BOX_TOLERANCE` off the object's median box over the ``N`` views."""
     out = np.full((len(images), 2, int(cells.sum())), np.nan)
+    if not len(images):  # an episode without keyframes
+        return out.reshape(0, out.shape[1] * out.shape[2])
     boxes = [_box(m) if m.any() else None for m in masks]
     sizes = np.array([b[2:] for b in boxes if b is not None], float)
     typical = np.median(sizes, 0) if len(sizes) else None

@@ -92,10 +92,9 @@ def _shared_cosine_distances(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     show (not NaN), every column standardized over the rows that show it; ``defined`` where the
     two rows share at least one column."""
     V = ~np.isnan(parts)
-    shown = np.where(V, parts, np.nan)
-    with np.errstate(all="ignore"):
-        mean = np.nan_to_num(np.nanmean(shown, 0))
-        std = np.nan_to_num(np.nanstd(shown, 0))
+    with np.errstate(all="ignore"):  # a column no row shows: mean and std 0
+        mean = np.nan_to_num(np.nanmean(parts, 0))
+        std = np.nan_to_num(np.nanstd(parts, 0))
     A = np.where(V, (np.nan_to_num(parts) - mean) / np.where(std > 1e-9, std, 1.0), 0.0)
     W = V.astype(np.float64)
     dot = A @ A.T

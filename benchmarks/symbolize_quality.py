@@ -15,19 +15,21 @@ as the pause after a missed grasp), the method as it was before rest views and s
 (keyframes described by their own views, every keyframe clustered alone, any peak of S_t a
 keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, the method without
 objects' parts (:mod:`symbolize.parts`: links needing a part in sight, parts clustered beside the
-features, keyframes dropped whose views show an object by fewer than 12 pixels) and the toolkit's
+features, keyframes dropped whose views show none of an object's parts or an object by fewer than
+12 pixels) and the toolkit's
 defaults.  Every row starts from the world's own settings, as ``vis2plan symbolize`` does (the
-kitchen has none; LIBERO's are the hold rule, support-only surroundings and the parts), so in the
+kitchen has none; LIBERO's are the hold rule, support-only surroundings, the parts and a robot still
+for 0.5 s at its 20 Hz), so in the
 kitchen the last row repeats the first and the fifth changes nothing.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
-    .venv-libero/bin/python benchmarks/symbolize_quality.py --world libero   # 40 episodes, seed 9403
+    .venv-libero/bin/python benchmarks/symbolize_quality.py --world libero   # 40 episodes, seed 9405
 
 In LIBERO (``--world libero``) the ground truth is LIBERO's BDDL predicates and play is recorded at
 20 Hz; a rest period is 0.5 s whatever the rate.  Its default is one held-out play set of 40
-episodes (seed 9403: 9401 and 9402 were each measured once as held-out and then used in
-development; about 36 minutes to generate on 2 cores).
+episodes (seed 9405: 9401-9404 were each measured once as held-out and then used in development;
+about 31-36 minutes to generate on 2 cores).
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ from symbolize.config import with_world_settings
 
 MIN_REST_S = 0.5  # the shortest rest period (seconds)
 #: sizes and seeds swept by default, per world
-DEFAULTS = {"kitchen": ([6, 12, 20, 40, 120], [9001, 9002, 9003]), "libero": ([40], [9403])}
+DEFAULTS = {"kitchen": ([6, 12, 20, 40, 120], [9001, 9002, 9003]), "libero": ([40], [9405])}
 
 
 def min_rest(play: PlayData) -> int:
@@ -117,8 +119,9 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
 #: no parts (links and clustering on the views' features alone) and any view, however little of an
 #: object it shows: what the LIBERO world asked for before symbolize.parts
 NO_PARTS = {"state_parts": False, "min_view_px": 1}
-#: the toolkit's own defaults, whatever the world asks for
-TOOLKIT = {"hold_rule": False, "features": "embedded"}
+#: the toolkit's own defaults, whatever the world asks for: every setting the world names, at its default
+TOOLKIT = {k: getattr(SymbolizeConfig(), k) for k in ("hold_rule", "features", "state_parts", "min_view_px",
+                                                       "robot_min_still")}
 #: the symbolizer before issue 19: keyframes described by their own (possibly occluded) views,
 #: every keyframe clustered alone, any peak of S_t a keyframe, the fewest states within 0.03 of the
 #: best silhouette
@@ -193,6 +196,8 @@ def main() -> None:
     check_available(args.world)
     objects = list(world_class(args.world).task_objects)
     own = symbolize_settings(args.world)  # what `vis2plan symbolize` takes for this world's play
+    if not set(own) <= set(TOOLKIT):
+        raise SystemExit(f"the toolkit-defaults row does not reset {sorted(set(own) - set(TOOLKIT))}")
     print(f"{args.world}'s own symbolize settings: {own or 'none (the toolkit defaults)'}")
     results: dict[str, list[dict]] = {name: [] for name in rows}
     print(f"{'episodes':>8s} {'seed':>5s}  {'method':36s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)

@@ -32,7 +32,8 @@ class SymbolizeConfig:
     #: end-effector speed (m per frame) at which the robot term falls to 1/e
     robot_speed: float = 0.01
     #: the robot counts as still only when it stays so for this many frames (grey opening); 5
-    #: frames = 0.5 s at 10 Hz, a short pause, while holds inside a skill are shorter
+    #: frames = 0.5 s at 10 Hz, a short pause, while holds inside a skill are shorter (the LIBERO
+    #: world's play, at 20 Hz, asks for 10)
     robot_min_still: int = 5
     #: a keyframe needs the robot term at least this high (the robot at rest: moving less than
     #: ln 2 x robot_speed per frame at 0.5); 0 keeps every peak of S_t
@@ -60,7 +61,9 @@ class SymbolizeConfig:
     #: unmoved views anywhere in the dataset, see :mod:`symbolize.parts`) decide its links (both
     #: views must show one) and are clustered beside its features: a stove with a pan standing on
     #: it shows on or off only by its knob.  Off by default (the LIBERO world's play turns it on:
-    #: README, "The LIBERO world"; needs ``link_states``)
+    #: README, "The LIBERO world"; needs ``link_states``).  A keyframe whose view shows none of an
+    #: object's parts (a hand resting over the stove it just turned off) cannot tell that object's
+    #: state and is dropped
     state_parts: bool = False
     #: a keyframe whose view of some object shows fewer of its pixels than this is dropped (a hand
     #: resting over the bowl it just put down, 3-7 pixels of it in sight, made a state of its own)

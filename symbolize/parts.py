@@ -11,13 +11,15 @@ On a :data:`PART_GRID` x :data:`PART_GRID` grid over the object's box,
 
 * :func:`link_evidence` records, for two views, which cells changed and which cells both show;
 * :func:`find_parts` keeps the cells that changed in at least ``min_share`` of the dataset's
-  colour changes;
-* :func:`unlink_unseen` drops the links whose two views did not both show at least half of one
-  8-connected part (the comparison could not have seen a change), so that the two keyframes are
-  clustered apart;
+  colour changes, for objects that change colour in place often enough to have parts at all;
+* :func:`unlink_unseen` drops the links whose two views did not both show a quarter of the part
+  cells (the comparison could not have seen a change), so that the two keyframes are clustered
+  apart;
 * :func:`part_descriptors` describes keyframe views by their part cells (how much of each cell the
   object fills, how bright it is there), hidden cells left out: the clustering
-  (:func:`symbolize.states.cluster_object`) compares two views on the cells both show.
+  (:func:`symbolize.states.cluster_object`) compares two views on the cells both show;
+* :func:`shows_parts` tells the views that show some of every object's parts: a keyframe whose view
+  shows none of them cannot tell that object's state and is dropped.
 
 It reads images and masks only.  Objects that never change in place have no parts, and nothing
 here changes for them.
@@ -38,6 +40,12 @@ if TYPE_CHECKING:  # pragma: no cover
 PART_GRID = 16  # cells per side of the grid over an object's box
 CHANGED = 40  # a pixel whose colour moved by more than this (any channel, 0..255) has changed
 MIN_SHARE = 0.2  # a part cell changed in at least this share of the object's colour changes
+#: an object has parts when this share of the links comparing it saw it change colour in place (LIBERO:
+#: the stove 0.15-0.20, the pan 0.01-0.03, the bowl 0-0.01)
+MIN_CHANGES = 0.1
+#: a link needs this share of the part cells in sight in both views: about the stove's knob alone
+#: (its burner under a pan; the knob and burner touch on the grid and make one connected piece)
+MIN_SEEN = 0.25
 BOX_TOLERANCE = 0.2  # a view's box this much off the object's usual size hides its parts
 
 
@@ -72,34 +80,35 @@ def link_evidence(m0, c0, img0, m1, c1, img1, cfg: SymbolizeConfig):
     return colour_changed, _cell_counts(changed, box) > 0, shown
 
 
-def find_parts(views: "list[RestViews]", objects: list[str], min_share: float = MIN_SHARE) -> dict[str, np.ndarray]:
+def find_parts(views: "list[RestViews]", objects: list[str], min_share: float = MIN_SHARE,
+               min_changes: float = MIN_CHANGES) -> dict[str, np.ndarray]:
     """Per object, the (PART_GRID, PART_GRID) cells where its pixels changed in at least
-    ``min_share`` of its colour changes over all ``views``; none for an object that never changed
-    in place."""
+    ``min_share`` of its colour changes over all ``views``; none for an object that changed in
+    place in fewer than ``min_changes`` of the links that compared it (a pan nudged a few times in
+    hundreds of keyframes is no object with parts)."""
     parts = {}
     for o in objects:
-        changes = [e[1] for v in views for e in (v.evidence or {}).get(o, []) if e is not None and e[0]]
-        parts[o] = np.mean(changes, axis=0) >= min_share if changes else np.zeros((PART_GRID, PART_GRID), bool)
+        compared = [e for v in views for e in (v.evidence or {}).get(o, []) if e is not None]
+        changes = [e[1] for e in compared if e[0]]
+        parts[o] = np.zeros((PART_GRID, PART_GRID), bool)
+        if changes and len(changes) >= min_changes * len(compared):
+            parts[o] = np.mean(changes, axis=0) >= min_share
     return parts
 
 
-def unlink_unseen(views: "list[RestViews]", parts: dict[str, np.ndarray]) -> int:
-    """Drop the links (``same``) whose two views did not both show at least half of one
-    8-connected piece of the object's parts: the two keyframes are then clustered apart.
-    ``repeat`` stays: a repeated stable state is known by every frame between the two keyframes
-    showing no change (:func:`symbolize.rest_views.rest_views`), not by their two views alone.
-    Changes ``views`` in place; returns how many links went."""
+def unlink_unseen(views: "list[RestViews]", parts: dict[str, np.ndarray], min_seen: float = MIN_SEEN) -> int:
+    """Drop the links (``same``) whose two views did not both show at least ``min_seen`` of the
+    object's part cells (the comparison could not have seen a change): the two keyframes are then
+    clustered apart.  ``repeat`` stays: a repeated stable state is known by every frame between
+    the two keyframes showing no change (:func:`symbolize.rest_views.rest_views`), not by their two
+    views alone.  Changes ``views`` in place; returns how many links went."""
     dropped = 0
     for o, cells in parts.items():
         if not cells.any():
             continue
-        n, labels = cv2.connectedComponents(cells.astype(np.uint8), connectivity=8)
-        pieces = [labels == k for k in range(1, n)]
         for v in views:
             for i, e in enumerate((v.evidence or {}).get(o, [])):
-                if e is None or not v.same[o][i]:
-                    continue
-                if not any(e[2][p].mean() >= 0.5 for p in pieces):
+                if e is not None and v.same[o][i] and e[2][cells].mean() < min_seen:
                     v.same[o][i] = False
                     dropped += 1
     return dropped
@@ -137,3 +146,10 @@ def part_descriptors(images: np.ndarray, masks: np.ndarray, covered: np.ndarray,
         desc[:, (hidden > 0.5 * area)[cells]] = np.nan  # cells mostly covered
         out[i] = desc
     return out.reshape(len(images), -1)
+
+
+def shows_parts(described: dict[str, np.ndarray], n: int) -> np.ndarray:
+    """(n,) whether each of n views shows some part cell of every object in ``described`` (per
+    object, its views' :func:`part_descriptors`)."""
+    return np.all([~np.isnan(P).all(1) for P in described.values()], axis=0) if described else np.ones(n, bool)
+

@@ -16,7 +16,7 @@ from symbolize.features import get_extractor
 from symbolize.graph import ObjectInfo, SymbolicGraph, build_graph
 from symbolize.labeler import Labeler
 from symbolize.normalize import BlockNormalizer
-from symbolize.parts import find_parts, part_descriptors, unlink_unseen
+from symbolize.parts import find_parts, part_descriptors, shows_parts, unlink_unseen
 from symbolize.rest_views import RestViews, read_views, rest_views
 from symbolize.stable import Curves, finger_width, hold_band, similarity_curves
 from symbolize.states import ObjectClusters, cluster_object
@@ -38,6 +38,8 @@ class Symbols:
     timings: dict[str, float] = field(default_factory=dict)
     #: finger widths at which the hand was taken to hold something (see :func:`symbolize.stable.hold_band`)
     hold_band: tuple[float, float] | None = None
+    #: per object with parts, the grid cells where it changes in place (see :mod:`symbolize.parts`)
+    parts: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def objects(self) -> list[str]:
@@ -143,17 +145,31 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
         parts = find_parts(list(views.values()), list(cfg.objects))
         unlink_unseen(list(views.values()), parts)
     for ep in play.episodes:
-        if cfg.merge_repeats:  # one keyframe per stable state, its first
-            kept, views[ep] = views[ep].without_repeats()
+        if cfg.merge_repeats:  # one keyframe per stable state, its stillest
+            kept, views[ep] = views[ep].without_repeats(curves[ep].smooth[curves[ep].keyframes])
             curves[ep].keyframes = curves[ep].keyframes[kept]
         if cfg.min_view_px > 1 and views[ep].visible_px is not None:  # every object in sight in its view
             kept = np.all([views[ep].visible_px[o] >= cfg.min_view_px for o in cfg.objects], axis=0)
             views[ep] = views[ep].keeping(kept)
             curves[ep].keyframes = curves[ep].keyframes[kept]
+    described = {ep: {} for ep in play.episodes}  # per episode, what each view shows of an object's parts
+    for o, cells in parts.items():
+        if not cells.any():
+            continue
+        for ep in play.episodes:
+            described[ep][o] = part_descriptors(*read_views(play, tracks, ep, views[ep].frames[o], o), cells)
+    for ep in play.episodes:
+        if described[ep]:  # a view that shows none of an object's parts cannot tell its state
+            kept = shows_parts(described[ep], len(curves[ep].keyframes))
+            views[ep] = views[ep].keeping(kept)
+            curves[ep].keyframes = curves[ep].keyframes[kept]
+            described[ep] = {o: P[kept] for o, P in described[ep].items()}
     keyframes = [(ep, int(t)) for ep in play.episodes for t in curves[ep].keyframes]
     if not keyframes:
-        raise SymbolizeError(f"no keyframe's view shows every object by {cfg.min_view_px} pixels; "
-                             "try a lower --min-view-px")
+        with_parts = any(described.values())
+        raise SymbolizeError(f"no keyframe's view shows every object by {cfg.min_view_px} pixels"
+                             + (" and some of its parts" if with_parts else "") + "; try a lower --min-view-px"
+                             + (" or --no-state-parts" if with_parts else ""))
     groups = _groups(list(views.values()), list(cfg.objects)) if cfg.link_states else {}
     timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}
@@ -163,9 +179,8 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
         frames_o = np.concatenate([views[ep].frames[o] for ep in play.episodes])
         X = np.concatenate([feats[ep][o][views[ep].frames[o]] for ep in play.episodes])
         P = None
-        if parts.get(o) is not None and parts[o].any():  # what its parts show, beside its features
-            P = np.concatenate([part_descriptors(*read_views(play, tracks, ep, views[ep].frames[o], o), parts[o])
-                                for ep in play.episodes])
+        if o in described[play.episodes[0]]:  # what its parts show, beside its features
+            P = np.concatenate([described[ep][o] for ep in play.episodes])
         clusters[o] = cluster_object(X, cfg, groups.get(o), P)
         clusters[o].views = frames_o
         y = clusters[o].labels
@@ -186,4 +201,5 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
                                   for i, (ep, t) in enumerate(keyframes)])
     timings["states_graph_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
-    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings, hold)
+    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings, hold,
+                   {o: cells for o, cells in parts.items() if cells.any()})

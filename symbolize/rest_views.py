@@ -65,15 +65,22 @@ class RestViews:
     #: per object, (n,) pixels of it that each view shows
     visible_px: dict | None = None
 
-    def without_repeats(self) -> tuple[np.ndarray, "RestViews"]:
-        """``(kept, views)``: the mask of the keyframes that are not :attr:`repeat` and their views.
-        A kept keyframe's link is the one into it from the keyframe before it, which is the last
-        kept keyframe or a repeat of it."""
-        kept = ~self.repeat
-        idx = np.nonzero(kept)[0]
+    def without_repeats(self, stillness: np.ndarray | None = None) -> tuple[np.ndarray, "RestViews"]:
+        """``(kept, views)``: one keyframe per stable state.  A keyframe and the :attr:`repeat` s
+        after it are one stable state; the one kept is the stillest by ``stillness`` (n,) (the
+        smoothed S_t at each keyframe; the first of equals), or the first without it: the brief
+        halt that ends a skill comes before the pause it opens, which is stiller.  The link into a
+        kept keyframe is the one into its stable state from the state before."""
+        n = len(self.repeat)
+        starts = np.nonzero(~self.repeat)[0]
+        ends = np.r_[starts[1:], n]
+        score = np.zeros(n) if stillness is None else np.asarray(stillness, np.float64)
+        idx = np.array([a + int(np.argmax(score[a:b])) for a, b in zip(starts, ends)], np.int64)
+        kept = np.zeros(n, bool)
+        kept[idx] = True
         px = None if self.visible_px is None else {o: a[idx] for o, a in self.visible_px.items()}
         return kept, RestViews({o: f[idx] for o, f in self.frames.items()},
-                               {o: s[idx[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool),
+                               {o: s[starts[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool),
                                visible_px=px)
 
     def keeping(self, keep: np.ndarray) -> "RestViews":

@@ -98,10 +98,12 @@ class LiberoWorld:
     #: table until the descent stalls: robot and scene still, fingers closed on the load),
     #: support-only surroundings (the pan rests right beside the stove, inside the stove's
     #: surroundings), the objects' parts (a pan on the stove leaves only the knob to say on or off)
-    #: and keyframes whose views show each object by 12 pixels at least (a hand resting over the
-    #: bowl it put down); the kitchen keeps the toolkit's defaults (README, "The LIBERO world")
+    #: keyframes whose views show each object by 12 pixels at least (a hand resting over the
+    #: bowl it put down) and a robot still for 10 frames, the kitchen's 0.5 s at LIBERO's 20 Hz (the
+    #: halts inside a skill last 5-8 frames); the kitchen keeps the toolkit's defaults (README, "The
+    #: LIBERO world")
     symbolize_settings = {"hold_rule": True, "features": "embedded:support-only", "state_parts": True,
-                          "min_view_px": 12}
+                          "min_view_px": 12, "robot_min_still": 10}
 
     @classmethod
     def check_available(cls) -> None:

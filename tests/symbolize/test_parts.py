@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from symbolize.config import SymbolizeConfig
-from symbolize.parts import find_parts, link_evidence, part_descriptors, unlink_unseen
+from symbolize.parts import find_parts, link_evidence, part_descriptors, shows_parts, unlink_unseen
 from symbolize.rest_views import RestViews
 from symbolize.states import cluster_object
 
@@ -88,3 +88,40 @@ def test_with_its_parts_a_stove_under_a_pan_is_told_on_from_off():
     with_parts = cluster_object(X, cfg, parts=P)
     mixed = lambda labels: any(0 < on[labels == k].mean() < 1 for k in np.unique(labels))  # noqa: E731
     assert mixed(without.labels) and not mixed(with_parts.labels)
+
+
+def test_an_object_that_rarely_changes_in_place_has_no_parts():
+    """One colour change among many comparisons (a pan nudged once) makes no parts; the same change
+    among few does."""
+    change = (stove(False), stove(True))
+    still = [(stove(False, rng=np.random.default_rng(i)), stove(False, rng=np.random.default_rng(i + 1)))
+             for i in range(2, 13)]
+    assert not find_parts([_views([change, *still])], ["stove"])["stove"].any()  # 1 in 12
+    assert find_parts([_views([change, *still[:2]])], ["stove"])["stove"].any()  # 1 in 3
+
+
+def test_a_view_that_hides_every_part_shows_no_state():
+    """A hand over the knob and a pan on the burner leave nothing of the stove's parts in sight:
+    that view is marked for dropping; a view with the knob in sight beside the pan is not."""
+    views = [_views([(stove(False), stove(True)), (stove(True), stove(False, rng=np.random.default_rng(1)))])]
+    parts = find_parts(views, ["stove"])["stove"]
+    shots = [stove(True), stove(False), stove(False, pan=True), stove(False, pan=True, hand=True)]
+    P = part_descriptors(*(np.array(a) for a in zip(*shots)), parts)
+    assert shows_parts({"stove": P}, 4).tolist() == [True, True, True, False]
+    assert shows_parts({}, 3).tolist() == [True] * 3  # no object with parts: every view stays
+
+
+def test_only_an_object_that_changes_in_place_has_parts(small_play):
+    """In kitchen play the stove turns on and off in place and has parts; the bowl and the pan,
+    only ever moved, have none, and symbolizing with parts keeps the graph's nodes."""
+    from sim import PlayData
+    from symbolize import SymbolizeConfig, symbolize
+
+    with PlayData(small_play) as play:
+        s = symbolize(play, SymbolizeConfig(objects=["bowl", "pan", "stove"], state_parts=True, plot_episodes=0))
+        off = symbolize(play, SymbolizeConfig(objects=["bowl", "pan", "stove"], plot_episodes=0))
+    assert set(s.parts) == {"stove"} and s.parts["stove"].sum() >= 2 and off.parts == {}
+    def states(sy):
+        return {tuple(sorted(n.state.items())) for n in sy.graph.nodes}
+
+    assert states(s) == states(off)

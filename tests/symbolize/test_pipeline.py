@@ -161,7 +161,8 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
     from sim.world import symbolize_settings
 
     asked = symbolize_settings("libero")
-    assert asked == {"hold_rule": True, "features": "embedded:support-only", "state_parts": True, "min_view_px": 12}
+    assert asked == {"hold_rule": True, "features": "embedded:support-only", "state_parts": True, "min_view_px": 12,
+                     "robot_min_still": 10}
     assert symbolize_settings("kitchen") == {}
 
     def as_libero(f):
@@ -173,13 +174,14 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
     assert main(["symbolize", str(libero), "--out", str(tmp_path / "taken"), *common]) == 0
     taken = RunDir(tmp_path / "taken").config()["symbolize"]
     assert (taken["hold_rule"], taken["features"], taken["state_parts"], taken["min_view_px"],
-            taken["world_settings"]) == (True, "embedded:support-only", True, 12, "libero")
+            taken["robot_min_still"], taken["world_settings"]) == (True, "embedded:support-only", True, 12, 10, "libero")
     assert "libero play: symbolizing with its world's settings --hold-rule, --features embedded:support-only, " \
-           "--state-parts, --min-view-px 12" in capsys.readouterr().err
+           "--state-parts, --min-view-px 12, --robot-min-still 10" in capsys.readouterr().err
     assert main(["symbolize", str(libero), "--out", str(tmp_path / "told"), "--no-hold-rule", "--features", "embedded",
-                 "--no-state-parts", "--min-view-px", "1", *common]) == 0
+                 "--no-state-parts", "--min-view-px", "1", "--robot-min-still", "5", *common]) == 0
     told = RunDir(tmp_path / "told").config()["symbolize"]
-    assert (told["hold_rule"], told["features"], told["world_settings"]) == (False, "embedded", "")
+    assert (told["hold_rule"], told["features"], told["robot_min_still"], told["world_settings"]) == \
+        (False, "embedded", 5, "")
     assert main(["symbolize", str(tiny_play), "--out", str(tmp_path / "kitchen"), *common]) == 0
     kitchen = RunDir(tmp_path / "kitchen").config()["symbolize"]
     assert (kitchen["hold_rule"], kitchen["features"], kitchen["world_settings"]) == (False, "embedded", "")

@@ -144,6 +144,22 @@ def test_a_keyframe_showing_every_object_as_the_one_before_is_a_repeat():
     assert not no_links.repeat.any()  # --no-links: nothing is a repeat
 
 
+def test_a_stable_state_seen_again_keeps_its_stillest_keyframe():
+    """The brief halt that ends a skill comes before the pause it opens: of one stable state's
+    keyframes the one kept is the stillest (highest S_t), and the links between states stay."""
+    s = Scene()
+    s.hide(slice(28, 36), 8, 14, 30, 30)
+    v = s.views([10, 40, 70])  # one stable state, seen three times
+    kept, w = v.without_repeats(np.array([3.7, 3.9, 3.8]))
+    assert kept.tolist() == [False, True, False] and w.frames["a"].tolist() == [v.frames["a"][1]]
+    assert v.without_repeats(np.array([3.9, 3.9, 3.8]))[0].tolist() == [True, False, False]  # the first of equals
+    s = Scene()
+    s.boxes["b"][50:55] = (30, 40, 38, 48)  # b lifted away and put back between 30 and 60
+    v = s.views([10, 30, 60])
+    kept, w = v.without_repeats(np.array([3.0, 3.5, 3.2]))
+    assert kept.tolist() == [False, True, True] and w.same["b"].tolist() == [True] and not w.repeat.any()
+
+
 def test_a_change_between_two_keyframes_in_one_state_keeps_the_second():
     s = Scene()
     s.colors["a"][25:45] = GLOW  # a lights up and goes out again between keyframes 10 and 60

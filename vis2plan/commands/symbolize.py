@@ -49,8 +49,9 @@ def add_parser(sub) -> None:
                    help=f"weight of the robot's stillness in S_t; 0 = objects only as in the paper (default {d.robot_weight})")
     g.add_argument("--robot-speed", type=number, default=d.robot_speed,
                    help=f"robot motion (m/frame) at which its stillness falls to 1/e (default {d.robot_speed})")
-    g.add_argument("--robot-min-still", type=positive_int, default=d.robot_min_still,
-                   help=f"frames the robot must stay still to count as still (default {d.robot_min_still})")
+    g.add_argument("--robot-min-still", type=positive_int, default=None,
+                   help=f"frames the robot must stay still to count as still (default {d.robot_min_still}: 0.5 s "
+                        "at 10 Hz, or what the dataset's world asks for: LIBERO 10, 0.5 s at its 20 Hz)")
     g.add_argument("--robot-still", type=number, default=d.robot_still,
                    help="least robot stillness at a keyframe: a still scene while the hand creeps up on an "
                         f"object is no stable state; 0 keeps every peak (default {d.robot_still})")
@@ -113,11 +114,12 @@ def run(args) -> int:
 
     # what the command line gave; the rest may come from the dataset's world, once it is read
     given = {k: v for k, v in (("features", args.features), ("hold_rule", args.hold_rule),
-                               ("state_parts", args.state_parts), ("min_view_px", args.min_view_px)) if v is not None}
+                               ("state_parts", args.state_parts), ("min_view_px", args.min_view_px),
+                               ("robot_min_still", args.robot_min_still)) if v is not None}
     cfg = SymbolizeConfig(objects=args.objects, tracks=args.tracks, sigma=args.sigma,
                           nms_window=args.nms_window, min_prominence=args.min_prominence,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
-                          robot_min_still=args.robot_min_still, robot_still=args.robot_still,
+                          robot_still=args.robot_still,
                           hold_low=args.hold_low, hold_high=args.hold_high,
                           rest_window=args.rest_window, link_states=not args.no_links,
                           merge_repeats=not args.keep_repeats,

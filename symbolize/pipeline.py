@@ -144,32 +144,30 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
     if cfg.link_states and cfg.state_parts:  # the parts that tell a state are the whole dataset's
         parts = find_parts(list(views.values()), list(cfg.objects))
         unlink_unseen(list(views.values()), parts)
+    parts = {o: cells for o, cells in parts.items() if cells.any()}
+
+    def keep(ep: str, kept: np.ndarray) -> None:
+        views[ep] = views[ep].keeping(kept)
+        curves[ep].keyframes = curves[ep].keyframes[kept]
+
+    described: dict[str, dict[str, np.ndarray]] = {}  # per episode and object with parts, its views' parts
     for ep in play.episodes:
         if cfg.merge_repeats:  # one keyframe per stable state, its stillest
             kept, views[ep] = views[ep].without_repeats(curves[ep].smooth[curves[ep].keyframes])
             curves[ep].keyframes = curves[ep].keyframes[kept]
         if cfg.min_view_px > 1 and views[ep].visible_px is not None:  # every object in sight in its view
-            kept = np.all([views[ep].visible_px[o] >= cfg.min_view_px for o in cfg.objects], axis=0)
-            views[ep] = views[ep].keeping(kept)
-            curves[ep].keyframes = curves[ep].keyframes[kept]
-    described = {ep: {} for ep in play.episodes}  # per episode, what each view shows of an object's parts
-    for o, cells in parts.items():
-        if not cells.any():
-            continue
-        for ep in play.episodes:
-            described[ep][o] = part_descriptors(*read_views(play, tracks, ep, views[ep].frames[o], o), cells)
-    for ep in play.episodes:
-        if described[ep]:  # a view that shows none of an object's parts cannot tell its state
+            keep(ep, np.all([views[ep].visible_px[o] >= cfg.min_view_px for o in cfg.objects], axis=0))
+        described[ep] = {o: part_descriptors(*read_views(play, tracks, ep, views[ep].frames[o], o), cells)
+                         for o, cells in parts.items()}
+        if parts:  # a view that shows none of an object's parts cannot tell its state
             kept = shows_parts(described[ep], len(curves[ep].keyframes))
-            views[ep] = views[ep].keeping(kept)
-            curves[ep].keyframes = curves[ep].keyframes[kept]
+            keep(ep, kept)
             described[ep] = {o: P[kept] for o, P in described[ep].items()}
     keyframes = [(ep, int(t)) for ep in play.episodes for t in curves[ep].keyframes]
     if not keyframes:
-        with_parts = any(described.values())
         raise SymbolizeError(f"no keyframe's view shows every object by {cfg.min_view_px} pixels"
-                             + (" and some of its parts" if with_parts else "") + "; try a lower --min-view-px"
-                             + (" or --no-state-parts" if with_parts else ""))
+                             + (" and some of its parts" if parts else "") + "; try a lower --min-view-px"
+                             + (" or --no-state-parts" if parts else ""))
     groups = _groups(list(views.values()), list(cfg.objects)) if cfg.link_states else {}
     timings["rest_views_s"] = time.perf_counter() - t2
     clusters: dict[str, ObjectClusters] = {}
@@ -179,7 +177,7 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
         frames_o = np.concatenate([views[ep].frames[o] for ep in play.episodes])
         X = np.concatenate([feats[ep][o][views[ep].frames[o]] for ep in play.episodes])
         P = None
-        if o in described[play.episodes[0]]:  # what its parts show, beside its features
+        if o in parts:  # what its parts show, beside its features
             P = np.concatenate([described[ep][o] for ep in play.episodes])
         clusters[o] = cluster_object(X, cfg, groups.get(o), P)
         clusters[o].views = frames_o
@@ -201,5 +199,4 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
                                   for i, (ep, t) in enumerate(keyframes)])
     timings["states_graph_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
-    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings, hold,
-                   {o: cells for o, cells in parts.items() if cells.any()})
+    return Symbols(cfg, graph, frame_labels, labeler, curves, clusters, timings, hold, parts)

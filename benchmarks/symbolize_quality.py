@@ -16,11 +16,10 @@ as the pause after a missed grasp), the method as it was before rest views and s
 keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, the method without
 objects' parts (:mod:`symbolize.parts`: links needing a part in sight, parts clustered beside the
 features, keyframes dropped whose views show none of an object's parts or an object by fewer than
-12 pixels) and the toolkit's
-defaults.  Every row starts from the world's own settings, as ``vis2plan symbolize`` does (the
-kitchen has none; LIBERO's are the hold rule, support-only surroundings, the parts and a robot still
-for 0.5 s at its 20 Hz), so in the
-kitchen the last row repeats the first and the fifth changes nothing.
+12 pixels) and the toolkit's defaults.  Every row starts from the world's own settings, as
+``vis2plan symbolize`` does (the kitchen has none; LIBERO's are the hold rule, support-only
+surroundings, the parts and a robot still for 0.5 s at its 20 Hz), so in the kitchen the last row
+repeats the first and the fifth changes nothing.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
@@ -119,9 +118,8 @@ def evaluate(play: PlayData, cfg: SymbolizeConfig, cache: str) -> dict:
 #: no parts (links and clustering on the views' features alone) and any view, however little of an
 #: object it shows: what the LIBERO world asked for before symbolize.parts
 NO_PARTS = {"state_parts": False, "min_view_px": 1}
-#: the toolkit's own defaults, whatever the world asks for: every setting the world names, at its default
-TOOLKIT = {k: getattr(SymbolizeConfig(), k) for k in ("hold_rule", "features", "state_parts", "min_view_px",
-                                                       "robot_min_still")}
+#: the row of the toolkit's own defaults, whatever the world asks for (see :func:`row_settings`)
+TOOLKIT = "toolkit defaults (no world settings)"
 #: the symbolizer before issue 19: keyframes described by their own (possibly occluded) views,
 #: every keyframe clustered alone, any peak of S_t a keyframe, the fewest states within 0.03 of the
 #: best silhouette
@@ -132,7 +130,13 @@ ROWS = {"vis2plan": {}, "vis2plan, repeated keyframes kept": {"merge_repeats": F
         "before: keyframe views, no links": BEFORE,
         "baseline: paper's objects-only S_t": {"robot_weight": 0.0},
         "without parts (state_parts, min_view_px off)": NO_PARTS,
-        "toolkit defaults (no world settings)": TOOLKIT}
+        TOOLKIT: {}}
+
+
+def row_settings(name: str, own: dict) -> dict:
+    """The settings row ``name`` gives; the toolkit row sets every setting the world names
+    (``own``) back to its default."""
+    return {k: getattr(SymbolizeConfig(), k) for k in own} if name == TOOLKIT else ROWS[name]
 
 
 def _int_list(text: str) -> list[int]:
@@ -196,8 +200,6 @@ def main() -> None:
     check_available(args.world)
     objects = list(world_class(args.world).task_objects)
     own = symbolize_settings(args.world)  # what `vis2plan symbolize` takes for this world's play
-    if not set(own) <= set(TOOLKIT):
-        raise SystemExit(f"the toolkit-defaults row does not reset {sorted(set(own) - set(TOOLKIT))}")
     print(f"{args.world}'s own symbolize settings: {own or 'none (the toolkit defaults)'}")
     results: dict[str, list[dict]] = {name: [] for name in rows}
     print(f"{'episodes':>8s} {'seed':>5s}  {'method':36s} " + " ".join(f"{'ARI ' + o:>9s}" for o in objects)
@@ -208,8 +210,9 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
                 for name in rows:  # later rows reuse the first's cached features
                     # the row's own settings as a user's, the rest as `vis2plan symbolize` fills them in
-                    cfg, _ = with_world_settings(SymbolizeConfig(objects=objects, workers=args.workers, **ROWS[name]),
-                                                 play, set(ROWS[name]))
+                    changes = row_settings(name, own)
+                    cfg, _ = with_world_settings(SymbolizeConfig(objects=objects, workers=args.workers, **changes),
+                                                 play, set(changes))
                     r = evaluate(play, cfg, os.path.join(tmp, "cache"))
                     results[name].append(r)
                     fps = f"{r['fps']:9.0f}" if name == rows[0] else f"{'':9s}"

@@ -78,18 +78,20 @@ class RestViews:
         idx = np.array([a + int(np.argmax(score[a:b])) for a, b in zip(starts, ends)], np.int64)
         kept = np.zeros(n, bool)
         kept[idx] = True
-        px = None if self.visible_px is None else {o: a[idx] for o, a in self.visible_px.items()}
-        return kept, RestViews({o: f[idx] for o, f in self.frames.items()},
-                               {o: s[starts[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool),
-                               visible_px=px)
+        return kept, self._at(idx, {o: s[starts[1:] - 1] for o, s in self.same.items()}, np.zeros(len(idx), bool))
 
     def keeping(self, keep: np.ndarray) -> "RestViews":
         """The views of the keyframes ``keep`` marks; the link between two kept keyframes holds
         where every link between them held."""
         idx = np.nonzero(keep)[0]
         same = {o: np.array([bool(s[a:b].all()) for a, b in zip(idx[:-1], idx[1:])], bool) for o, s in self.same.items()}
+        return self._at(idx, same, self.repeat[idx])
+
+    def _at(self, idx: np.ndarray, same: dict, repeat: np.ndarray) -> "RestViews":
+        """The views of keyframes ``idx`` with the links ``same`` between them (their parts'
+        evidence, needed only before, is left out)."""
         px = None if self.visible_px is None else {o: a[idx] for o, a in self.visible_px.items()}
-        return RestViews({o: f[idx] for o, f in self.frames.items()}, same, self.repeat[idx], visible_px=px)
+        return RestViews({o: f[idx] for o, f in self.frames.items()}, same, repeat, visible_px=px)
 
 
 def read_views(play, tracks: TrackSource, episode: str, frames: np.ndarray, obj: str):

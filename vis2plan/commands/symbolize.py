@@ -73,8 +73,9 @@ def add_parser(sub) -> None:
                         "that the images show with an object unmoved and unchanged")
     g.add_argument("--state-parts", action=argparse.BooleanOptionalAction, default=None,
                    help="find the parts of each object that change in place (a knob, a burner) from the "
-                        "dataset; a link needs both views to show one, and keyframes are clustered on them "
-                        "beside their features; off by default, on for play of a world that asks for it (LIBERO)")
+                        "dataset; a link needs both views to show a quarter of them, keyframes are clustered on "
+                        "them beside their features, and a keyframe whose view shows none of them is dropped; "
+                        "off by default, on for play of a world that asks for it (LIBERO)")
     g.add_argument("--min-view-px", type=positive_int, default=None,
                    help=f"drop a keyframe whose view of some object shows fewer of its pixels (default "
                         f"{d.min_view_px}, or what the dataset's world asks for: LIBERO 12)")

@@ -20,16 +20,29 @@ DEFAULT_RUN = "runs/bench-grounding"
 #: play episodes of the benchmark run: long tasks need the rarely reached scenes more often than
 #: 40 episodes show them (the measured figures are in the README's Benchmarks section)
 BENCH_EPISODES = 120
+#: the benchmark run of each world: (run, play episodes, play seed).  LIBERO's 120 episodes at
+#: 20 Hz are 255 k frames (3.5 h of play; the kitchen's are 141 k at 10 Hz)
+BENCH_RUNS = {"kitchen": (DEFAULT_RUN, BENCH_EPISODES, 9301),
+              "libero": ("runs/bench-libero-grounding", 120, 9411)}
 
 
-def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: int = 9301) -> RunDir:
+def default_run(world: str = "kitchen") -> str:
+    return BENCH_RUNS[world][0]
+
+
+def trained_run(path: str = DEFAULT_RUN, episodes: int | None = None, seed: int | None = None,
+                world: str = "kitchen") -> RunDir:
+    default, n, s = BENCH_RUNS[world]
+    episodes = n if episodes is None else episodes
+    seed = s if seed is None else seed
     run = Path(path)
     play = run / PLAY
     if not play.exists():
         # a run directory before anything is in it: symbolize refuses a folder of other files
-        RunDir(run, create=True).update_config("benchmark", {"play_episodes": episodes, "play_seed": seed})
-        assert run_command("play", episodes=episodes, seed=seed, workers=2, out=str(play)) == 0
-    elif run == Path(DEFAULT_RUN):
+        RunDir(run, create=True).update_config("benchmark", {"play_episodes": episodes, "play_seed": seed,
+                                                             "world": world})
+        assert run_command("play", world=world, episodes=episodes, seed=seed, workers=2, out=str(play)) == 0
+    elif run == Path(default):
         from sim import PlayData
 
         with PlayData(play) as p:
@@ -41,7 +54,7 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int = BENCH_EPISODES, seed: i
     if not rd.graph_path.exists():
         from sim import world_class
 
-        objects = list(world_class("kitchen").task_objects)
+        objects = list(world_class(world).task_objects)
         assert run_command("symbolize", play=str(play), objects=objects, out=str(run)) == 0
     if not rd.model_path("reachability").exists() or not rd.model_path("predictor").exists():
         assert run_command("train", run=str(run)) == 0

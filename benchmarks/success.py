@@ -1,4 +1,4 @@
-"""The success table (the paper's Table 1) in our kitchen, all in one run.
+"""The success table (the paper's Table 1) in our kitchen or in LIBERO, all in one run.
 
 Rows: direct (policy only, final goal image), GSR, UVD-graph and Vis2Plan with A* and with Fast
 Downward (LAMA-first, whose plans may be longer than the shortest, and optimal A* with LM-cut), all
@@ -10,7 +10,12 @@ steps, subgoals in order).
 Targets for Vis2Plan with the learned policy: short-horizon average >= 0.90, long >= 0.80.
 The figures are one trained policy's; policy_seeds.py shows how they spread over training seeds.
 
-    python benchmarks/success.py [--run runs/bench-grounding] [--trials 20] [--rows all]
+``--world libero``: the same in LIBERO's KITCHEN_SCENE9 (its own simulator and BDDL predicates,
+600 / 2000 steps at 20 Hz), on the LIBERO benchmark run (120 episodes of LIBERO play), by default
+the rows the paper reports (direct, GSR, UVD-graph, Vis2Plan with A* and Fast Downward, and the
+oracle), printed beside the paper's own figures. Targets there: short >= 0.85, long >= 0.65.
+
+    python benchmarks/success.py [--world kitchen|libero] [--run RUN] [--trials 20] [--rows all]
 """
 
 from __future__ import annotations
@@ -20,8 +25,9 @@ import time
 
 import numpy as np
 
-from common import DEFAULT_RUN, trained_run
+from common import default_run, trained_run
 from grounding.closed_loop import evaluate
+from sim.libero.tasks import PAPER_TABLE, paper_average
 from vis2plan.context import RunContext
 
 # name: (method, controller, planner, retry after N steps without progress; None: the loop's default)
@@ -37,6 +43,9 @@ ROWS = {
 }
 
 
+#: the rows each world's table has by default ("all": every row of ROWS)
+DEFAULT_ROWS = {"kitchen": "all",
+                "libero": "direct,gsr,uvd,vis2plan-astar,vis2plan-fd,vis2plan-oracle"}
 def evaluate_row(job):
     """One row of the table: (name, run path, trials, tasks, seed, views) -> (name, per-task rows, seconds)."""
     name, run_path, trials, tasks_spec, seed, views = job
@@ -54,18 +63,30 @@ def evaluate_row(job):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--run", default=DEFAULT_RUN)
+    ap.add_argument("--world", default="kitchen", choices=sorted(DEFAULT_ROWS),
+                    help="the world of the benchmark run (default kitchen)")
+    ap.add_argument("--run", default=None, help="a trained run (default: the world's benchmark run, made if missing)")
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--tasks", default="short,long")
-    ap.add_argument("--rows", default="all", help=f"comma-separated subset of {','.join(ROWS)}")
+    ap.add_argument("--rows", default=None, help=f"all, or comma-separated rows of {','.join(ROWS)} "
+                                                 "(default: the world's, see DEFAULT_ROWS)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--views", type=int, default=None,
                     help="test-time augmentation of the learned policy (default: the eval default)")
     ap.add_argument("--workers", type=int, default=2, help="rows evaluated in parallel (results do not depend on it)")
     args = ap.parse_args()
-    run = trained_run(args.run)
-    tasks = RunContext(run.path).tasks(args.tasks)
-    names = list(ROWS) if args.rows == "all" else args.rows.split(",")
+    run = trained_run(args.run or default_run(args.world), world=args.world)
+    ctx = RunContext(run.path)
+    ctx.check_world(args.world)
+    tasks = ctx.tasks(args.tasks)
+    rows_spec = args.rows or DEFAULT_ROWS[args.world]
+    names = list(ROWS) if rows_spec == "all" else rows_spec.split(",")
+    unknown = [n for n in names if n not in ROWS]
+    if unknown:
+        raise SystemExit(f"unknown row {unknown[0]!r}; rows are {', '.join(ROWS)}")
+    cfg = ctx.eval_config()
+    print(f"{args.world}: {run.path}, budgets {cfg.budget_short} / {cfg.budget_long} steps, {args.trials} trials "
+          f"per task, trial seed {args.seed}", flush=True)
     table = {}
     jobs = [(n, str(run.path), args.trials, args.tasks, args.seed, args.views) for n in names]
     import multiprocessing as mp
@@ -77,16 +98,20 @@ def main() -> None:
             long = [r["success_rate"] for r in rows if r["horizon"] == "long"]
             print(f"{name:16s} short {np.mean(short) if short else float('nan'):.2f}  long "
                   f"{np.mean(long) if long else float('nan'):.2f}   ({dt:.0f} s)", flush=True)
-    print(f"\nsuccess rate per task ({args.trials} trials each; 'oracle' = privileged scripted controller):")
-    header = f"{'task':22s}" + "".join(f"{n:>17s}" for n in names)
+    paper = PAPER_TABLE if args.world == "libero" else {}
+    print(f"\nsuccess rate per task ({args.trials} trials each; 'oracle' = privileged scripted controller"
+          + ("; paper: the paper's Table 1, LIBERO, mean over 5 seeds" if paper else "") + "):")
+    header = f"{'task':22s}" + "".join(f"{n:>17s}" for n in names) + "".join(f"{'paper ' + p:>20s}" for p in paper)
     print(header)
     for i, task in enumerate(tasks):
-        print(f"{task.name:22s}" + "".join(f"{table[n][i]['success_rate']:>17.2f}" for n in names))
+        print(f"{task.name:22s}" + "".join(f"{table[n][i]['success_rate']:>17.2f}" for n in names)
+              + "".join(f"{p[task.name]:>20.2f}" if task.name in p else f"{'':>20s}" for p in paper.values()))
     for h in ("short", "long"):
         idx = [i for i, t in enumerate(tasks) if t.horizon == h]
         if idx:
             print(f"{h + ' average':22s}" + "".join(f"{np.mean([table[n][i]['success_rate'] for i in idx]):>17.2f}"
-                                                   for n in names))
+                                                   for n in names)
+                  + "".join(f"{paper_average(p, h):>20.2f}" for p in paper.values()))
     print("subgoal rate (long tasks) and retries per trial (short / long):")
     for n in names:
         sel = [r["subgoal_rate"] for r in table[n] if r["horizon"] == "long"]

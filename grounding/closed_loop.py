@@ -25,7 +25,7 @@ from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
 from sim.layout import robot_ids
 from sim.task import Task, TaskProgress
-from sim.world import GoalImage, World, make_world, world_name_of
+from sim.world import GoalImage, GoalStagingError, World, make_world, world_name_of
 
 # the defaults live in EvalConfig (recorded with every eval); these names are kept for callers
 BUDGET = {"short": EvalConfig.budget_short, "long": EvalConfig.budget_long}
@@ -174,8 +174,9 @@ class ClosedLoop:
         goal64, goal_boxes = self._policy_goal(sub) if sub is not None else final_inputs[k]
         proprio = np.concatenate([obs.robot0_eef_pos, obs.robot0_eef_quat, obs.robot0_gripper_qpos])
         boxes = boxes_from_segmentation(seg[None], self._obj_ids)[0]
+        crop = self.policy.crop(rgb, seg, self._robot_ids, obs)
         return self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
-                                   goal_boxes, self.env.grip_pos, self.policy.crop(rgb, seg, self._robot_ids))
+                                   goal_boxes, self.env.grip_pos, crop)
 
     def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
         goal_images = goal_images or make_goal_images(task, seed)
@@ -226,13 +227,14 @@ class ClosedLoop:
                 actions = self._withdraw(rng)
             else:
                 actions = self._act(obs, rgb, seg, node, goals[k], goal_images[k], final_inputs, k, plan_ms, rng)
-            for a in actions:
-                obs, *_ = env.step(a)
+            for a in actions:  # pictures only where the loop looks (and the contact sheet's frames)
+                env.apply_action(a)
                 steps += 1
                 if self.record_every and steps % self.record_every == 0:
-                    frames.append(obs.agentview_image)
+                    frames.append(env.render()[0])
                 if progress.update(env) or steps >= budget:
                     break
+            obs = env.observe()
             if withdraw:  # the next try's time starts once the hand is back
                 since = steps
             done = progress.done(env)
@@ -256,7 +258,7 @@ def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, pr
             loop.record_every = record_every if (keep_rollout and k == 0) else 0
             try:
                 r = loop.run(task, s, goal_world.goal_images(task, s))
-            except GroundingError as e:  # e.g. a goal the data never showed: a failed trial, said why
+            except (GroundingError, GoalStagingError) as e:  # e.g. a goal the data never showed: a failed trial, said why
                 r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
             results.append(r)
             if k == 0 and keep_rollout:

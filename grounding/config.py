@@ -72,6 +72,13 @@ class PolicyConfig:
     #: the wrist camera of LIBERO's robots); 0 turns it off
     crop_size: int = 32
     crop_window: int = 40
+    #: a wrist camera's stream in the play data (e.g. ``obs/robot0_eye_in_hand_image``): its image,
+    #: at ``crop_size``, is the close-up instead of the crop around the gripper; "" for the crop
+    #: (the world says which, see ``World.policy_settings``)
+    wrist_camera: str = ""
+    #: action units per metre of error when a position chunk is steered (the world's: the
+    #: kitchen's actions are metres, LIBERO's OSC deltas are normalised)
+    position_gain: float = 1.0
     #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
     #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
     keypoints: int = 0

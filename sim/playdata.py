@@ -291,6 +291,10 @@ class PlayData:
             raise PlayDataError(f"{self.path}: {ep} has frames 0..{T - 1}, not {t}")
         return self._read(ep, self.image_key, t)
 
+    def stream(self, ep: str, key: str, sl=slice(None)) -> np.ndarray:
+        """Frames ``sl`` of any dataset of episode ``ep`` (e.g. ``obs/robot0_eye_in_hand_image``)."""
+        return self._read(ep, key, sl)
+
     def segmentation(self, ep: str, sl=slice(None)) -> np.ndarray:
         return self._read(ep, self.segmentation_key, sl)
 
@@ -375,3 +379,54 @@ class PlayData:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+# ------------------------------------------------------------------------------------- merging
+#: ``data`` attributes that must agree for play files to be merged (one world, one labelling)
+_MERGE_KEYS = ("env_name", "segmentation_ids", "gt_object_states", "gt_skills")
+
+
+def merge_play(sources: list[str | os.PathLike], out: str | os.PathLike, progress=None) -> Path:
+    """One ``play.h5`` with every episode of ``sources`` in order (renumbered ``demo_0``...), as
+    several recording sessions of one scene; the episodes' compressed chunks are copied as they are.
+    The files must share their world and labels; ``env_args`` are the first's, with
+    ``merged_from`` (the sources' names and their own ``env_args``) added.  Written atomically."""
+    if not sources:
+        raise PlayDataError("no play files to merge")
+    path = check_writable(out)
+    files = [PlayData(s) for s in sources]
+    try:
+        first = files[0].attrs
+        for p in files[1:]:
+            for key in _MERGE_KEYS:
+                if p.attrs.get(key) != first.get(key):
+                    raise PlayDataError(f"{p.path}: its {key} differ from {files[0].path}'s: not the same world")
+        clean_stale_temps(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        try:
+            with h5py.File(tmp, "w") as f:
+                data = f.create_group("data")
+                for key, value in first.items():
+                    data.attrs[key] = value
+                env_args = files[0].env_args
+                env_args["merged_from"] = [{"file": p.path.name, "env_args": p.env_args} for p in files]
+                data.attrs["env_args"] = json.dumps(env_args, sort_keys=True)
+                n, total = 0, 0
+                for p in files:
+                    for ep in p.episodes:
+                        p._f.copy(p._data[ep], data, name=f"demo_{n}")
+                        n += 1
+                        total += p.num_samples(ep)
+                        if progress:
+                            progress(n, sum(len(q) for q in files))
+                data.attrs["total"] = total
+            os.chmod(tmp, _umask_mode())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    finally:
+        for p in files:
+            p.close()
+    return path

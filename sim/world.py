@@ -50,6 +50,12 @@ class World(Protocol):
     #: settings of ``vis2plan symbolize`` (``SymbolizeConfig`` field -> value) that this world's
     #: play is symbolized with where the command line leaves them unset; optional, {} by default
     symbolize_settings: dict
+    #: settings of ``vis2plan eval`` (``EvalConfig`` field -> value: step budgets and the retry
+    #: rule, in this world's control steps) where the command line leaves them unset; {} by default
+    eval_settings: dict
+    #: settings of the policy (``PolicyConfig`` field -> value: a wrist camera, the gain its position
+    #: chunks are steered with) that training takes from the world; {} by default
+    policy_settings: dict
 
     def play_operator(self, config=None):
         """The scripted teleoperator that records play here (``.episode(seed)``)."""
@@ -61,6 +67,15 @@ class World(Protocol):
     def step(self, action: np.ndarray):
         """Apply one action; ``(observation, ...)``.  The observation has ``agentview_image``,
         ``agentview_segmentation``, ``robot0_eef_pos``, ``robot0_eef_quat`` and ``robot0_gripper_qpos``."""
+
+    def apply_action(self, action: np.ndarray) -> None:
+        """Apply one action without rendering (the closed loop looks only at decision points)."""
+
+    def observe(self):
+        """The observation now, as :meth:`step` returns it."""
+
+    def grip_pos(self) -> np.ndarray:
+        """The gripper's position now (proprioception, as ``robot0_eef_pos``)."""
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """``(rgb, segmentation)`` of the scene camera now."""
@@ -95,6 +110,11 @@ class World(Protocol):
 WORLDS = {"kitchen": "sim.kitchen.world:KitchenWorld", "libero": "sim.libero.world:LiberoWorld"}
 
 
+class GoalStagingError(RuntimeError):
+    """The simulator side could not stage a task's goal for its photo (a scripted skill kept
+    failing); one line.  The evaluation counts such a trial as failed and notes why."""
+
+
 class UnknownWorld(ValueError):
     """A world name that is not registered; one line."""
 
@@ -121,7 +141,13 @@ def make_world(name: str = "kitchen", **kwargs) -> World:
 
 def symbolize_settings(name: str) -> dict:
     """The symbolize settings world ``name`` asks for (see :attr:`World.symbolize_settings`)."""
-    return dict(getattr(world_class(name), "symbolize_settings", None) or {})
+    return world_settings(name, "symbolize")
+
+
+def world_settings(name: str, command: str) -> dict:
+    """The settings world ``name`` asks for in ``command`` (``symbolize``, ``eval`` or ``policy``:
+    its ``<command>_settings``), {} where it asks for none."""
+    return dict(getattr(world_class(name), f"{command}_settings", None) or {})
 
 
 def world_name_of(play) -> str:

@@ -53,6 +53,30 @@ class RunContext:
 
         return world_name_of(self.play)
 
+    def check_world(self, name: str | None) -> None:
+        """A :class:`RunError` unless ``name`` (None: any) is the world the run's play was recorded in:
+        a run's symbols, models and goal images mean nothing in another world's scene."""
+        from sim.world import UnknownWorld, world_class
+
+        if name is None:
+            return
+        try:
+            world_class(name)
+        except UnknownWorld as e:
+            raise RunError(str(e)) from None
+        if name != self.world_name:
+            raise RunError(f"{self.run.path}'s play data were recorded in the {self.world_name} world, not in "
+                           f"{name}: a run is evaluated in its own world (--world {self.world_name})")
+
+    def eval_config(self, **settings):
+        """An :class:`~grounding.config.EvalConfig`: ``settings`` (those not None), else what the run's
+        world asks for (its step budgets and retry rule, see ``World.eval_settings``), else the defaults."""
+        from grounding.config import EvalConfig
+        from sim.world import world_settings
+
+        given = {k: v for k, v in settings.items() if v is not None}
+        return EvalConfig(**{**world_settings(self.world_name, "eval"), **given})
+
     def tasks(self, spec: str) -> list:
         """The tasks of the run's world that ``spec`` names (short, long, all or task names)."""
         from sim.task import select_tasks
@@ -152,15 +176,14 @@ class RunContext:
                     retry_after: int | None = None, views: int | None = None, timeout: float | None = None,
                     cfg=None):
         """A ClosedLoop for this run (eval, demo and the success benchmark), with the settings of
-        ``cfg`` (an :class:`~grounding.config.EvalConfig`; its defaults if None); ``retry_after``,
+        ``cfg`` (an :class:`~grounding.config.EvalConfig`; :meth:`eval_config` if None); ``retry_after``,
         ``views`` and ``timeout``, when given, override it."""
         from dataclasses import replace
 
         from grounding import gsr_graph, uvd_graph
         from grounding.closed_loop import ClosedLoop
-        from grounding.config import EvalConfig
 
-        cfg = cfg or EvalConfig()
+        cfg = cfg or self.eval_config()
         cfg = replace(cfg, method=method, controller=controller, planner=planner,
                       **{k: v for k, v in (("retry_after", retry_after), ("views", views), ("timeout", timeout))
                          if v is not None})

@@ -75,6 +75,30 @@ def _safe(read):
         return None
 
 
+def _libero_table(results: list) -> str:
+    """This run's LIBERO success per task (each eval setting a column) beside the paper's Table 1."""
+    from sim.libero.tasks import PAPER_TABLE, TASKS, paper_average
+
+    cols = {f"{r.method} ({'oracle' if r.policy.startswith('oracle') else r.policy}, {r.planner})":
+            {t["name"]: t["success_rate"] for t in r.tasks} for r in results}
+    rows = []
+    for task in TASKS.values():
+        row = {"task": task.name, "horizon": task.horizon}
+        row.update({c: v.get(task.name) for c, v in cols.items()})
+        row.update({f"paper {p}": v.get(task.name) for p, v in PAPER_TABLE.items()})
+        rows.append(row)
+    for h in ("short", "long"):
+        row = {"task": f"{h} average", "horizon": h}
+        for c, v in cols.items():
+            sel = [v[t.name] for t in TASKS.values() if t.horizon == h and t.name in v]
+            row[c] = sum(sel) / len(sel) if sel else None
+        row.update({f"paper {p}": paper_average(v, h) for p, v in PAPER_TABLE.items()})
+        rows.append(row)
+    return ("<h3>LIBERO KITCHEN_SCENE9 beside the paper</h3><p>Success rates of this run's evaluations and the "
+            "paper's Table 1 (mean over 5 seeds; GSR and UVD-graph report long tasks as an average only).</p>"
+            + _table(rows, ["task", "horizon", *cols, *(f"paper {p}" for p in PAPER_TABLE)]))
+
+
 def build_report(run: RunDir) -> Path:
     """Write ``RUN/report.html`` from whatever the run directory holds."""
     cfg = run.config()
@@ -190,10 +214,11 @@ def build_report(run: RunDir) -> Path:
     results = run.eval_files()
     if results:
         body = "<p>Closed loop in the run's simulated world; success by the simulator's predicates.</p>"
-        for f in results:
-            r = _safe(lambda: run.read_eval(f))
-            if r is None:
-                continue
+        read = [(f, r) for f in results if (r := _safe(lambda: run.read_eval(f))) is not None]
+        libero = [r for _, r in read if r.world == "libero"]
+        if libero:
+            body += _libero_table(libero)
+        for f, r in read:
             body += (f"<h3>{html.escape(str(r.method))}, {html.escape(str(r.policy))} policy, "
                      f"planner {html.escape(str(r.planner))}</h3>")
             body += _table(r.tasks, ["name", "horizon", "trials", "success_rate", "subgoal_rate", "mean_steps"])

@@ -8,7 +8,7 @@ is a one-line :class:`~vis2plan.rundir.RunError`, never a traceback.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields
 
 
 class ResultsError(ValueError):
@@ -38,6 +38,8 @@ class EvalResults:
     views: int
     #: per task: name, horizon, trials, success_rate, subgoal_rate, mean_steps, ... (see grounding.closed_loop.evaluate)
     tasks: list[dict] = field(default_factory=list)
+    #: the world evaluated in (files from before worlds were named are the kitchen's)
+    world: str = "kitchen"
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=1)
@@ -45,12 +47,13 @@ class EvalResults:
     @classmethod
     def from_json(cls, text: str, what: str = "eval results") -> "EvalResults":
         data = json_object(text, what)
-        missing = [f.name for f in fields(cls) if f.name not in data]
+        missing = [f.name for f in fields(cls) if f.name not in data
+                   and f.default is MISSING and f.default_factory is MISSING]
         if missing:
             raise ResultsError(f"{what}: no '{missing[0]}'")
-        if not isinstance(data["tasks"], list) or not all(isinstance(t, dict) for t in data["tasks"]):
+        if not isinstance(data.get("tasks", []), list) or not all(isinstance(t, dict) for t in data.get("tasks", [])):
             raise ResultsError(f"{what}: 'tasks' is not a list of rows")
-        return cls(**{f.name: data[f.name] for f in fields(cls)})
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
     def horizon_means(self) -> dict[str, float]:
         """Mean success rate per horizon (short, long) over the tasks evaluated."""

@@ -36,6 +36,9 @@ def gripper_crop(rgb: np.ndarray, seg: np.ndarray, robot: list[int], window: int
     return cv2.resize(rgb[y0:y0 + window, x0:x0 + window], (size, size), interpolation=cv2.INTER_AREA)
 
 
+def wrist_view(rgb: np.ndarray, size: int) -> np.ndarray:
+    """A wrist camera's image at ``size`` x ``size`` (the policy's close-up)."""
+    return cv2.resize(rgb, (size, size), interpolation=cv2.INTER_AREA)
 
 
 def boxes_from_segmentation(seg: np.ndarray, ids: list[int]) -> np.ndarray:
@@ -75,8 +78,10 @@ class PolicyData:
 
     @classmethod
     def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None,
-             goal_store: FrameStore | None = None, crop: tuple[int, int] | None = None) -> "PolicyData":
-        """``crop``: (window, size) of the gripper close-ups, None for none."""
+             goal_store: FrameStore | None = None, crop: tuple[int, int] | None = None,
+             wrist_camera: str = "") -> "PolicyData":
+        """``crop``: (window, size) of the gripper close-ups, None for none; ``wrist_camera``: the
+        play stream whose images (at the crop's size) are the close-ups instead."""
         ids = [play.segmentation_ids[o] for o in objects]
         robot = robot_ids(play.segmentation_ids)
         acts, props, boxes, crops = [], [], [], []
@@ -89,7 +94,10 @@ class PolicyData:
             for s in range(0, T, 256):
                 seg = play.segmentation(ep, slice(s, s + 256))
                 boxes.append(boxes_from_segmentation(seg, ids))
-                if crop:
+                if crop and wrist_camera:
+                    crops.append(np.stack([wrist_view(im, crop[1])
+                                           for im in play.stream(ep, wrist_camera, slice(s, s + 256))]))
+                elif crop:
                     rgb = play.images(ep, slice(s, s + 256))
                     crops.append(np.stack([gripper_crop(im, m, robot, *crop) for im, m in zip(rgb, seg)]))
             if progress:

@@ -23,7 +23,7 @@ import torch.nn as nn
 from grounding.data import downsample, remove_robot
 from grounding.nets import ConvEncoder, random_shift, to_tensor
 from grounding.policy.configuration import DEFAULT_VIEWS, PolicyConfig
-from grounding.policy.data import PolicyData, gripper_crop
+from grounding.policy.data import PolicyData, gripper_crop, wrist_view
 from grounding.policy.heads import make_head
 
 PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
@@ -108,10 +108,16 @@ class Policy:
         out[0] = x[0]  # the first view is the image itself
         return out
 
-    def crop(self, rgb: np.ndarray, seg: np.ndarray, robot: list[int]) -> np.ndarray | None:
-        """The gripper close-up the policy was trained with (None if it uses none)."""
+    def crop(self, rgb: np.ndarray, seg: np.ndarray, robot: list[int], obs=None) -> np.ndarray | None:
+        """The close-up the policy was trained with (None if it uses none): the wrist camera's
+        image in the observation ``obs``, or the crop of ``rgb`` around the gripper."""
         if not self.cfg.crop_size:
             return None
+        if self.cfg.wrist_camera:
+            key = self.cfg.wrist_camera.removeprefix("obs/")
+            if obs is None or getattr(obs, key, None) is None:
+                raise ValueError(f"this policy sees the wrist camera {key}, which the observation lacks")
+            return wrist_view(getattr(obs, key), self.cfg.crop_size)
         return gripper_crop(rgb, seg, robot, self.cfg.crop_window, self.cfg.crop_size)
 
     def chunk(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
@@ -140,7 +146,8 @@ class Policy:
         for k in range(self.cfg.execute):
             a = chunk[k].copy()
             if self.cfg.action_space == "position":
-                a[:3] = np.clip(start + chunk[k, :3] - eef_now(), -self.high[:3], self.high[:3])
+                error = start + chunk[k, :3] - eef_now()
+                a[:3] = np.clip(error * self.cfg.position_gain, -self.high[:3], self.high[:3])
             yield a
 
     def act(self, obs64, goal64, proprio, box_obs, box_goal, crop=None) -> np.ndarray:
@@ -148,5 +155,5 @@ class Policy:
         chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)[: self.cfg.execute]
         if self.cfg.action_space == "position":
             pos = np.vstack([np.zeros(3), chunk[:, :3]])
-            chunk[:, :3] = np.clip(np.diff(pos, axis=0), -self.high[:3], self.high[:3])
+            chunk[:, :3] = np.clip(np.diff(pos, axis=0) * self.cfg.position_gain, -self.high[:3], self.high[:3])
         return chunk

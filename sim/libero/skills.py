@@ -150,13 +150,23 @@ def _bowl_spot(world: "LiberoWorld", style: Style, where: str) -> np.ndarray:
     return world.site_pos("wooden_two_layer_shelf_1_top_side") + np.r_[style.place * [0.03, 0.02], 0.03]
 
 
+def _bowl_rim(world: "LiberoWorld") -> np.ndarray:
+    """The grasp point from the bowl's origin: :data:`BOWL_RIM`, or the rim's opposite side where
+    the pan's handle lies nearer to it (a pan on the stove can point its handle at the bowl, and
+    the fingers closing on that side caught the handle)."""
+    near, far = BOWL_RIM, BOWL_RIM * [1.0, -1.0, 1.0]
+    handle, bowl = world.pan_handle(), world.body_pos("bowl")
+    return near if np.linalg.norm(bowl + near - handle) >= np.linalg.norm(bowl + far - handle) else far
+
+
 def move_bowl(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np.ndarray]:
-    grasp = world.body_pos("bowl") + BOWL_RIM
+    rim = _bowl_rim(world)
+    grasp = world.body_pos("bowl") + rim
     yaw = world.home_yaw
     yield from goto(world, rng, grasp + [0, 0, style.approach], OPEN, style, yaw)
     yield from goto(world, rng, grasp, OPEN, style, yaw, tol=0.003, max_steps=60)
     yield from hold(10, CLOSED)
-    spot = _bowl_spot(world, style, where) + BOWL_RIM - [0, 0, BOWL_RIM[2]]
+    spot = _bowl_spot(world, style, where) + rim - [0, 0, rim[2]]
     high = max(grasp[2], spot[2]) + style.carry
     # held by the rim, the bowl slipped out of the fingers on a full-speed carry (1 m/s) high
     # above the table on its way to the shelf: it is carried at most at half that
@@ -189,6 +199,25 @@ def _pan_grasp(world: "LiberoWorld") -> np.ndarray:
     return handle + world.pan_handle_inward() * float(np.clip(beyond, 0.0, PAN_GRASP_SHIFT))
 
 
+def _place_turn(world: "LiberoWorld", spot: np.ndarray, out: np.ndarray) -> float:
+    """How far (radians about the vertical, the smallest of 0, +-5, ... +-90 degrees) the held pan
+    turns on its way so that the hand is within :data:`PAN_REACH` of the robot's base at the
+    put-down.  A pan picked with its handle pointing away and put on the stove as it was held left
+    the hand 0.8 m out: the elbow straight against its limit, where OSC could no longer pull the
+    arm back (the goal photo's scene, and every later skill, stuck there)."""
+    base = world.robot_base()[:2]
+    best, best_reach = 0.0, np.inf
+    for mag in np.radians(np.arange(0, 91, 5)):
+        for th in (mag, -mag):
+            c, s = np.cos(th), np.sin(th)
+            reach = np.linalg.norm(spot[:2] + [c * out[0] - s * out[1], s * out[0] + c * out[1]] - base)
+            if reach <= PAN_REACH:
+                return float(th)
+            if reach < best_reach:
+                best, best_reach = float(th), reach
+    return best
+
+
 def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np.ndarray]:
     origin, handle = world.body_pos("pan"), _pan_grasp(world)
     out = handle - origin  # the handle from the pan's origin, kept while carrying
@@ -202,14 +231,18 @@ def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np
     # after a brisk carry, enough for its far rim to catch on the shelf's board): the hand keeps it level
     level = lambda: world.body_up("pan")  # noqa: E731
 
-    def carry(target, **kw):  # a move with the pan held, and levelled
-        return goto(world, rng, target, CLOSED, style, yaw, level=level, **kw)
+    def carry(target, turn=0.0, **kw):  # a move with the pan held, and levelled
+        return goto(world, rng, target, CLOSED, style, yaw + turn, level=level, **kw)
 
     if in_shelf:  # slide it out of the compartment first, at the board's height
         front = grasp + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.01]
         yield from carry(front, tol=0.006)
         grasp = front
     spot = _pan_spot(world, style, where)
+    # into the shelf the pan slides along its handle, as it was picked; elsewhere it may turn
+    turn = 0.0 if where == "in_shelf" else _place_turn(world, spot, out)
+    c, si = np.cos(turn), np.sin(turn)
+    out = np.array([c * out[0] - si * out[1], si * out[0] + c * out[1], out[2]])
     hold_at = spot + out + [0, 0, PAN_GRASP_UP]
     high = max(grasp[2], hold_at[2]) + style.carry
     yield from carry(np.r_[grasp[:2], high], tol=0.01)
@@ -219,8 +252,8 @@ def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np
         yield from carry(front, tol=0.006)
         yield from carry(hold_at + [0, 0, 0.012], tol=0.005, gain=0.04)
     else:
-        yield from carry(np.r_[hold_at[:2], high], tol=0.01)
-    yield from carry(hold_at, tol=0.004, max_steps=60)
+        yield from carry(np.r_[hold_at[:2], high], turn, tol=0.01)
+    yield from carry(hold_at, turn, tol=0.004, max_steps=60)
     yield from hold(8, OPEN)
     if where == "in_shelf":  # back out of the opening before going up
         yield from goto(world, rng, world.eef_pos() + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.06, 0.0],

@@ -19,9 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.libero import scene
-from sim.kitchen.skills import SKILLS
+from sim.kitchen.skills import SKILLS, skill_effect
 from sim.libero.decimate import DecimateSettings
-from sim.libero.skills import OPEN, OSC_STEP, PAN_HANDLE_GEOM, Style, goto, hold
+from sim.libero.skills import OPEN, OSC_STEP, PAN_HANDLE_GEOM, Style, goto, hold, run_skill
+from sim.libero.tasks import TASKS
+from sim.world import GoalImage, GoalStagingError
 
 #: the gripper's home position in KITCHEN_SCENE9 (above the table's centre, as LIBERO's init
 #: states hold it)
@@ -29,6 +31,8 @@ HOME_POS = np.array([-0.20, 0.0, 1.16])
 #: how far a reset shifts the bowl and the pan from the init state it restores (metres)
 RESET_JITTER = 0.01
 _SETTLE_STEPS = 5  # zero-motion steps after a reset, so that the objects rest
+#: tries of a scripted skill when a goal is staged (each sub-skill succeeds >= 94 % of the time)
+GOAL_ATTEMPTS = 3
 
 
 @dataclass
@@ -87,7 +91,7 @@ class LiberoWorld:
 
     env_name = scene.ENV_NAME
     segmentation_ids = dict(scene.SEGMENTATION_IDS)
-    tasks: dict = {}  # the paper's LIBERO tasks come with the LIBERO closed loop
+    tasks = TASKS  # the paper's (sim.libero.tasks)
     task_objects = scene.TASK_OBJECTS
     object_state_names = scene.OBJECT_STATES
     skills = tuple(SKILLS)
@@ -104,6 +108,15 @@ class LiberoWorld:
     #: LIBERO world")
     symbolize_settings = {"hold_rule": True, "features": "embedded:support-only", "state_parts": True,
                           "min_view_px": 12, "robot_min_still": 10}
+    #: trials of ``vis2plan eval`` at LIBERO's 20 Hz: 600 steps for a short task and 2000 for a long
+    #: one (30 s and 100 s: 300 and 1000 steps at the paper's 10 Hz, inside its 140-400 and 500-1400;
+    #: a scripted sub-skill takes 60-200 steps), and the learned controller's retry after 320 steps
+    #: without progress (the kitchen's 16 s)
+    eval_settings = {"budget_short": 600, "budget_long": 2000, "retry_after": 320}
+    #: the policy's close-up is LIBERO's own eye-in-hand camera; its position chunks are steered
+    #: with OSC_POSE's normalised deltas, one action unit per 2.5 cm of error (the scripted
+    #: skills' proportional gains are 1.5-3 cm)
+    policy_settings = {"wrist_camera": "obs/robot0_eye_in_hand_image", "position_gain": 40.0}
 
     @classmethod
     def check_available(cls) -> None:
@@ -180,6 +193,11 @@ class LiberoWorld:
         m.body_pos[:], m.body_quat[:] = self._fixtures
         state = self._init_states[self.rng.integers(len(self._init_states))].copy()
         self._control.set_init_state(state)
+        # robosuite's Panda gripper rate-limits its command through a value it keeps and never
+        # resets (a soft reset does not rebuild the robot): without this the fingers of a trial
+        # that ended closed would open slowly in the next, and no two resets of a seed would agree
+        gripper = self.env.robots[0].gripper
+        gripper.current_action = np.zeros(gripper.dof)
         sim = self.env.sim
         for obj in ("bowl", "pan"):
             joint = self.env.get_object(scene.INSTANCES[obj]).joints[-1]
@@ -194,9 +212,19 @@ class LiberoWorld:
 
     def step(self, action: np.ndarray):
         """Apply one OSC_POSE action; ``(observation, reward, terminated, truncated, info)``."""
-        action = np.clip(np.asarray(action, np.float64), -1.0, 1.0)
-        raw, reward, info = _advance(self.env, action)
+        raw, reward, info = self._apply(action)
         return self.observe(raw), float(reward), False, False, info
+
+    def apply_action(self, action: np.ndarray) -> None:
+        """Apply one action without taking pictures (the closed loop looks only at decision points)."""
+        self._apply(action)
+
+    def _apply(self, action: np.ndarray):
+        return _advance(self.env, np.clip(np.asarray(action, np.float64), -1.0, 1.0))
+
+    def grip_pos(self) -> np.ndarray:
+        """The gripper's position, as ``robot0_eef_pos`` says it (proprioception)."""
+        return self.eef_pos()
 
     def observe(self, raw: dict | None = None) -> LiberoObservation:
         """The current observation (images only when the world renders)."""
@@ -277,10 +305,19 @@ class LiberoWorld:
         steady = Style(gain=OSC_STEP, approach=0.0, carry=0.0, place=np.zeros(2), noise=0.0)
         yield from hold(3, OPEN)
         up = self.eef_pos()
-        up[2] = HOME_POS[2]
+        # never down: a hand that just let go of the bowl on the shelf's top is above home's height
+        up[2] = max(HOME_POS[2], up[2])
         yield from goto(self, rng, up, OPEN, steady, tol=0.01, max_steps=20)
         home = HOME_POS + rng.uniform(-1, 1, 3) * np.asarray(jitter)
         yield from goto(self, rng, home, OPEN, steady, tol=0.01, max_steps=30)
+
+    def _go_home(self, rng: np.random.Generator):
+        """PRIVILEGED use only (goal photos): the hand back at the home pose, as the scene's init
+        states hold it, and still: :meth:`withdraw`, then on until it is there."""
+        yield from self.withdraw(rng, np.zeros(3))
+        brisk = Style(gain=0.02, approach=0.0, carry=0.0, place=np.zeros(2), noise=0.0)
+        yield from goto(self, rng, HOME_POS, OPEN, brisk, self.home_yaw, tol=0.005, max_steps=80)
+        yield from hold(_SETTLE_STEPS, OPEN)
 
     # ------------------------------------------------------------------ the judge: BDDL predicates
     def predicate(self, *atom: str) -> bool:
@@ -368,17 +405,53 @@ class LiberoWorld:
                 return obj
         return None
 
-    def goal_images(self, task, seed: int):
-        raise scene.LiberoUnavailable("LIBERO goal images need the scripted skills, not in this version yet")
+    def goal_images(self, task, seed: int) -> list[GoalImage]:
+        """PRIVILEGED: from the trial's initial scene, the scripted skills achieve each subgoal in
+        turn (a skill that misses is tried again, up to :data:`GOAL_ATTEMPTS` times), the hand goes
+        back near its home pose and the camera takes a picture, as a person would stage the goal
+        to show the robot.  :class:`sim.world.GoalStagingError` if a subgoal could not be staged."""
+        self.reset(seed)
+        rng = np.random.default_rng(seed + 7919)
+        out = []
+        for k in range(len(task.subgoals)):
+            for obj, state in task.subgoal(k).items():
+                for _ in range(GOAL_ATTEMPTS):
+                    if self.object_states()[obj] == state or self.off_table():
+                        break
+                    for a in run_skill(_skill_for(obj, state), self, rng):
+                        self.apply_action(a)
+            for a in self._go_home(rng):
+                self.apply_action(a)
+            states = self.object_states()
+            missed = {o: s for sg in task.subgoals[:k + 1] for o, s in sg if states.get(o) != s}
+            if missed:
+                shown = ", ".join(f"{o}={states.get(o)} (not {s})" for o, s in missed.items())
+                raise GoalStagingError(f"task {task.name}, trial seed {seed}: the scripted skills could not "
+                                       f"stage goal {k + 1}: {shown}")
+            rgb, seg = self.render()
+            out.append(GoalImage(rgb, seg, states))
+        return out
 
-    def oracle_actions(self, target, rng):
-        raise scene.LiberoUnavailable("the LIBERO oracle needs the scripted skills, not in this version yet")
+    def oracle_actions(self, target: dict[str, str | None], rng: np.random.Generator):
+        """PRIVILEGED: the scripted sub-skill that turns the current object states toward ``target``
+        (the first object that differs), else a short hold."""
+        now = self.object_states()
+        for obj, state in target.items():
+            if state is None or now.get(obj) in (state, None):
+                continue
+            yield from run_skill(_skill_for(obj, state), self, rng)
+            return
+        yield from hold(3, OPEN)
 
     def close(self) -> None:
         if self._cameras is not None:
             self._cameras.close()
             self._cameras = None
         self._control.close()
+
+
+def _skill_for(obj: str, state: str) -> str:
+    return next(s for s in SKILLS if skill_effect(s) == (obj, state))
 
 
 @contextlib.contextmanager

@@ -84,6 +84,12 @@ def test_eval_command(run_with_policy, capsys):
     r = str(run_with_policy.path)
     assert main(["eval", r, "--tasks", "nope"]) == 2
     assert "unknown task 'nope'" in capsys.readouterr().err
+    # a kitchen run is evaluated in the kitchen: another world is one line, before anything is built
+    assert main(["eval", r, "--world", "libero"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "recorded in the kitchen world, not in libero" in err and len(err.splitlines()) == 1
+    assert main(["eval", r, "--world", "mars"]) == 2
+    assert "unknown world 'mars'" in capsys.readouterr().err
     loop, task = _reachable_short_task(run_with_policy)
     assert main(["eval", r, "--tasks", task.name, "--trials", "1", "--policy", "oracle", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -17,10 +17,13 @@ def add_parser(sub) -> None:
                                    "pan_on_stove; long stove_pan_bowl, stove_bowl_pan, bowl_shelf_pan_shelf, "
                                    "bowl_stove_pan_shelf, pan_stove_bowl_shelf) from the task's initial state with "
                                    "seeded perturbations, goals given as goal images. Success is judged by the "
-                                   f"simulator's predicates within {d.budget_short} (short) / {d.budget_long} (long) steps, subgoals "
+                                   f"simulator's predicates within the world's step budget (the kitchen's {d.budget_short} "
+                                   f"short / {d.budget_long} long steps at 10 Hz; LIBERO's 600 / 2000 at 20 Hz), subgoals "
                                    "in order. Settings are recorded as [eval] in RUN/config.toml. "
                                    "--policy oracle is a privileged scripted controller, for diagnosis only.")
     p.add_argument("run", metavar="RUN")
+    p.add_argument("--world", default=None, metavar="NAME",
+                   help="the world to evaluate in; must be the one RUN's play was recorded in (default: that one)")
     p.add_argument("--tasks", default=d.tasks, help=f"short, long, all or task names, comma-separated (default {d.tasks})")
     p.add_argument("--trials", type=positive_int, default=d.trials, help=f"trials per task (default {d.trials})")
     p.add_argument("--planner", default=d.planner, help=f"symbolic planner (default {d.planner}): {planner_help()}")
@@ -31,9 +34,14 @@ def add_parser(sub) -> None:
     p.add_argument("--method", choices=["vis2plan", "gsr", "uvd", "direct"], default=d.method,
                    help=f"default {d.method}; direct gives the policy only the final goal image")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"seed of the trials' perturbations (default {d.seed})")
-    p.add_argument("--retry-after", type=nonneg_int, default=d.retry_after, metavar="STEPS",
+    p.add_argument("--budget-short", type=positive_int, default=None, metavar="STEPS",
+                   help=f"steps a short task may take (default: the world's; the kitchen's {d.budget_short})")
+    p.add_argument("--budget-long", type=positive_int, default=None, metavar="STEPS",
+                   help=f"steps a long task may take (default: the world's; the kitchen's {d.budget_long})")
+    p.add_argument("--retry-after", type=nonneg_int, default=None, metavar="STEPS",
                    help="steps without reaching a new labelled state before the learned controller withdraws "
-                        f"the hand to near its home pose and tries again (default {d.retry_after}; 0: never)")
+                        f"the hand to near its home pose and tries again (default: the world's; the kitchen's "
+                        f"{d.retry_after}, LIBERO's 320; 0: never)")
     p.add_argument("--views", type=positive_int, default=d.views, metavar="N",
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
@@ -50,16 +58,17 @@ def run(args) -> int:
     from tqdm import tqdm
 
     from grounding.closed_loop import evaluate
-    from grounding.config import EvalConfig
     from planners import check_planner
     from sim import contact_sheet
     from vis2plan.results import EvalResults
 
     check_planner(args.planner)
+    ctx.check_world(args.world)
     tasks = ctx.tasks(args.tasks)
     run = ctx.run
-    cfg = EvalConfig(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner, method=args.method,
-                     controller=args.policy, retry_after=args.retry_after, views=args.views, timeout=args.timeout)
+    cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
+                          method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
+                          timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long)
     loop = ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg)
     with tqdm(total=len(tasks) * cfg.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
         res = evaluate(loop, tasks, cfg.trials, cfg.seed, progress=lambda t, r: bar.update(1),
@@ -68,7 +77,8 @@ def run(args) -> int:
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
     out = EvalResults(planner=args.planner, policy=label, method=args.method, seed=args.seed,
                       retry_after=loop.retry_after if args.policy == "learned" else 0,
-                      views=loop.policy.views if args.policy == "learned" else 0, tasks=res["tasks"])
+                      views=loop.policy.views if args.policy == "learned" else 0, tasks=res["tasks"],
+                      world=ctx.world_name)
     results_path = run.write_eval(out, args.method, args.planner, args.policy)
     rollouts_path = run.rollouts_of(results_path)
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]

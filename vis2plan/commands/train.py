@@ -68,9 +68,13 @@ def run(args) -> int:
     curves = {}
     from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_policy
 
+    from sim.world import world_settings
+
+    # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
-                        robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints)
+                        robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
+                        **world_settings(ctx.world_name, "policy"))
     if args.steps:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:
@@ -89,7 +93,8 @@ def run(args) -> int:
             else:
                 goals = ctx.frame_store(quiet=False, robot_free=True) if pcfg.robot_free_goals else None
                 crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
-                data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop)
+                data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop,
+                                       wrist_camera=pcfg.wrist_camera)
                 tr = train_policy(data, pcfg, progress)
                 pcfg = tr.cfg  # with what training filled in (the world's action bounds)
                 blob = policy_bytes(tr)

@@ -1,0 +1,108 @@
+"""The closed loop's world side in LIBERO: hermetic resets, goal photos staged by the scripted
+skills, the privileged oracle, the paper's tasks, and the eval command's one-line errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.libero import scene
+
+needs_libero = pytest.mark.skipif(not scene.available(), reason="LIBERO is not installed here (make install-libero)")
+
+
+def test_libero_has_the_paper_s_tasks_and_its_own_budgets():
+    from sim.kitchen.tasks import TASKS as KITCHEN
+    from sim.world import world_class, world_settings
+
+    cls = world_class("libero")
+    assert list(cls.tasks) == list(KITCHEN)
+    assert [t.horizon for t in cls.tasks.values()].count("short") == 4 and len(cls.tasks) == 9
+    settings = world_settings("libero", "eval")
+    assert settings["budget_short"] == 600 and settings["budget_long"] == 2000  # 20 Hz
+    assert world_settings("kitchen", "eval") == {}
+    assert world_settings("libero", "policy")["wrist_camera"] == "obs/robot0_eye_in_hand_image"
+
+
+@pytest.fixture(scope="module")
+def world():
+    from sim.libero import LiberoWorld
+
+    w = LiberoWorld()
+    yield w
+    w.close()
+
+
+@pytest.mark.libero
+@needs_libero
+def test_a_reset_forgets_the_trial_before_it(world):
+    """robosuite's gripper keeps its rate-limited command across soft resets; the world clears it,
+    so a seed's initial state does not depend on how the last trial ended."""
+    first = world.reset(7)
+    state = world.get_state()
+    for _ in range(40):  # fingers shut, hand moved
+        world.apply_action(np.r_[0.3, 0.0, -0.3, 0, 0, 0, 1.0])
+    again = world.reset(7)
+    assert np.array_equal(state, world.get_state())
+    assert np.array_equal(first.agentview_image, again.agentview_image)
+
+
+@pytest.mark.libero
+@needs_libero
+def test_apply_action_steps_as_step_does_without_pictures(world):
+    world.reset(2)
+    a = np.r_[0.4, -0.2, 0.1, 0, 0, 0.2, 1.0]
+    for _ in range(5):
+        world.step(a)
+    stepped = world.get_state()
+    world.reset(2)
+    for _ in range(5):
+        world.apply_action(a)
+    assert np.array_equal(stepped, world.get_state())
+    assert np.allclose(world.grip_pos(), world.observe().robot0_eef_pos, atol=1e-6)
+
+
+@pytest.mark.libero
+@needs_libero
+def test_goal_images_are_staged_by_the_scripted_skills(world):
+    task = world.tasks["bowl_stove_pan_shelf"]
+    goals = world.goal_images(task, 5)
+    assert len(goals) == 2
+    for k, g in enumerate(goals):
+        for j in range(k + 1):  # each photo shows its subgoal and the ones before it
+            assert all(g.sim_state[o] == s for o, s in task.subgoal(j).items())
+        assert g.rgb.shape == (scene.IMAGE_SIZE, scene.IMAGE_SIZE, 3) and g.segmentation.shape == g.rgb.shape[:2]
+        # the hand is back at home, not over an object: both objects show in the photo
+        for obj in ("bowl", "pan"):
+            assert (g.segmentation == scene.SEGMENTATION_IDS[obj]).sum() > 20
+    again = world.goal_images(task, 5)  # the same trial seed, the same photos
+    assert all(np.array_equal(a.rgb, b.rgb) for a, b in zip(goals, again))
+
+
+@pytest.mark.libero
+@needs_libero
+def test_the_oracle_runs_the_sub_skill_toward_a_target(world):
+    world.reset(3)
+    rng = np.random.default_rng(0)
+    for a in world.oracle_actions({"stove": "on", "bowl": None}, rng):
+        world.apply_action(a)
+    assert world.object_states()["stove"] == "on"
+    idle = list(world.oracle_actions({"stove": "on"}, rng))  # nothing to do: a short hold
+    assert 0 < len(idle) <= 5 and all(np.all(a[:6] == 0) for a in idle)
+
+
+@pytest.mark.libero
+@needs_libero
+def test_a_libero_run_is_evaluated_in_libero_only(libero_play, tmp_path, capsys):
+    from vis2plan.cli import main
+
+    run = tmp_path / "run"
+    assert main(["symbolize", str(libero_play), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
+                 "--plot-episodes", "0"]) == 0
+    capsys.readouterr()
+    assert main(["eval", str(run), "--world", "kitchen"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "recorded in the libero world, not in kitchen" in err and len(err.splitlines()) == 1
+    assert main(["eval", str(run), "--tasks", "turn_on_the_lights"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unknown task 'turn_on_the_lights'" in err and "bowl_on_shelf" in err

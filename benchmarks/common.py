@@ -9,6 +9,10 @@ earlier version); a run passed with ``--run`` is used as it is.
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +63,97 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int | None = None, seed: int 
     if not rd.model_path("reachability").exists() or not rd.model_path("predictor").exists():
         assert run_command("train", run=str(run)) == 0
     return rd
+
+
+SHARED = ("play.h5", "symbols", "cache", "models/predictor.pt", "models/reachability.pt")
+
+
+def policy_settings(run_path: Path) -> dict | None:
+    """The settings the run's policy was trained with (None: no policy, or none recorded)."""
+    run = RunDir(run_path)
+    return run.config().get("train_policy") if run.model_path("policy").exists() else None
+
+
+def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
+    """A seed's policy trained earlier is reused only if it was trained as the run's own policy was,
+    but for the seed (the run's policy may have been retrained with other settings since)."""
+    own = policy_settings(run_path)
+    if own is None:
+        return
+    def same(a: dict, b: dict) -> bool:
+        return {k: v for k, v in a.items() if k not in ("seed", "threads")} == \
+            {k: v for k, v in b.items() if k not in ("seed", "threads")}
+    graph = RunDir(run_path).graph_path
+    for s, d in dirs.items():
+        theirs = policy_settings(d)
+        if d == run_path or theirs is None:
+            continue
+        if not same(own, theirs):
+            raise SystemExit(f"{d} holds a policy trained with other settings than {run_path}'s: "
+                             f"remove {d} to train it again")
+        if graph.exists() and RunDir(d).model_path("policy").stat().st_mtime < graph.stat().st_mtime:
+            raise SystemExit(f"{d} holds a policy older than {run_path}'s symbols: remove {d} to train it again")
+
+
+def seed_run(run_path: Path, seed: int) -> Path:
+    """RUN/policy-seeds/seed-S: links to everything of RUN but the policy."""
+    d = run_path / "policy-seeds" / f"seed-{seed}"
+    (d / "models").mkdir(parents=True, exist_ok=True)
+    for name in SHARED:
+        src, dst = run_path / name, d / name
+        if src.exists() and not dst.exists() and not dst.is_symlink():
+            dst.symlink_to(os.path.relpath(src, dst.parent))
+    if not RunDir(d).config_path.exists():  # a copy: training records the seed's own settings in it
+        shutil.copy(RunDir(run_path).config_path, RunDir(d).config_path)
+    return d
+
+
+def train_seeds(dirs: dict[int, Path], workers: int) -> None:
+    """Trains the policies that are missing, ``workers`` at a time, the cores shared among them."""
+    threads = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
+    todo = [(s, d) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
+    running: list[tuple[int, Path, subprocess.Popen, float, object]] = []
+    while todo or running:
+        while todo and len(running) < max(1, workers):
+            s, d = todo.pop(0)
+            log = open(d / "train.log", "w")
+            cmd = [sys.executable, "-m", "vis2plan", "train", str(d), "--what", "policy",
+                   "--seed", str(s), "--threads", threads]
+            env = {**os.environ, "OMP_NUM_THREADS": threads}
+            running.append((s, d, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env),
+                            time.perf_counter(), log))
+            print(f"training the policy with seed {s} (log: {d / 'train.log'})", flush=True)
+        time.sleep(5)
+        for item in list(running):
+            s, d, proc, t0, log = item
+            if proc.poll() is None:
+                continue
+            running.remove(item)
+            log.close()
+            if proc.returncode != 0:
+                raise SystemExit(f"training the policy with seed {s} failed; see {d / 'train.log'}")
+            print(f"  seed {s} trained in {time.perf_counter() - t0:.0f} s", flush=True)
+
+
+def seed_runs(run_path: Path, seeds: list[int], workers: int) -> dict[int, Path]:
+    """Seed -> the run holding the policy trained with that seed (the run itself for its own
+    policy's seed, else RUN/policy-seeds/seed-S), the missing ones trained first."""
+    own = (policy_settings(run_path) or {}).get("seed")  # the run's own policy serves its seed
+    dirs = {s: (run_path if s == own else seed_run(run_path, s)) for s in seeds}
+    check_reused(run_path, dirs)
+    train_seeds({s: d for s, d in dirs.items() if d != run_path}, workers)
+    return dirs
+
+
+def parse_seeds(text: str, what: str = "--seeds") -> list[int]:
+    """Comma-separated training seeds (integers >= 0, duplicates dropped); SystemExit otherwise."""
+    try:
+        seeds = list(dict.fromkeys(int(s) for s in text.split(",")))
+    except ValueError:
+        seeds = []
+    if not seeds or min(seeds) < 0:
+        raise SystemExit(f"{what}: expected comma-separated integers >= 0, got {text!r}")
+    return seeds
 
 
 def node_ground_truth(graph, play) -> dict[str, tuple]:

@@ -18,18 +18,22 @@ from grounding.policy import DEFAULT_VIEWS, Policy, PolicyConfig, PolicyNet, Tra
 
 def chunks_per_second(policy: Policy, n: int) -> float:
     """Chunks per second from a 128 x 128 frame and its segmentation, counting what the closed loop
-    does for every chunk: downsampling, the gripper close-up, the robot-free goal, the network."""
+    does for every chunk: downsampling, the close-up (a gripper crop, or a wrist camera's image
+    downsampled), the robot-free goal, the network."""
+    from types import SimpleNamespace
+
     rng = np.random.default_rng(0)
     rgb = rng.integers(0, 255, (128, 128, 3)).astype(np.uint8)
     seg = np.zeros((128, 128), np.int32)
     seg[40:60, 60:70] = 6  # a gripper
     goal_rgb = rng.integers(0, 255, (128, 128, 3)).astype(np.uint8)
+    obs = SimpleNamespace(robot0_eye_in_hand_image=rng.integers(0, 255, (128, 128, 3)).astype(np.uint8))
     prop = np.zeros(9, np.float32)
     boxes = np.zeros(4 * len(policy.cfg.objects), np.float32)
 
     def one():
         goal = policy.goal_image(goal_rgb, seg, [6])
-        policy.act(downsample(rgb, policy.cfg.image_size), goal, prop, boxes, boxes, policy.crop(rgb, seg, [6]))
+        policy.act(downsample(rgb, policy.cfg.image_size), goal, prop, boxes, boxes, policy.crop(rgb, seg, [6], obs))
 
     for _ in range(10):
         one()
@@ -55,7 +59,8 @@ def main() -> None:
         trained = RunDir(args.run).load_checkpoint("policy")
         for v in views:
             p = Policy(trained, views=v)
-            print(f"trained policy ({p.cfg.head} head, gripper close-up {p.cfg.crop_size or 'none'}, {v} view(s)): "
+            close = f"wrist camera {p.cfg.wrist_camera}" if p.cfg.wrist_camera else "gripper close-up"
+            print(f"trained policy ({p.cfg.head} head, {close} {p.cfg.crop_size or 'none'}, {v} view(s)): "
                   f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
     for head in ("flow", "regression"):
         cfg = PolicyConfig(head=head, objects=["a", "b", "c"])  # three objects, as in the kitchen

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from common import default_run, trained_run
+from common import default_run, parse_seeds, seed_runs, trained_run
 from grounding.closed_loop import evaluate
 from sim.libero.tasks import PAPER_TABLE, paper_average
 from vis2plan.context import RunContext
@@ -61,6 +61,17 @@ def evaluate_row(job):
     return name, res["tasks"], time.perf_counter() - t0
 
 
+def _average(rows: list[dict], horizon: str, key: str = "success_rate") -> float:
+    sel = [r[key] for r in rows if r["horizon"] == horizon]
+    return float(np.mean(sel)) if sel else float("nan")
+
+
+def _spread(values: list[float]) -> str:
+    """``mean +- sd`` over policy seeds (the sd with n - 1; none for one seed)."""
+    v = np.asarray(values, float)
+    return f"{v.mean():.2f}" if len(v) == 1 else f"{v.mean():.2f}+-{v.std(ddof=1):.2f}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="kitchen", choices=sorted(DEFAULT_ROWS),
@@ -70,7 +81,12 @@ def main() -> None:
     ap.add_argument("--tasks", default="short,long")
     ap.add_argument("--rows", default=None, help=f"all, or comma-separated rows of {','.join(ROWS)} "
                                                  "(default: the world's, see DEFAULT_ROWS)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="base seed of the trials' initial states (default 0)")
+    ap.add_argument("--policy-seeds", default=None, metavar="S,S,...",
+                    help="evaluate every learned row with the policy of each of these training seeds (trained "
+                         "into RUN/policy-seeds/seed-S where missing) and print each seed's figures and their "
+                         "mean +- sd: the evaluation protocol's headline (default: the run's own policy only)")
+    ap.add_argument("--train-workers", type=int, default=1, help="policy trainings in parallel (default 1)")
     ap.add_argument("--views", type=int, default=None,
                     help="test-time augmentation of the learned policy (default: the eval default)")
     ap.add_argument("--workers", type=int, default=2, help="rows evaluated in parallel (results do not depend on it)")
@@ -84,40 +100,51 @@ def main() -> None:
     unknown = [n for n in names if n not in ROWS]
     if unknown:
         raise SystemExit(f"unknown row {unknown[0]!r}; rows are {', '.join(ROWS)}")
+    seeds = parse_seeds(args.policy_seeds, "--policy-seeds") if args.policy_seeds else [None]
+    dirs = seed_runs(run.path, seeds, args.train_workers) if seeds != [None] else {None: run.path}
     cfg = ctx.eval_config()
     print(f"{args.world}: {run.path}, budgets {cfg.budget_short} / {cfg.budget_long} steps, {args.trials} trials "
-          f"per task, trial seed {args.seed}", flush=True)
-    table = {}
-    jobs = [(n, str(run.path), args.trials, args.tasks, args.seed, args.views) for n in names]
+          f"per task, trial seed {args.seed}"
+          + (f", policy seeds {','.join(map(str, seeds))}" if seeds != [None] else ""), flush=True)
+    # a learned row once per policy seed, the oracle (no policy) once
+    keys = [(n, s) for n in names for s in (seeds if ROWS[n][1] == "learned" else seeds[:1])]
+    jobs = [(n, str(dirs[s]), args.trials, args.tasks, args.seed, args.views) for n, s in keys]
+    table: dict[str, dict] = {n: {} for n in names}  # row -> policy seed -> per-task rows
     import multiprocessing as mp
 
+    t0 = time.perf_counter()
     with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
-        for name, rows, dt in pool.imap_unordered(evaluate_row, jobs):
-            table[name] = rows
-            short = [r["success_rate"] for r in rows if r["horizon"] == "short"]
-            long = [r["success_rate"] for r in rows if r["horizon"] == "long"]
-            print(f"{name:16s} short {np.mean(short) if short else float('nan'):.2f}  long "
-                  f"{np.mean(long) if long else float('nan'):.2f}   ({dt:.0f} s)", flush=True)
+        for (name, s), (_, rows, dt) in zip(keys, pool.imap(evaluate_row, jobs)):
+            table[name][s] = rows
+            tag = f"{name} (policy seed {s})" if s is not None and ROWS[name][1] == "learned" else name
+            print(f"{tag:32s} short {_average(rows, 'short'):.2f}  long {_average(rows, 'long'):.2f}   ({dt:.0f} s)",
+                  flush=True)
+    print(f"all rows in {time.perf_counter() - t0:.0f} s with {args.workers} workers")
     paper = PAPER_TABLE if args.world == "libero" else {}
-    print(f"\nsuccess rate per task ({args.trials} trials each; 'oracle' = privileged scripted controller"
+    many = len(seeds) > 1
+    print(f"\nsuccess rate per task ({args.trials} trials each" + (", mean over the policy seeds" if many else "")
+          + "; 'oracle' = privileged scripted controller"
           + ("; paper: the paper's Table 1, LIBERO, mean over 5 seeds" if paper else "") + "):")
-    header = f"{'task':22s}" + "".join(f"{n:>17s}" for n in names) + "".join(f"{'paper ' + p:>20s}" for p in paper)
-    print(header)
+    print(f"{'task':22s}" + "".join(f"{n:>17s}" for n in names) + "".join(f"{'paper ' + p:>20s}" for p in paper))
     for i, task in enumerate(tasks):
-        print(f"{task.name:22s}" + "".join(f"{table[n][i]['success_rate']:>17.2f}" for n in names)
+        print(f"{task.name:22s}"
+              + "".join(f"{np.mean([r[i]['success_rate'] for r in table[n].values()]):>17.2f}" for n in names)
               + "".join(f"{p[task.name]:>20.2f}" if task.name in p else f"{'':>20s}" for p in paper.values()))
     for h in ("short", "long"):
-        idx = [i for i, t in enumerate(tasks) if t.horizon == h]
-        if idx:
-            print(f"{h + ' average':22s}" + "".join(f"{np.mean([table[n][i]['success_rate'] for i in idx]):>17.2f}"
-                                                   for n in names)
+        if any(t.horizon == h for t in tasks):
+            print(f"{h + ' average':22s}"
+                  + "".join(f"{_spread([_average(r, h) for r in table[n].values()]):>17s}" for n in names)
                   + "".join(f"{paper_average(p, h):>20.2f}" for p in paper.values()))
+    if many:
+        print("\neach policy seed's averages (short / long):")
+        for n in names:
+            print(f"  {n:16s} " + "   ".join(f"seed {s}: {_average(r, 'short'):.2f} / {_average(r, 'long'):.2f}"
+                                             for s, r in table[n].items()))
     print("subgoal rate (long tasks) and retries per trial (short / long):")
     for n in names:
-        sel = [r["subgoal_rate"] for r in table[n] if r["horizon"] == "long"]
-        retries = [np.mean([r["mean_retries"] for r in table[n] if r["horizon"] == h] or [np.nan])
-                   for h in ("short", "long")]
-        print(f"  {n:16s} {np.mean(sel) if sel else float('nan'):.2f}   retries {retries[0]:.1f} / {retries[1]:.1f}")
+        rows = [r for per_seed in table[n].values() for r in per_seed]
+        print(f"  {n:16s} {_average(rows, 'long', 'subgoal_rate'):.2f}   retries "
+              f"{_average(rows, 'short', 'mean_retries'):.1f} / {_average(rows, 'long', 'mean_retries'):.1f}")
 
 
 if __name__ == "__main__":

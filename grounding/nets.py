@@ -124,6 +124,12 @@ def nce_binary_loss(logits: torch.Tensor) -> torch.Tensor:
     return (pos + neg / max(n - 1, 1)) / n
 
 
+def one_cycle(opt, lr: float, steps: int, warmup: float):
+    """The one-cycle learning-rate schedule over ``steps`` with ``warmup`` of them rising; at least
+    two warm-up steps (torch's schedule divides by zero on a shorter warm-up: ``--steps 20``)."""
+    return torch.optim.lr_scheduler.OneCycleLR(opt, lr, total_steps=steps, pct_start=min(0.5, max(warmup, 2.5 / steps)))
+
+
 def fit(model: nn.Module, opt, sched, steps: int, batch_loss, name: str, progress=None,
         grad_clip: float = 0.0) -> list[float]:
     """The training loop of every learned module: ``batch_loss(step)`` gives the loss of one

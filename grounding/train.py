@@ -14,7 +14,7 @@ from sklearn.metrics import roc_auc_score
 
 from grounding.config import TrainConfig  # noqa: F401  (re-exported: its home before)
 from grounding.data import FrameStore, node_targets, split_episodes
-from grounding.nets import Predictor, Reachability, fit, nce_binary_loss, random_shift, to_tensor
+from grounding.nets import Predictor, Reachability, fit, nce_binary_loss, one_cycle, random_shift, to_tensor
 from symbolize.graph import SymbolicGraph
 
 Progress = Callable[[str, int, int, float], None]  # (what, step, total, loss)
@@ -57,7 +57,7 @@ def train_predictor(store: FrameStore, graph: SymbolicGraph, cfg: TrainConfig,
     model = Predictor(len(graph.nodes), cfg.image_size, cfg.width, 128)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     # a short warm-up keeps the first large steps from killing units in small runs
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.predictor_steps, pct_start=0.1)
+    sched = one_cycle(opt, cfg.lr, cfg.predictor_steps, 0.1)
 
     def batch_loss(step):
         b = rng.choice(train_idx, cfg.batch)
@@ -94,7 +94,7 @@ def train_reachability(store: FrameStore, cfg: TrainConfig, progress: Progress |
     train_idx = _frames_of(store, train_eps)
     model = Reachability(cfg.image_size, cfg.width, cfg.embed_dim)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.reach_steps, pct_start=0.1)
+    sched = one_cycle(opt, cfg.lr, cfg.reach_steps, 0.1)
 
     def batch_loss(step):
         s = rng.choice(train_idx, cfg.batch)

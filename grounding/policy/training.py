@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from grounding.data import split_episodes
-from grounding.nets import fit, random_shift, to_tensor
+from grounding.nets import fit, one_cycle, random_shift, to_tensor
 from grounding.policy.configuration import PolicyConfig
 from grounding.policy.data import PolicyData
 from grounding.policy.modeling import PolicyNet
@@ -68,7 +68,7 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
     net = PolicyNet(cfg, data.boxes.shape[1])
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps, pct_start=0.05)
+    sched = one_cycle(opt, cfg.lr, cfg.steps, 0.05)
 
     def batch_loss(step):
         idx = rng.choice(train_idx, cfg.batch)

@@ -112,3 +112,31 @@ def test_generation_does_not_depend_on_workers(tmp_path):
         for ep in a.episodes:
             assert np.array_equal(a.actions(ep), b.actions(ep))
             assert np.array_equal(a.images(ep), b.images(ep))
+
+
+def test_merged_play_holds_every_episode_in_order(tiny_play, tmp_path):
+    import json
+
+    import h5py
+
+    from sim.playdata import PlayData, PlayDataError, merge_play
+
+    out = merge_play([tiny_play, tiny_play], tmp_path / "merged.h5")
+    with PlayData(tiny_play) as a, PlayData(out) as m:
+        assert len(m) == 2 * len(a) and m.total == 2 * a.total
+        assert m.segmentation_ids == a.segmentation_ids and m.env_name == a.env_name
+        for k, ep in enumerate(m.episodes):
+            src = a.episodes[k % len(a)]
+            assert np.array_equal(m.actions(ep), a.actions(src)) and m.seed(ep) == a.seed(src)
+            assert np.array_equal(m.images(ep, slice(0, 3)), a.images(src, slice(0, 3)))
+        assert [s["file"] for s in m.env_args["merged_from"]] == [tiny_play.name] * 2
+    # a file of another world is refused in one line, and nothing is written
+    other = tmp_path / "other.h5"
+    import shutil
+
+    shutil.copy(tiny_play, other)
+    with h5py.File(other, "a") as f:
+        f["data"].attrs["segmentation_ids"] = json.dumps({"bowl": 1})
+    with pytest.raises(PlayDataError, match="segmentation_ids differ"):
+        merge_play([tiny_play, other], tmp_path / "bad.h5")
+    assert not (tmp_path / "bad.h5").exists() and not list(tmp_path.glob(".bad.h5*"))

@@ -38,7 +38,8 @@ def test_commands_take_typed_settings_with_their_parsers_defaults():
     from vis2plan.commands import settings
 
     s = settings("eval", run="runs/x", trials=2)
-    assert s.trials == 2 and s.retry_after == EvalConfig.retry_after and s.tasks == EvalConfig.tasks
+    assert s.trials == 2 and s.views == EvalConfig.views and s.tasks == EvalConfig.tasks
+    assert s.retry_after is None and s.budget_short is None  # unset: the run's world's, else EvalConfig's
     assert s.func.__module__ == "vis2plan.commands.eval"
     with pytest.raises(TypeError, match="no setting 'trails'"):
         settings("eval", run="runs/x", trails=2)

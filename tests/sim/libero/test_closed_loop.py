@@ -106,3 +106,42 @@ def test_a_libero_run_is_evaluated_in_libero_only(libero_play, tmp_path, capsys)
     assert main(["eval", str(run), "--tasks", "turn_on_the_lights"]) == 2
     err = capsys.readouterr().err.strip()
     assert "unknown task 'turn_on_the_lights'" in err and "bowl_on_shelf" in err
+
+
+@pytest.mark.libero
+@needs_libero
+def test_a_libero_run_trains_an_eye_in_hand_policy_and_reports_beside_the_paper(libero_play, tmp_path, capsys):
+    """End to end on two episodes: symbolize, train (the policy sees LIBERO's eye-in-hand camera
+    and steers OSC's units), one learned trial, then the report's LIBERO table."""
+    import json
+
+    from vis2plan.cli import main
+    from vis2plan.context import RunContext
+
+    run = tmp_path / "run"
+    assert main(["symbolize", str(libero_play), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
+                 "--plot-episodes", "0"]) == 0
+    assert main(["train", str(run), "--steps", "20", "--batch", "16"]) == 0
+    ctx = RunContext(run)
+    policy = ctx.policy(views=1)
+    assert policy.cfg.wrist_camera == "obs/robot0_eye_in_hand_image" and policy.cfg.position_gain == 40.0
+    from sim.libero import LiberoWorld
+
+    w = LiberoWorld()
+    obs = w.reset(0)
+    crop = policy.crop(obs.agentview_image, obs.agentview_segmentation, [6], obs)
+    assert crop.shape == (policy.cfg.crop_size, policy.cfg.crop_size, 3)
+    w.close()
+    with pytest.raises(ValueError, match="wrist camera"):
+        policy.crop(obs.agentview_image, obs.agentview_segmentation, [6], None)
+    capsys.readouterr()
+    # a goal the two episodes never showed is a failed trial, said why; either way the row is written
+    assert main(["eval", str(run), "--world", "libero", "--tasks", "turn_on_stove", "--trials", "1",
+                 "--budget-short", "24", "--views", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["world"] == "libero" and out["tasks"][0]["mean_steps"] <= 24
+    rec = ctx.run.config()["eval"]
+    assert rec["budget_short"] == 24 and rec["budget_long"] == 2000 and rec["retry_after"] == 320
+    assert main(["report", str(run)]) == 0
+    page = (run / "report.html").read_text()
+    assert "LIBERO KITCHEN_SCENE9 beside the paper" in page and "paper Vis2Plan" in page

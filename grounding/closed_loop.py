@@ -56,7 +56,7 @@ class TrialResult:
 
 
 class ClosedLoop:
-    """Runs tasks in the kitchen with one method and controller."""
+    """Runs tasks in the world the play data were recorded in, with one method and controller."""
 
     def __init__(self, graph, labeler, grounder: Grounder, policy: Policy | None, store_policy: FrameStore | None,
                  play, segmentation_ids: dict[str, int], method: str = "vis2plan", controller: str = "learned",
@@ -179,7 +179,7 @@ class ClosedLoop:
                                    goal_boxes, self.env.grip_pos, crop)
 
     def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
-        goal_images = goal_images or make_goal_images(task, seed)
+        goal_images = goal_images or self.env.goal_images(task, seed)
         goals = [self.goal_state(g) for g in goal_images]
         # the goal images' policy inputs, made once per trial (the policy pursues them many chunks)
         final_inputs = [(self.policy.goal_image(g.rgb, g.segmentation, self._robot_ids),

@@ -54,6 +54,9 @@ AGENTVIEW = "agentview"
 EYE_IN_HAND = "robot0_eye_in_hand"
 IMAGE_SIZE = 128
 CONTROL_HZ = 20  # LIBERO's control rate (its datasets are recorded at it)
+#: ``vis2plan eval``'s settings in this world (``LiberoWorld.eval_settings``, see there; here for
+#: the command line's help, which must not start LIBERO)
+EVAL_SETTINGS = {"budget_short": 600, "budget_long": 2000, "retry_after": 320}
 
 def bddl_names(attrs: dict) -> list[str]:
     """The BDDL files a dataset's ``data`` attributes name (LIBERO writes ``bddl_file_name`` and

@@ -218,6 +218,14 @@ def _place_turn(world: "LiberoWorld", spot: np.ndarray, out: np.ndarray) -> floa
     return best
 
 
+def _shelf_turn(out: np.ndarray) -> float:
+    """The turn (radians about the vertical, at most 90 degrees either way) that points the held
+    pan's handle ``out`` along +y, as in the scene's init states: the slide into the shelf's upper
+    compartment was made for that heading."""
+    err = np.pi / 2 - np.arctan2(out[1], out[0])
+    return float(np.clip((err + np.pi) % (2 * np.pi) - np.pi, -np.pi / 2, np.pi / 2))
+
+
 def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np.ndarray]:
     origin, handle = world.body_pos("pan"), _pan_grasp(world)
     out = handle - origin  # the handle from the pan's origin, kept while carrying
@@ -239,8 +247,10 @@ def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np
         yield from carry(front, tol=0.006)
         grasp = front
     spot = _pan_spot(world, style, where)
-    # into the shelf the pan slides along its handle, as it was picked; elsewhere it may turn
-    turn = 0.0 if where == "in_shelf" else _place_turn(world, spot, out)
+    # into the shelf the pan slides handle first out of the opening, the handle pointing +y as the
+    # init states hold it (a pan turned by an earlier put-down is turned back); elsewhere it turns
+    # only as far as the reach asks
+    turn = _shelf_turn(out) if where == "in_shelf" else _place_turn(world, spot, out)
     c, si = np.cos(turn), np.sin(turn)
     out = np.array([c * out[0] - si * out[1], si * out[0] + c * out[1], out[2]])
     hold_at = spot + out + [0, 0, PAN_GRASP_UP]
@@ -248,9 +258,9 @@ def move_pan(world: "LiberoWorld", rng, style: Style, where: str) -> Iterator[np
     yield from carry(np.r_[grasp[:2], high], tol=0.01)
     if where == "in_shelf":  # in front of the opening, at the board's height, then in
         front = hold_at + np.r_[out[:2] / np.linalg.norm(out[:2]) * 0.2, 0.012]
-        yield from carry(np.r_[front[:2], high], tol=0.01)
-        yield from carry(front, tol=0.006)
-        yield from carry(hold_at + [0, 0, 0.012], tol=0.005, gain=0.04)
+        yield from carry(np.r_[front[:2], high], turn, tol=0.01)
+        yield from carry(front, turn, tol=0.006)
+        yield from carry(hold_at + [0, 0, 0.012], turn, tol=0.005, gain=0.04)
     else:
         yield from carry(np.r_[hold_at[:2], high], turn, tol=0.01)
     yield from carry(hold_at, turn, tol=0.004, max_steps=60)

@@ -112,7 +112,7 @@ class LiberoWorld:
     #: one (30 s and 100 s: 300 and 1000 steps at the paper's 10 Hz, inside its 140-400 and 500-1400;
     #: a scripted sub-skill takes 60-200 steps), and the learned controller's retry after 320 steps
     #: without progress (the kitchen's 16 s)
-    eval_settings = {"budget_short": 600, "budget_long": 2000, "retry_after": 320}
+    eval_settings = dict(scene.EVAL_SETTINGS)
     #: the policy's close-up is LIBERO's own eye-in-hand camera; its position chunks are steered
     #: with OSC_POSE's normalised deltas, one action unit per 2.5 cm of error (the scripted
     #: skills' proportional gains are 1.5-3 cm)

@@ -10,6 +10,8 @@ from vis2plan.commands.common import nonneg_int, planner_help, positive_int, pri
 def add_parser(sub) -> None:
     from grounding.config import DEFAULT_VIEWS, EvalConfig
 
+    from sim.libero.scene import EVAL_SETTINGS as libero
+
     d = EvalConfig()
     p = sub.add_parser("eval", help="closed-loop success rates on the world's tasks",
                        description="Run the tasks of the world the run's play data were recorded in (the "
@@ -18,7 +20,8 @@ def add_parser(sub) -> None:
                                    "bowl_stove_pan_shelf, pan_stove_bowl_shelf) from the task's initial state with "
                                    "seeded perturbations, goals given as goal images. Success is judged by the "
                                    f"simulator's predicates within the world's step budget (the kitchen's {d.budget_short} "
-                                   f"short / {d.budget_long} long steps at 10 Hz; LIBERO's 600 / 2000 at 20 Hz), subgoals "
+                                   f"short / {d.budget_long} long steps at 10 Hz; LIBERO's {libero['budget_short']} / "
+                                   f"{libero['budget_long']} at 20 Hz), subgoals "
                                    "in order. Settings are recorded as [eval] in RUN/config.toml. "
                                    "--policy oracle is a privileged scripted controller, for diagnosis only.")
     p.add_argument("run", metavar="RUN")
@@ -41,7 +44,7 @@ def add_parser(sub) -> None:
     p.add_argument("--retry-after", type=nonneg_int, default=None, metavar="STEPS",
                    help="steps without reaching a new labelled state before the learned controller withdraws "
                         f"the hand to near its home pose and tries again (default: the world's; the kitchen's "
-                        f"{d.retry_after}, LIBERO's 320; 0: never)")
+                        f"{d.retry_after}, LIBERO's {libero['retry_after']}; 0: never)")
     p.add_argument("--views", type=positive_int, default=d.views, metavar="N",
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")

@@ -35,6 +35,9 @@ def add_parser(sub) -> None:
     p.add_argument("--keypoints", type=nonneg_int, default=dp.keypoints,
                    help=f"learned keypoints (a spatial softmax) in the policy's image encoders (default "
                         f"{dp.keypoints}: none; 16 grasped the bowl better on short tasks but did worse on long ones)")
+    p.add_argument("--close-up", type=nonneg_int, default=dp.crop_size, metavar="PX",
+                   help=f"side in pixels of the policy's close-up: the wrist camera's image where the world has one "
+                        f"(LIBERO's eye-in-hand), else the crop around the gripper (default {dp.crop_size}; 0: none)")
     p.add_argument("--batch", type=positive_int,
                    help=f"batch size of every module trained (default predictor and reachability {d.batch}, "
                         f"policy {dp.batch})")
@@ -74,6 +77,7 @@ def run(args) -> int:
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
+                        crop_size=args.close_up,
                         **world_settings(ctx.world_name, "policy"))
     if args.steps:
         pcfg = replace(pcfg, steps=args.steps)

@@ -57,7 +57,8 @@ def evaluate_row(job):
     t0 = time.perf_counter()
     ctx = RunContext(run_path)
     loop = ctx.closed_loop(method, controller, planner, retry_after=retry, views=views)
-    res = evaluate(loop, ctx.tasks(tasks_spec), trials, seed, keep_rollout=False)
+    res = evaluate(loop, ctx.tasks(tasks_spec), trials, seed, keep_rollout=False, goal_cache=ctx.run.goal_cache)
+    loop.close()
     return name, res["tasks"], time.perf_counter() - t0
 
 

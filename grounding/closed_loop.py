@@ -23,6 +23,7 @@ from grounding.config import EvalConfig
 from grounding.data import FrameStore, downsample
 from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
+from sim.goal_cache import cached_goal_images
 from sim.layout import robot_ids
 from sim.task import Task, TaskProgress
 from sim.world import GoalImage, GoalStagingError, World, make_world, world_name_of
@@ -178,6 +179,10 @@ class ClosedLoop:
         return self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
                                    goal_boxes, self.env.grip_pos, crop)
 
+    def close(self) -> None:
+        """Free the world's renderers."""
+        self.env.close()
+
     def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
         goal_images = goal_images or self.env.goal_images(task, seed)
         goals = [self.goal_state(g) for g in goal_images]
@@ -247,17 +252,26 @@ def trial_seed(base: int, task_index: int, trial: int) -> int:
 
 
 def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, progress=None,
-             keep_rollout: bool = True, record_every: int = RECORD_EVERY) -> dict:
-    """Success and subgoal rates per task; the same seeds give the same results."""
-    rows, rollouts = [], {}
+             keep_rollout: bool = True, record_every: int = RECORD_EVERY, goal_cache=None) -> dict:
+    """Success and subgoal rates per task; the same seeds give the same results.  ``goal_cache``: a
+    folder where the trials' goal images are kept once staged (every method then sees the same
+    photos without staging them again; see :mod:`sim.goal_cache`)."""
     goal_world = make_world(world_name_of(loop.play))  # the goals' photographer
+    try:
+        return _evaluate(loop, goal_world, tasks, trials, seed, progress, keep_rollout, record_every, goal_cache)
+    finally:
+        goal_world.close()
+
+
+def _evaluate(loop, goal_world, tasks, trials, seed, progress, keep_rollout, record_every, goal_cache) -> dict:
+    rows, rollouts = [], {}
     for ti, task in enumerate(tasks):
         results = []
         for k in range(trials):
             s = trial_seed(seed, ti, k)
             loop.record_every = record_every if (keep_rollout and k == 0) else 0
             try:
-                r = loop.run(task, s, goal_world.goal_images(task, s))
+                r = loop.run(task, s, cached_goal_images(goal_world, task, s, goal_cache))
             except (GroundingError, GoalStagingError) as e:  # e.g. a goal the data never showed: a failed trial, said why
                 r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
             results.append(r)

@@ -79,6 +79,11 @@ class PolicyConfig:
     #: action units per metre of error when a position chunk is steered (the world's: the
     #: kitchen's actions are metres, LIBERO's OSC deltas are normalised)
     position_gain: float = 1.0
+    #: a gripper whose simulator acts on the command's sign (robosuite's) opens and shuts when a
+    #: predicted command wavers about 0 at a grasp: > 0 sends +-1, changed only once a prediction
+    #: is past this margin on the other side; 0 sends the prediction as it is (the kitchen's command
+    #: is the fingers' opening)
+    gripper_hold: float = 0.0
     #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
     #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
     keypoints: int = 0

@@ -80,6 +80,9 @@ class World(Protocol):
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """``(rgb, segmentation)`` of the scene camera now."""
 
+    def close(self) -> None:
+        """Free the simulator's renderers (before the interpreter's exit tears GL down under them)."""
+
     def withdraw(self, rng: np.random.Generator, jitter: np.ndarray) -> Iterator[np.ndarray]:
         """Actions that open the hand, lift it and go back near the home pose (``jitter``: how far
         from home, per axis); they read only the robot's own commanded pose."""

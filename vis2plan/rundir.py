@@ -177,6 +177,11 @@ class RunDir:
         return self.path / "cache"
 
     @property
+    def goal_cache(self) -> Path:
+        """The trials' goal images, staged once (privileged, simulator side: :mod:`sim.goal_cache`)."""
+        return self.cache / "goals"
+
+    @property
     def config_path(self) -> Path:
         return self.path / CONFIG
 

@@ -89,6 +89,7 @@ class Policy:
         self.net.eval()
         self.gen = torch.Generator().manual_seed(seed)
         self.view_gen = torch.Generator().manual_seed(seed + 1)
+        self._grip: float | None = None  # the gripper command held (gripper_hold > 0)
         self.metrics = ckpt.get("metrics", {})
 
     def goal_image(self, rgb: np.ndarray, seg: np.ndarray | None, robot_ids: list[int]) -> np.ndarray:
@@ -98,8 +99,19 @@ class Policy:
         return downsample(rgb, self.cfg.image_size)
 
     def reseed(self, seed: int) -> None:
+        """A new trial: the samplers seeded, the gripper command held so far forgotten."""
         self.gen = torch.Generator().manual_seed(seed)
         self.view_gen = torch.Generator().manual_seed(seed + 1)
+        self._grip = None
+
+    def _gripper(self, g: float) -> float:
+        """The gripper command for the prediction ``g`` (``gripper_hold``: +-1 with hysteresis)."""
+        hold = self.cfg.gripper_hold
+        if hold <= 0:
+            return float(g)
+        if self._grip is None or (g * self._grip < 0 and abs(g) > hold):
+            self._grip = 1.0 if g > 0 else -1.0
+        return self._grip
 
     def _views(self, x: torch.Tensor | None) -> torch.Tensor | None:
         if x is None or self.views == 1:
@@ -148,6 +160,7 @@ class Policy:
             if self.cfg.action_space == "position":
                 error = start + chunk[k, :3] - eef_now()
                 a[:3] = np.clip(error * self.cfg.position_gain, -self.high[:3], self.high[:3])
+            a[6] = self._gripper(a[6])
             yield a
 
     def act(self, obs64, goal64, proprio, box_obs, box_goal, crop=None) -> np.ndarray:
@@ -156,4 +169,5 @@ class Policy:
         if self.cfg.action_space == "position":
             pos = np.vstack([np.zeros(3), chunk[:, :3]])
             chunk[:, :3] = np.clip(np.diff(pos, axis=0) * self.cfg.position_gain, -self.high[:3], self.high[:3])
+        chunk[:, 6] = [self._gripper(g) for g in chunk[:, 6]]
         return chunk

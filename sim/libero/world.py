@@ -115,7 +115,8 @@ class LiberoWorld:
     eval_settings = dict(scene.EVAL_SETTINGS)
     #: the policy's close-up is LIBERO's own eye-in-hand camera; its position chunks are steered
     #: with OSC_POSE's normalised deltas, one action unit per 2.5 cm of error (the scripted
-    #: skills' proportional gains are 1.5-3 cm)
+    #: skills' proportional gains are 1.5-3 cm).  Holding the gripper command (``gripper_hold``
+    #: 0.5) made no difference measured (README, "The closed loop in LIBERO"): not asked for
     policy_settings = {"wrist_camera": "obs/robot0_eye_in_hand_image", "position_gain": 40.0}
 
     @classmethod
@@ -312,7 +313,7 @@ class LiberoWorld:
         yield from goto(self, rng, home, OPEN, steady, tol=0.01, max_steps=30)
 
     def _go_home(self, rng: np.random.Generator):
-        """PRIVILEGED use only (goal photos): the hand back at the home pose, as the scene's init
+        """PRIVILEGED use only (goal photos, the oracle): the hand back at the home pose, as the scene's init
         states hold it, and still: :meth:`withdraw`, then on until it is there."""
         yield from self.withdraw(rng, np.zeros(3))
         brisk = Style(gain=0.02, approach=0.0, carry=0.0, place=np.zeros(2), noise=0.0)
@@ -434,14 +435,16 @@ class LiberoWorld:
 
     def oracle_actions(self, target: dict[str, str | None], rng: np.random.Generator):
         """PRIVILEGED: the scripted sub-skill that turns the current object states toward ``target``
-        (the first object that differs), else a short hold."""
+        (the first object that differs), else the hand back home, where the camera sees the scene
+        as the goal photos show it (a hand left over the stove hides the knob that tells on from
+        off, and the loop would wait for ever for its labeller to see the subgoal reached)."""
         now = self.object_states()
         for obj, state in target.items():
             if state is None or now.get(obj) in (state, None):
                 continue
             yield from run_skill(_skill_for(obj, state), self, rng)
             return
-        yield from hold(3, OPEN)
+        yield from self._go_home(rng)
 
     def close(self) -> None:
         if self._cameras is not None:

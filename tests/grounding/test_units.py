@@ -185,3 +185,26 @@ def test_equally_short_plans_keep_the_step_under_way():
     assert gr.symbolic_plan(probs_bowl_first, goal, "n0", prefer="n3")[0] == ["n3", "n2"]
     # a shorter plan still beats the preferred one
     assert gr.symbolic_plan(probs_bowl_first, s("table", "stove"), "n0", prefer="n1")[0] == ["n3"]
+
+
+def test_gripper_hold_changes_the_command_only_past_the_margin():
+    from dataclasses import asdict
+
+    from grounding.policy import Policy, PolicyConfig, PolicyNet
+
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=0, gripper_hold=0.5, action_high=[1.0] * 7)
+    p = Policy({"config": asdict(cfg), "state_dict": PolicyNet(cfg, 12).state_dict(), "box_dim": 24})
+    wavering = [-0.9, 0.2, -0.1, 0.4, 0.6, -0.3, 0.1, -0.7, 0.45]
+    assert [p._gripper(g) for g in wavering] == [-1, -1, -1, -1, 1, 1, 1, -1, -1]
+    p.reseed(0)  # a new trial starts from the first prediction's sign
+    assert p._gripper(0.1) == 1
+    plain = Policy({"config": asdict(PolicyConfig(image_size=32, width=8, crop_size=0, action_high=[1.0] * 7)),
+                    "state_dict": PolicyNet(cfg, 12).state_dict(), "box_dim": 24})
+    assert [plain._gripper(g) for g in wavering] == wavering  # off: the prediction as it is
+    # and it reaches the executed actions, open and closed loop
+    obs = np.zeros((32, 32, 3), np.uint8)
+    args = (obs, obs, np.zeros(9), np.zeros(12), np.zeros(12))
+    p.reseed(0)
+    assert set(np.abs(p.act(*args)[:, 6])) == {1.0}
+    p.reseed(0)
+    assert {abs(a[6]) for a in p.actions(*args, eef_now=lambda: np.zeros(3))} == {1.0}

@@ -75,7 +75,8 @@ def run(args) -> int:
     loop = ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg)
     with tqdm(total=len(tasks) * cfg.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
         res = evaluate(loop, tasks, cfg.trials, cfg.seed, progress=lambda t, r: bar.update(1),
-                       record_every=cfg.record_every)
+                       record_every=cfg.record_every, goal_cache=run.goal_cache)
+    loop.close()
     run.update_config("eval", cfg)
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
     out = EvalResults(planner=args.planner, policy=label, method=args.method, seed=args.seed,

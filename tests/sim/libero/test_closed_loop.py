@@ -87,8 +87,12 @@ def test_the_oracle_runs_the_sub_skill_toward_a_target(world):
     for a in world.oracle_actions({"stove": "on", "bowl": None}, rng):
         world.apply_action(a)
     assert world.object_states()["stove"] == "on"
-    idle = list(world.oracle_actions({"stove": "on"}, rng))  # nothing to do: a short hold
-    assert 0 < len(idle) <= 5 and all(np.all(a[:6] == 0) for a in idle)
+    # nothing to do: the hand goes home, where the camera sees the knob as the goal photos show it
+    for a in world.oracle_actions({"stove": "on"}, rng):
+        world.apply_action(a)
+    from sim.libero.world import HOME_POS
+
+    assert np.linalg.norm(world.grip_pos() - HOME_POS) < 0.02 and world.object_states()["stove"] == "on"
 
 
 @pytest.mark.libero
@@ -140,6 +144,7 @@ def test_a_libero_run_trains_an_eye_in_hand_policy_and_reports_beside_the_paper(
                  "--budget-short", "24", "--views", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["world"] == "libero" and out["tasks"][0]["mean_steps"] <= 24
+    assert len(list((run / "cache" / "goals").glob("turn_on_stove-*.npz"))) == 1  # staged once, kept
     rec = ctx.run.config()["eval"]
     assert rec["budget_short"] == 24 and rec["budget_long"] == 2000 and rec["retry_after"] == 320
     assert main(["report", str(run)]) == 0

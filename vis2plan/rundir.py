@@ -140,8 +140,9 @@ class RunDir:
             for parent in [self.path, *self.path.parents]:
                 if parent.exists() and not parent.is_dir():
                     raise RunError(f"cannot make run directory {self.path}: {parent} is a file")
-            if self.path.is_dir() and any(self.path.iterdir()) and \
-                    not any((self.path / m).exists() for m in _RUN_MARKERS):
+            # a folder holding only the toolkit's play file (``play --out RUN/play.h5``) is a new run
+            held = [p.name for p in self.path.iterdir()] if self.path.is_dir() else []
+            if held and held != [PLAY] and not any((self.path / m).exists() for m in _RUN_MARKERS):
                 raise RunError(f"{self.path} holds other files and is not a run directory; "
                                "choose a new or empty directory")
             try:

@@ -340,6 +340,21 @@ def test_symbolize_refuses_a_folder_of_other_files(tiny_play, ws, capsys):
     assert "not a run directory" in line
 
 
+def test_a_folder_holding_only_its_play_file_is_a_new_run(ws):
+    from vis2plan.rundir import RunDir, RunError
+
+    folder = ws / "recorded"
+    folder.mkdir()
+    (folder / "play.h5").write_bytes(b"")  # as `vis2plan play --out recorded/play.h5` leaves it
+    RunDir(folder, create=True)
+    other = ws / "mixed"
+    other.mkdir()
+    (other / "play.h5").write_bytes(b"")
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(RunError, match="not a run directory"):
+        RunDir(other, create=True)
+
+
 def test_export_keeps_user_files_in_the_pddl_folder(run, ws, capsys):
     assert main(["export", str(run), "--goal", _goal(run)]) == 0
     (run / "pddl" / "my_domain_notes.pddl").write_text("; mine\n")

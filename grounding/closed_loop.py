@@ -15,6 +15,7 @@ sub-skill that turns the current simulator state into that frame's stored state.
 from __future__ import annotations
 
 import time
+from contextlib import closing
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -256,35 +257,28 @@ def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, pr
     """Success and subgoal rates per task; the same seeds give the same results.  ``goal_cache``: a
     folder where the trials' goal images are kept once staged (every method then sees the same
     photos without staging them again; see :mod:`sim.goal_cache`)."""
-    goal_world = make_world(world_name_of(loop.play))  # the goals' photographer
-    try:
-        return _evaluate(loop, goal_world, tasks, trials, seed, progress, keep_rollout, record_every, goal_cache)
-    finally:
-        goal_world.close()
-
-
-def _evaluate(loop, goal_world, tasks, trials, seed, progress, keep_rollout, record_every, goal_cache) -> dict:
     rows, rollouts = [], {}
-    for ti, task in enumerate(tasks):
-        results = []
-        for k in range(trials):
-            s = trial_seed(seed, ti, k)
-            loop.record_every = record_every if (keep_rollout and k == 0) else 0
-            try:
-                r = loop.run(task, s, cached_goal_images(goal_world, task, s, goal_cache))
-            except (GroundingError, GoalStagingError) as e:  # e.g. a goal the data never showed: a failed trial, said why
-                r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
-            results.append(r)
-            if k == 0 and keep_rollout:
-                rollouts[task.name] = r.frames
-            if progress:
-                progress(task, r)
-        notes = sorted({r.message for r in results if r.message})
-        rows.append({"name": task.name, "horizon": task.horizon, "trials": trials, "notes": notes,
-                     "success_rate": float(np.mean([r.success for r in results])),
-                     "subgoal_rate": float(np.mean([r.subgoal_rate for r in results])),
-                     "mean_steps": float(np.mean([r.steps for r in results])),
-                     "mean_retries": float(np.mean([r.retries for r in results])),
-                     "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in results]) if
-                                                       any(r.plan_ms for r in results) else [0.0]))})
+    with closing(make_world(world_name_of(loop.play))) as goal_world:  # the goals' photographer
+        for ti, task in enumerate(tasks):
+            results = []
+            for k in range(trials):
+                s = trial_seed(seed, ti, k)
+                loop.record_every = record_every if (keep_rollout and k == 0) else 0
+                try:
+                    r = loop.run(task, s, cached_goal_images(goal_world, task, s, goal_cache))
+                except (GroundingError, GoalStagingError) as e:  # e.g. a goal the data never showed: a failed trial, said why
+                    r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
+                results.append(r)
+                if k == 0 and keep_rollout:
+                    rollouts[task.name] = r.frames
+                if progress:
+                    progress(task, r)
+            notes = sorted({r.message for r in results if r.message})
+            rows.append({"name": task.name, "horizon": task.horizon, "trials": trials, "notes": notes,
+                         "success_rate": float(np.mean([r.success for r in results])),
+                         "subgoal_rate": float(np.mean([r.subgoal_rate for r in results])),
+                         "mean_steps": float(np.mean([r.steps for r in results])),
+                         "mean_retries": float(np.mean([r.retries for r in results])),
+                         "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in results]) if
+                                                           any(r.plan_ms for r in results) else [0.0]))})
     return {"tasks": rows, "rollouts": rollouts}

@@ -430,3 +430,57 @@ def merge_play(sources: list[str | os.PathLike], out: str | os.PathLike, progres
         for p in files:
             p.close()
     return path
+
+
+def _copy_except(src: h5py.Group, dst: h5py.Group, skip: set[str]) -> None:
+    """Everything in ``src`` into ``dst`` but the members at the relative paths ``skip``."""
+    dst.attrs.update(src.attrs)
+    for name, item in src.items():
+        if name in skip:
+            continue
+        inner = {s.partition("/")[2] for s in skip if s.partition("/")[0] == name and s.partition("/")[2]}
+        if inner and isinstance(item, h5py.Group):
+            _copy_except(item, dst.create_group(name), inner)
+        else:
+            src.copy(item, dst, name=name)
+
+
+def copy_play(source: str | os.PathLike, out: str | os.PathLike, leave_out=(), drop_attrs=(), attrs=None,
+              add=None) -> Path:
+    """A copy of the play file ``source`` without the episodes' members ``leave_out`` (paths inside
+    an episode: ``gt``, ``obs/agentview_segmentation``) and the data attributes ``drop_attrs``,
+    with ``attrs`` set on ``data`` and ``add(episode, group)`` called on each episode's copy.
+    Written to a temporary file renamed into place when complete."""
+    path = check_writable(out)
+    clean_stale_temps(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        with h5py.File(source, "r") as src, h5py.File(tmp, "w") as f:
+            f.attrs.update(src.attrs)
+            for name, item in src.items():
+                if name != "data":
+                    src.copy(item, f, name=name)
+            data = f.create_group("data")
+            data.attrs.update({k: v for k, v in src["data"].attrs.items() if k not in drop_attrs})
+            data.attrs.update(attrs or {})
+            for ep, g in src["data"].items():
+                if not isinstance(g, h5py.Group) or not _DEMO.match(ep):
+                    src["data"].copy(g, data, name=ep)
+                    continue
+                _copy_except(g, data.create_group(ep), set(leave_out))
+                if add is not None:
+                    add(ep, data[ep])
+        os.chmod(tmp, _umask_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def rgb_only_copy(source: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """A copy of ``source`` as a camera gives it: no segmentation and no ground truth (``gt/``,
+    the ids and the state and skill names)."""
+    return copy_play(source, out, leave_out=(SEGMENTATION, GT_GROUP),
+                     drop_attrs=("segmentation_ids", "gt_object_states", "gt_skills"))

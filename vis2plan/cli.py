@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="vis2plan",
         description="Symbolic visual planning from unlabeled robot play data (Vis2Plan): "
-                    "play -> symbolize -> export/solve/compare -> train -> plan -> eval, or all of it with demo.")
+                    "play (or import, track) -> symbolize -> export/solve/compare -> train -> plan -> eval, or all of it with demo.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(module_name(name)).add_parser(sub)

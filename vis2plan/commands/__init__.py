@@ -2,7 +2,7 @@
 ``run(args)``, which imports what the command needs and calls the library."""
 
 #: the commands, in the order ``vis2plan --help`` lists them
-COMMANDS = ("play", "import", "symbolize", "graph", "export", "solve", "compare", "train", "plan", "eval", "demo", "report")
+COMMANDS = ("play", "import", "track", "symbolize", "graph", "export", "solve", "compare", "train", "plan", "eval", "demo", "report")
 
 #: a command whose module is not named as the command (``import`` is a Python keyword)
 _MODULES = {"import": "import_data"}

@@ -1,0 +1,83 @@
+"""Marks: a box, points or a label image per object become masks; bad marks are one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from track.marks import MarksError, load_marks, object_mask
+
+H = W = 64
+
+
+def picture():
+    """A beige table with a red disc (centre 20, 24, radius 7) and a blue square (40..52, 36..48)."""
+    img = np.full((H, W, 3), (198, 188, 168), np.uint8)
+    yy, xx = np.mgrid[0:H, 0:W]
+    disc = (yy - 24) ** 2 + (xx - 20) ** 2 <= 49
+    img[disc] = (200, 40, 40)
+    square = np.zeros((H, W), bool)
+    square[36:48, 40:52] = True
+    img[square] = (40, 60, 200)
+    return img, disc, square
+
+
+def iou(a, b):
+    return (a & b).sum() / (a | b).sum()
+
+
+def test_box_and_points_become_the_object():
+    img, disc, square = picture()
+    assert iou(object_mask(img, {"box": [12, 16, 28, 32]}, "t"), disc) >= 0.9
+    assert iou(object_mask(img, {"points": [[45, 41], [47, 44]]}, "t"), square) >= 0.9
+
+
+def test_label_image_is_taken_as_it_is(tmp_path):
+    img, disc, square = picture()
+    lab = np.zeros((H, W), np.uint8)
+    lab[disc] = 3
+    cv2.imwrite(str(tmp_path / "m.png"), lab)
+    marks = {"episode": "demo_0", "frame": 2, "label_image": "m.png",
+             "objects": {"disc": {"label": 3}, "square": {"box": [38, 34, 54, 50]}}, "robot": {"points": [[5, 5]]}}
+    (tmp_path / "m.json").write_text(json.dumps(marks))
+    seen = []
+
+    def image_of(ep, t):
+        seen.append((ep, t))
+        return img
+
+    [m] = load_marks(tmp_path / "m.json", ["disc", "square"], image_of, (H, W), ["demo_0", "demo_1"])
+    assert seen == [("demo_0", 2)] and m.robot and m.objects == ["disc", "square"]
+    assert np.array_equal(m.labels == 1, disc)
+    assert iou(m.labels == 2, square) >= 0.9
+    assert (m.labels == 3).any()  # the robot's label comes after the objects'
+
+
+@pytest.mark.parametrize("marks, message", [
+    ({"objects": {"disc": {"box": [12, 16, 28, 32]}}}, "no mark for object square"),
+    ({"objects": {"disc": {"box": [12, 16, 80, 32]}, "square": {"box": [1, 1, 5, 5]}}}, "not inside the 64x64 image"),
+    ({"objects": {"disc": {"points": [[70, 3]]}, "square": {"box": [1, 1, 5, 5]}}}, "outside the 64x64 image"),
+    ({"objects": {"disc": {"box": [1, 2, 3]}, "square": {"box": [1, 1, 5, 5]}}}, "box must be a list of 4 numbers"),
+    ({"objects": {"disc": {"label": 3}, "square": {"box": [1, 1, 5, 5]}}}, "needs the frame's label_image"),
+    ({"objects": {"disc": {}, "square": {"box": [1, 1, 5, 5]}}}, "exactly one of box, points or label"),
+    ({"episode": "demo_9", "objects": {}}, "episode .demo_9. is not in the dataset"),
+    ({"frames": [{"episode": "demo_0", "objects": {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}},
+                 {"episode": "demo_0", "objects": {}}]}, "marked twice"),
+])
+def test_bad_marks_are_one_line_errors(tmp_path, marks, message):
+    img, _, _ = picture()
+    (tmp_path / "m.json").write_text(json.dumps(marks))
+    with pytest.raises(MarksError, match=message) as e:
+        load_marks(tmp_path / "m.json", ["disc", "square"], lambda ep, t: img, (H, W), ["demo_0", "demo_1"])
+    assert "\n" not in str(e.value)
+
+
+def test_marks_file_that_is_not_json_or_missing(tmp_path):
+    (tmp_path / "m.json").write_text("{not json")
+    with pytest.raises(MarksError, match="is not JSON"):
+        load_marks(tmp_path / "m.json", ["a"], None, (H, W), ["demo_0"])
+    with pytest.raises(MarksError, match="does not exist"):
+        load_marks(tmp_path / "none.json", ["a"], None, (H, W), ["demo_0"])

@@ -1,0 +1,464 @@
+"""``propagate``: the weight-free tracker. Masks from one marked frame, carried through the video.
+
+The camera is fixed and the scene changes only where the robot is, so most pixels keep their label
+from one frame to the next. Each object is a layer: its extent (where it is, seen or hidden by the
+hand or another object) and its look there. Per frame:
+
+1. the robot finds its shift since the last frame by robust template matching of its own pixels;
+   an object moves only with the hand touching it, by the hand's shift, and only if that fits its
+   seen pixels clearly better than staying put (a hand passing in front of it is no move);
+2. a pixel goes to the layer whose (shifted) look it matches: an object first, then the hand, then
+   the background as last seen there (a memory of the empty scene, learned as it is uncovered);
+   a layer's colours, as the marked frame shows them, count too;
+3. a pixel nothing explains (a burner starting to glow, fingers opening, the scene seen for the
+   first time) goes by colour among the classes near it, keeping its label unless another is much
+   likelier;
+4. an object not fully seen is looked for by its marked look near its extent and the hand, and put
+   there if that look fits more of it (an object set down looks as it did when marked).
+
+A new episode of a fixed scene starts near the marked layout: each class is found by template
+matching of its marked look near its marked place (:meth:`Propagator.start`). Numpy and OpenCV
+only; about 8 ms a frame at 128 x 128 on one core.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+BG = 0  # label of the background; objects are 1..K, the robot K + 1
+
+
+@dataclass(frozen=True)
+class PropagateConfig:
+    """Settings of the weight-free tracker (``vis2plan track --method propagate``)."""
+
+    change: int = 10  # a pixel changed when a colour channel moved by more than this (0-255)
+    match: int = 28  # colour error under which a pixel agrees with a class's shifted template
+    memory_match: int = 12  # colour error under which a pixel agrees with the remembered background
+    stickiness: float = 4.0  # by colour, a pixel keeps its label unless another is this much likelier
+    object_bias: float = 0.25  # an object's error counts this much against the hand's and the background's
+    min_seen: float = 0.3  # an object moves only while this fraction of its extent is seen
+    refind_every: int = 2  # frames between looks for objects by their marked look
+    refind_seen: float = 0.9  # an object seen this much of its marked area is not looked for
+    refind_match: int = 16  # colour error under which a pixel fits the marked look
+    refind_fit: float = 0.6  # the marked look must fit this fraction of its area...
+    refind_gain: float = 0.1  # ... and this fraction more than is seen now
+    colour_weight: float = 0.3  # score per decade a class's colour is less likely than the likeliest's
+    settle: int = 10  # frames after its last move an object's extent may still shrink
+    touch: int = 3  # pixels within which the hand touches an object (only then can it move)
+    move_margin: float = 2.0  # how much better (mean colour error) a shift must fit than staying
+    min_piece: float = 0.15  # an object's piece under this fraction of its largest piece is dropped
+    search: int = 8  # pixels a class may move between frames
+    reach: int = 3  # pixels a class may grow beyond its shifted mask by colour in one frame
+    samples: int = 256  # template pixels used to find a class's shift
+    bins: int = 16  # colour histogram bins per channel
+    start_search: int = 24  # pixels around its marked place a class is looked for in a new episode
+
+    def __post_init__(self):
+        if not 2 <= self.bins <= 64:
+            raise ValueError(f"bins must be 2..64, not {self.bins}")
+        for name in ("search", "samples", "refind_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, not {getattr(self, name)}")
+        for name in ("change", "match", "memory_match", "refind_match", "reach", "touch", "settle", "start_search"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must not be negative, not {getattr(self, name)}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
+    if r <= 0:
+        return mask
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    return cv2.dilate(mask.astype(np.uint8), k).astype(bool)
+
+
+def _shift(a: np.ndarray, dy: int, dx: int, fill=0) -> np.ndarray:
+    """``a`` moved by (dy, dx): out[y + dy, x + dx] = a[y, x]."""
+    if dy == 0 and dx == 0:
+        return a
+    out = np.full_like(a, fill)
+    H, W = a.shape[:2]
+    ys, yd = (slice(0, H - dy), slice(dy, H)) if dy >= 0 else (slice(-dy, H), slice(0, H + dy))
+    xs, xd = (slice(0, W - dx), slice(dx, W)) if dx >= 0 else (slice(-dx, W), slice(0, W + dx))
+    out[yd, xd] = a[ys, xs]
+    return out
+
+
+def _error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per-pixel colour error: the largest channel difference."""
+    c0, c1, c2 = cv2.split(cv2.absdiff(a, b))
+    return cv2.max(cv2.max(c0, c1), c2).astype(np.int32)
+
+
+class ColourModel:
+    """Colour histograms of the classes in the marked frame: p(colour | class), smoothed."""
+
+    def __init__(self, image: np.ndarray, labels: np.ndarray, n_classes: int, bins: int):
+        self.bins = bins
+        idx = self.index(image)
+        h = np.zeros((n_classes, bins ** 3), np.float64)
+        for c in range(n_classes):
+            sel = labels == c
+            if sel.any():
+                h[c] = np.bincount(idx[sel], minlength=bins ** 3)
+        # a little mass to neighbouring colours: a shade not seen in the marked frame still counts
+        h = h.reshape(n_classes, bins, bins, bins)
+        for ax in (1, 2, 3):
+            h = h + 0.5 * (np.roll(h, 1, ax) + np.roll(h, -1, ax))
+        h = h.reshape(n_classes, -1)
+        self.p = h / np.maximum(h.sum(1, keepdims=True), 1)
+        self.logp = np.log10(self.p + 1e-6).astype(np.float32)
+
+    def index(self, image: np.ndarray) -> np.ndarray:
+        q = (image.astype(np.int32) * self.bins) >> 8
+        return (q[..., 0] * self.bins + q[..., 1]) * self.bins + q[..., 2]
+
+
+@dataclass
+class _State:
+    labels: np.ndarray  # (H, W) int8
+    image: np.ndarray  # the last frame
+    memory: np.ndarray  # (H, W, 3) the background as last seen
+    known: np.ndarray  # (H, W) bool: the background was seen there
+    extent: list  # per object (index 1..K): (H, W) bool, where it is, seen or hidden by something
+    look: list  # per object: (H, W, 3) its appearance within its extent, as last seen
+    frame: int = 0
+    since_moved: list = None  # per object: frames since it last moved
+
+    def __post_init__(self):
+        if self.since_moved is None:
+            self.since_moved = [0] * len(self.extent)
+
+
+class Propagator:
+    """Tracks ``n_objects`` objects (labels 1..K) and, if ``robot``, the robot (label K + 1) from
+    the label image of one marked frame (0 = background).
+
+    Each object is a layer: its extent (the pixels it covers, whether seen or hidden by the hand or
+    another object) and its look there; it is seen where the image agrees with its look, so an
+    object the hand passed in front of is seen again once the hand has gone."""
+
+    def __init__(self, marked_image: np.ndarray, marked_labels: np.ndarray, n_objects: int, robot: bool,
+                 cfg: PropagateConfig = PropagateConfig()):
+        self.cfg = cfg
+        self.K = n_objects
+        self.robot = robot
+        self.n_classes = n_objects + 1 + int(robot)
+        self.marked_image = np.ascontiguousarray(marked_image)
+        self.marked_labels = marked_labels.astype(np.int8)
+        self.colours = ColourModel(marked_image, marked_labels, self.n_classes, cfg.bins)
+        # each object's marked look: (top, left, image patch, mask patch, area)
+        self._templates = [None]
+        for c in range(1, n_objects + 1):
+            m = self.marked_labels == c
+            if not m.any():
+                self._templates.append(None)
+                continue
+            ys, xs = np.nonzero(m)
+            y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+            M = np.repeat(m[y0:y1, x0:x1, None], 3, 2).astype(np.uint8)
+            self._templates.append((y0, x0, np.ascontiguousarray(self.marked_image[y0:y1, x0:x1]), M, int(m.sum())))
+        s = cfg.search
+        dy, dx = np.mgrid[-s:s + 1, -s:s + 1]
+        self._shifts = np.stack([dy.ravel(), dx.ravel()], 1)
+        self._shift_cost = 1e-3 * np.abs(self._shifts).sum(1)  # ties go to the smaller shift
+        self._zero, self._zero_cost = np.zeros((1, 2), int), np.zeros(1)
+        self._coarse = self._shifts[(self._shifts % 2 == 0).all(1)]
+        self._coarse_cost = 1e-3 * np.abs(self._coarse).sum(1)
+        self._fine = np.stack(np.mgrid[-1:2, -1:2], -1).reshape(-1, 2)
+
+    # ------------------------------------------------------------------ shifts
+    def _best_shift(self, prev: np.ndarray, cur: np.ndarray, mask: np.ndarray, shifts: np.ndarray,
+                    shift_cost: np.ndarray) -> tuple[int, int, float]:
+        """The shift (dy, dx) carrying ``mask``'s pixels of ``prev`` onto ``cur`` best, and its
+        mean (truncated) colour error."""
+        ys, xs = np.nonzero(mask)
+        n = len(ys)
+        if n > self.cfg.samples:  # an even subsample: deterministic, spread over the mask
+            pick = np.linspace(0, n - 1, self.cfg.samples).astype(int)
+            ys, xs = ys[pick], xs[pick]
+        H, W = mask.shape
+        Y = ys[:, None] + shifts[None, :, 0]
+        X = xs[:, None] + shifts[None, :, 1]
+        valid = (Y >= 0) & (Y < H) & (X >= 0) & (X < W)
+        e = np.abs(cur[np.clip(Y, 0, H - 1), np.clip(X, 0, W - 1)].astype(np.int16)
+                   - prev[ys, xs][:, None].astype(np.int16)).max(-1)
+        cap = 2 * self.cfg.match
+        e = np.where(valid, np.minimum(e, cap), cap)
+        score = e.mean(0) + shift_cost
+        k = int(np.argmin(score))
+        return int(shifts[k, 0]), int(shifts[k, 1]), float(score[k])
+
+    def _search(self, prev: np.ndarray, cur: np.ndarray, mask: np.ndarray) -> tuple[int, int, float]:
+        """:meth:`_best_shift` over every shift within ``search``, coarse to fine: every second
+        shift first, then the 3 x 3 around the best (a third of the work; on the kitchen's
+        development play the masks' IoU came out the same as with the full search)."""
+        dy, dx, _ = self._best_shift(prev, cur, mask, self._coarse, self._coarse_cost)
+        fine = self._fine + (dy, dx)
+        return self._best_shift(prev, cur, mask, fine, 1e-3 * np.abs(fine).sum(1))
+
+    # ------------------------------------------------------------------ start of an episode
+    def start(self, image: np.ndarray, labels: np.ndarray | None = None) -> _State:
+        """The tracker's state at an episode's first frame: ``labels`` if the frame is marked, else
+        each class found near its marked place by its marked appearance."""
+        image = np.ascontiguousarray(image)
+        extent, look = [None], [None]
+        if labels is None:
+            labels = np.zeros(image.shape[:2], np.int8)
+            s = self.cfg.start_search
+            dy, dx = np.mgrid[-s:s + 1, -s:s + 1]
+            shifts = np.stack([dy.ravel(), dx.ravel()], 1)
+            cost = 1e-3 * np.abs(shifts).sum(1)
+            # the robot last: the objects it hides are found first, the hand paints over them
+            for c in list(range(1, self.K + 1)) + ([self.K + 1] if self.robot else []):
+                m = self.marked_labels == c
+                if not m.any():
+                    continue
+                ddy, ddx, _ = self._best_shift(self.marked_image, image, m, shifts, cost)
+                moved = _shift(m, ddy, ddx, False)
+                seen = _shift(self.marked_image, ddy, ddx)
+                labels[moved & (_error(image, seen) < self.cfg.match)] = c
+                if c <= self.K:
+                    extent.append(moved)
+                    look.append(seen)
+        else:
+            labels = labels.astype(np.int8)
+            for c in range(1, self.K + 1):
+                extent.append(labels == c)
+                look.append(image.copy())
+        known = labels == BG
+        return _State(labels, image, image.copy(), known, extent, look)
+
+    # ------------------------------------------------------------------ one frame
+    def step(self, st: _State, image: np.ndarray) -> np.ndarray:
+        """The labels of ``image``, the frame after the state's; the state is updated."""
+        cfg = self.cfg
+        image = np.ascontiguousarray(image)
+        prev, L = st.image, st.labels
+        H, W = L.shape
+        K = self.K
+        R = K + 1 if self.robot else None
+        changed = _error(image, prev) > cfg.change
+        big = 10 ** 4
+        # each class's error, scaled by its own threshold: below 1 it explains the pixel
+        score = np.full((self.n_classes, H, W), np.inf, np.float32)
+        moved = np.zeros(self.n_classes, bool)
+        robot_now = None
+        if R is not None:
+            m = L == R
+            dy = dx = 0
+            if m.any() and changed.any():
+                dy, dx, _ = self._search(prev, image, m)
+            moved[R] = dy != 0 or dx != 0
+            hand = (dy, dx)
+            robot_now = _shift(m, dy, dx, False)
+            score[R] = np.where(robot_now, _error(image, _shift(prev, dy, dx)) / cfg.match, np.inf)
+            near_hand = _dilate(m | robot_now, cfg.touch)
+        for c in range(1, K + 1):
+            E, A = st.extent[c], st.look[c]
+            if not E.any():
+                continue
+            seen = L == c
+            dy = dx = 0
+            if R is None:
+                candidates, cost = self._shifts, self._shift_cost
+            elif moved[R] and near_hand[E].any() and seen.sum() >= cfg.min_seen * E.sum():
+                # an object moves only with the hand touching it, and as the hand does
+                candidates, cost = np.array([hand]), np.zeros(1)
+            else:
+                candidates = None
+            if candidates is not None and changed[_dilate(E, cfg.search)].any():
+                # a shift must explain its pixels clearly better than staying put (a hand passing
+                # in front of it is no move)
+                dy, dx, sc = self._best_shift(A, image, seen, candidates, cost)
+                if dy or dx:
+                    stay = self._best_shift(A, image, seen, self._zero, self._zero_cost)[2]
+                    if stay - sc < cfg.move_margin:
+                        dy = dx = 0
+            if dy or dx:
+                moved[c] = True
+                E = st.extent[c] = _shift(E, dy, dx, False)
+                A = st.look[c] = _shift(A, dy, dx)
+            score[c] = np.where(E, _error(image, A) / cfg.match, np.inf)
+        score[BG] = np.where(st.known, _error(image, st.memory) / cfg.memory_match, np.inf)
+        # within its extent an object that looks as it did is seen, whatever else fits too: the
+        # hand's template, shifted, also fits the pixels of an object it carries
+        score[1:K + 1] *= cfg.object_bias
+        # a class's colours count too: a decade less likely than the likeliest class costs
+        # ``colour_weight`` (the hand's pixels do not become the pan's because both moved alike)
+        logp = self.colours.logp[:, self.colours.index(image)]  # (classes, H, W)
+        score[1:] += cfg.colour_weight * (logp.max(0) - logp[1:])
+        best = score.argmin(0)
+        best_score = np.take_along_axis(score, best[None], 0)[0]
+        new = np.where(best_score < 1, best, -1).astype(np.int8)
+        # unchanged pixels of an object that did not move keep their label (the hand's are
+        # decided afresh: where the hand left the background as remembered, it is background)
+        keep = ~changed & ~moved[L] & (L != (R if R is not None else -1))
+        new[keep] = L[keep]
+        undecided = new < 0
+        if undecided.any():
+            ys, xs = np.nonzero(undecided)
+            p = self.colours.p[:, self.colours.index(image[ys, xs])]  # (classes, n)
+            prev_lab = L[ys, xs]
+            allowed = np.zeros_like(p, bool)
+            allowed[BG] = True
+            holds = np.zeros(len(ys), bool)  # the previous label's class still covers the pixel
+            if R is not None:
+                allowed[R] = True  # what changed unexplained is most often the hand
+                holds |= (prev_lab == R) & robot_now[ys, xs]
+            for c in range(1, K + 1):
+                E = st.extent[c]
+                allowed[c] = _dilate(E, cfg.reach)[ys, xs]
+                holds |= (prev_lab == c) & E[ys, xs]
+            holds |= prev_lab == BG
+            p = np.where(allowed, p, 0)
+            p[prev_lab[holds], np.nonzero(holds)[0]] *= cfg.stickiness
+            fallback = np.where(holds, prev_lab, BG)
+            new[ys, xs] = np.where(p.max(0) < 1e-6, fallback, p.argmax(0))
+        new = self._clean(new)
+        st.frame += 1
+        if st.frame % cfg.refind_every == 0:
+            new = self._refind(st, image, new)
+        # layers: an object's extent is where it is seen and where something stands in front of
+        # it; only an object moved lately loses the pixels that show background (the pan slid into
+        # the shelf): a resting one keeps its extent, to be seen there again
+        for c in range(1, K + 1):
+            seen = new == c
+            st.look[c][seen] = image[seen]
+            if moved[c]:
+                st.since_moved[c] = 0
+            else:
+                st.since_moved[c] += 1
+            if st.since_moved[c] <= cfg.settle:
+                st.extent[c] = seen | (st.extent[c] & (new != BG))
+            else:
+                st.extent[c] |= seen
+        # the background memory learns what it sees where nothing else is, where it had not seen
+        # the background before or sees it as it was (a hand just as grey as the wall behind it,
+        # taken for background for a frame, does not become the memory of the wall)
+        bg = (new == BG) & (~st.known | (_error(image, st.memory) < cfg.memory_match))
+        st.memory[bg] = image[bg]
+        st.known |= bg
+        st.labels, st.image = new, image
+        return new
+
+    def _refind(self, st: _State, image: np.ndarray, new: np.ndarray) -> np.ndarray:
+        """Each object not fully seen is looked for by its marked look, near its extent and near
+        the hand; where that look fits better than what is tracked, the object is put there (an
+        object set down after being carried looks as it did when marked)."""
+        cfg = self.cfg
+        H, W = new.shape
+        R = self.K + 1 if self.robot else None
+        for c in range(1, self.K + 1):
+            tmpl = self._templates[c]
+            if tmpl is None:
+                continue
+            y0, x0, T, M, area = tmpl
+            seen = int((new == c).sum())
+            if seen >= cfg.refind_seen * area:
+                continue
+            h, w = M.shape[:2]
+            region = st.extent[c] | ((new == R) if R is not None else False)
+            if not region.any():
+                region = np.ones_like(new, bool)
+            ys, xs = np.nonzero(region)
+            r = cfg.search
+            sy0, sy1 = max(0, ys.min() - h // 2 - r), min(H, ys.max() + h // 2 + r + 1)
+            sx0, sx1 = max(0, xs.min() - w // 2 - r), min(W, xs.max() + w // 2 + r + 1)
+            if sy1 - sy0 < h or sx1 - sx0 < w:
+                continue
+            res = cv2.matchTemplate(image[sy0:sy1, sx0:sx1], T, cv2.TM_SQDIFF, mask=M)
+            _, _, (bx, by), _ = cv2.minMaxLoc(np.nan_to_num(res, nan=np.inf))
+            py, px = sy0 + by, sx0 + bx
+            err = _error(image[py:py + h, px:px + w], T)
+            fits = (err < cfg.refind_match) & (M[..., 0] > 0)
+            if fits.sum() < max(cfg.refind_fit * area, seen + cfg.refind_gain * area):
+                continue
+            E = np.zeros_like(new, bool)
+            E[py:py + h, px:px + w] = M[..., 0] > 0
+            A = st.look[c]
+            A[py:py + h, px:px + w][M[..., 0] > 0] = T[M[..., 0] > 0]
+            new[new == c] = BG
+            ok = np.zeros_like(E)
+            ok[py:py + h, px:px + w] = fits
+            new[ok] = c
+            st.extent[c] = E
+        return new
+
+    def _clean(self, labels: np.ndarray) -> np.ndarray:
+        """Each class keeps its main pieces: a piece under ``min_piece`` of its largest is given
+        to the background (strays grown by colour next to the hand, a resting object the hand's
+        label took for a while: the hand is one piece)."""
+        for c in range(1, self.n_classes):
+            m = (labels == c).astype(np.uint8)
+            n, comp, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+            if n <= 2:
+                continue
+            areas = stats[1:, cv2.CC_STAT_AREA]
+            small = np.nonzero(areas < self.cfg.min_piece * areas.max())[0] + 1
+            if len(small):
+                labels[np.isin(comp, small)] = BG
+        return labels
+
+
+
+SOURCE_HASH = hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:10]
+
+
+class PropagateMethod:
+    """``--method propagate`` (the default, weight-free): :class:`Propagator` over each episode,
+    from the episode's own marked frame (forward and backward from it) or else from its first frame
+    laid out as the dataset's marked frame shows."""
+
+    name = "propagate"
+
+    def __init__(self, arg: str | None, marks: list, marked_images: list[np.ndarray], settings: dict | None = None,
+                 seed: int = 0):
+        from track.run import TrackError
+
+        if arg:
+            raise TrackError(f"the propagate method takes no checkpoint (got propagate:{arg})")
+        known = set(PropagateConfig.__dataclass_fields__)
+        bad = sorted(set(settings or {}) - known)
+        if bad:
+            raise TrackError(f"unknown propagate setting {bad[0]!r}; settings are {', '.join(sorted(known))}")
+        try:
+            self.cfg = PropagateConfig(**{k: type(getattr(PropagateConfig, k))(v) for k, v in (settings or {}).items()})
+        except (TypeError, ValueError) as e:
+            raise TrackError(f"bad propagate setting ({e})") from None
+        self.marks = {m.episode: (m, im) for m, im in zip(marks, marked_images)}
+        first, image = marks[0], marked_images[0]
+        self.n_objects, self.robot = len(first.objects), first.robot
+        self.dataset_mark = Propagator(image, first.labels, self.n_objects, self.robot, self.cfg)
+
+    def describe(self) -> dict:
+        return {"settings": self.cfg.to_dict()}
+
+    def track_episode(self, images: np.ndarray, marked=None) -> np.ndarray:
+        """(T, H, W) int8 labels of the episode's frames ``images`` (T, H, W, 3)."""
+        T = len(images)
+        out = np.zeros(images.shape[:3], np.int8)
+        if marked is None:
+            p = self.dataset_mark
+            st = p.start(images[0])
+            out[0] = st.labels
+            for t in range(1, T):
+                out[t] = p.step(st, images[t])
+            return out
+        mark, image = self.marks[marked.episode]
+        p = Propagator(image, mark.labels, self.n_objects, self.robot, self.cfg)
+        t0 = mark.frame
+        for order in (range(t0 + 1, T), range(t0 - 1, -1, -1)):
+            st = p.start(images[t0], mark.labels)
+            out[t0] = st.labels
+            for t in order:
+                out[t] = p.step(st, images[t])
+        return out

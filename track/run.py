@@ -1,0 +1,209 @@
+"""``vis2plan track``: object masks for a dataset that has RGB images only, written into a copy of
+it as its segmentation, so that ``symbolize`` and every later command work unchanged.
+
+Episodes are tracked independently (in worker processes) and each is kept, as it is finished, in
+``OUT.parts/`` under a digest of everything that decides it, so an interrupted run resumes where
+it stopped. The copy is assembled in a temporary file renamed into place when complete; the input
+is never written to. Tracking reads the images only: never a segmentation, never ``gt/``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import h5py
+import numpy as np
+
+from sim.layout import IMAGE, SEGMENTATION
+from sim.playdata import PlayData, PlayDataError, check_writable, copy_play
+from track.marks import ROBOT, MarkedFrame, MarksError, load_marks
+
+#: method name -> "module:class"; ``--method NAME[:PATH]``
+METHODS = {"propagate": "track.propagate:PropagateMethod"}
+
+
+class TrackError(ValueError):
+    """Bad input to the tracker; the message names the problem in one line."""
+
+
+@dataclass
+class TrackConfig:
+    """Everything that decides a tracking run (recorded in the output's ``data.attrs['tracks']``)."""
+
+    objects: list[str]
+    marks: str  # the marks JSON file
+    method: str = "propagate"
+    image_key: str = IMAGE
+    segmentation_key: str = SEGMENTATION
+    workers: int = 2
+    seed: int = 0
+    settings: dict = field(default_factory=dict)  # the method's own settings, by name
+
+    def to_dict(self) -> dict:
+        return {"objects": list(self.objects), "marks": str(self.marks), "method": self.method,
+                "image_key": self.image_key, "segmentation_key": self.segmentation_key, "seed": self.seed,
+                "settings": dict(self.settings)}
+
+
+def split_method(spec: str) -> tuple[str, str | None]:
+    """``"sam2:/ckpt"`` -> ("sam2", "/ckpt"); ``"propagate"`` -> ("propagate", None)."""
+    name, _, arg = spec.partition(":")
+    if name not in METHODS:
+        raise TrackError(f"unknown tracking method {name!r}; methods are {', '.join(sorted(METHODS))}")
+    return name, (arg or None)
+
+
+def make_method(spec: str, marks: list[MarkedFrame], marked_images: list[np.ndarray], settings: dict, seed: int):
+    """The method ``spec`` names, set up with the marked frames."""
+    from sim.lazy import resolve
+
+    name, arg = split_method(spec)
+    return resolve(METHODS[name])(arg, marks, marked_images, settings=settings, seed=seed)
+
+
+def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path) -> str:
+    st = os.stat(play.path)
+    blob = {"data": [str(Path(play.path).resolve()), st.st_size, st.st_mtime_ns], **cfg.to_dict(),
+            "marks_sha": hashlib.sha1(marks_path.read_bytes()).hexdigest()}
+    for f in sorted(marks_path.parent.glob("*.png")):  # label images the marks may name
+        blob.setdefault("pngs", []).append(hashlib.sha1(f.read_bytes()).hexdigest())
+    from track.propagate import SOURCE_HASH
+    blob["code"] = SOURCE_HASH
+    return hashlib.sha1(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# ------------------------------------------------------------------------- worker processes
+_W: dict = {}
+
+
+def _init(path: str, image_key: str, spec: str, marks: list[MarkedFrame], images: list[np.ndarray],
+          settings: dict, seed: int) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import cv2
+
+    cv2.setNumThreads(1)
+    _W.update(play=PlayData(path, image_key=image_key), method=make_method(spec, marks, images, settings, seed),
+              marks={m.episode: m for m in marks})
+
+
+def _work(ep: str) -> tuple[str, np.ndarray]:
+    play = _W["play"]
+    return ep, _W["method"].track_episode(play.images(ep), _W["marks"].get(ep))
+
+
+class TrackJob:
+    """A checked tracking run: ``TrackJob(play, out, cfg)`` validates everything (the marks, the
+    method, the output path) before any work; :meth:`run` tracks and writes."""
+
+    def __init__(self, play_path: str | os.PathLike, out: str | os.PathLike, cfg: TrackConfig):
+        play_path, out = Path(play_path), Path(out)
+        if out.exists() and play_path.exists() and out.resolve() == play_path.resolve():
+            raise TrackError(f"--out {out} is the input dataset; tracking writes a copy, never over its input")
+        if out.exists():
+            raise TrackError(f"{out} exists; tracking never overwrites a file (remove it or choose another --out)")
+        check_writable(out)
+        if not cfg.objects:
+            raise TrackError("no objects given; name the task objects, e.g. --objects bowl,pan,stove")
+        if len(set(cfg.objects)) != len(cfg.objects) or ROBOT in cfg.objects:
+            raise TrackError(f"objects {','.join(cfg.objects)}: each once, and not 'robot' (mark the robot as \"robot\")")
+        if cfg.workers < 1:
+            raise TrackError(f"workers must be at least 1, not {cfg.workers}")
+        self.name, _ = split_method(cfg.method)
+        self.play_path, self.out, self.cfg = play_path, out, cfg
+        with PlayData(play_path, image_key=cfg.image_key) as play:
+            first = play.image(play.episodes[0], 0)
+            if first.ndim != 3 or first.shape[2] != 3 or first.dtype != np.uint8:
+                raise TrackError(f"{play_path}: '{cfg.image_key}' must hold RGB uint8 images, not {first.dtype} {first.shape}")
+
+            def image_of(ep, t):
+                if not 0 <= t < play.num_samples(ep):
+                    raise IndexError(t)
+                return play.image(ep, t)
+
+            marks_path = Path(cfg.marks)
+            self.marks = load_marks(marks_path, cfg.objects, image_of, first.shape[:2], play.episodes, cfg.seed)
+            self.images = [play.image(m.episode, m.frame) for m in self.marks]
+            self.episodes = list(play.episodes)
+            self.frames = {ep: play.num_samples(ep) for ep in play.episodes}
+            self.parts = out.parent / f".{out.name}.parts" / _digest(play, cfg, marks_path)
+        # bad settings or a bad checkpoint fail here, before any work
+        self.method = make_method(cfg.method, self.marks, self.images, cfg.settings, cfg.seed)
+
+    @property
+    def total(self) -> int:
+        return sum(self.frames.values())
+
+    def run(self, progress: Callable[[str, int, bool], None] | None = None) -> Path:
+        """Track every episode not yet kept in the parts folder, then write the copy.
+        ``progress(episode, frames, resumed)`` is called per episode."""
+        cfg, parts = self.cfg, self.parts
+        parts.mkdir(parents=True, exist_ok=True)
+        todo = []
+        for ep in self.episodes:
+            if (parts / f"{ep}.npz").exists():
+                if progress:
+                    progress(ep, self.frames[ep], True)
+            else:
+                todo.append(ep)
+
+        def keep(ep: str, labels: np.ndarray) -> None:
+            tmp = parts / f".{ep}.tmp.npz"
+            np.savez_compressed(tmp, labels=labels)
+            os.replace(tmp, parts / f"{ep}.npz")
+            if progress:
+                progress(ep, len(labels), False)
+
+        by_ep = {m.episode: m for m in self.marks}
+        if cfg.workers <= 1 or len(todo) <= 1 or not getattr(self.method, "parallel", True):
+            with PlayData(self.play_path, image_key=cfg.image_key) as play:
+                for ep in todo:
+                    keep(ep, self.method.track_episode(play.images(ep), by_ep.get(ep)))
+        else:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(min(cfg.workers, len(todo)), initializer=_init,
+                          initargs=(str(self.play_path), cfg.image_key, cfg.method, self.marks, self.images,
+                                    cfg.settings, cfg.seed)) as pool:
+                for ep, labels in pool.imap(_work, todo):
+                    keep(ep, labels)
+        info = {"name": self.name, **getattr(self.method, "describe", lambda: {})()}
+        _assemble(self.play_path, self.out, parts, cfg, self.marks, info)
+        shutil.rmtree(parts.parent, ignore_errors=True)
+        return self.out
+
+
+def track_play(play_path: str | os.PathLike, out: str | os.PathLike, cfg: TrackConfig,
+               progress: Callable[[str, int, bool], None] | None = None) -> Path:
+    """Track ``cfg.objects`` through every episode of ``play_path`` and write the copy ``out``
+    with the masks as its segmentation (``segmentation_ids``: the objects 1..K, the robot K + 1
+    as ``robot`` if marked). ``progress(episode, frames, resumed)`` is called per episode."""
+    return TrackJob(play_path, out, cfg).run(progress)
+
+
+def _assemble(play_path: Path, out: Path, parts: Path, cfg: TrackConfig, marks: list[MarkedFrame],
+              method_info: dict) -> None:
+    """A copy of the input (its own segmentation, if it had one, left out) with the tracked masks as
+    its segmentation, renamed into place whole."""
+    ids = {o: k + 1 for k, o in enumerate(cfg.objects)}
+    if marks[0].robot:
+        ids[ROBOT] = len(cfg.objects) + 1
+    tracks = {**cfg.to_dict(), "method_info": method_info, "marked": [[m.episode, m.frame] for m in marks],
+              "input": str(play_path.resolve())}
+
+    def add(ep: str, g: h5py.Group) -> None:
+        with np.load(parts / f"{ep}.npz") as z:
+            labels = z["labels"].astype(np.int16)
+        g.create_dataset(cfg.segmentation_key, data=labels, compression="gzip", compression_opts=1,
+                         chunks=(min(64, len(labels)),) + labels.shape[1:])
+
+    copy_play(play_path, out, leave_out=(cfg.segmentation_key,),
+              attrs={"segmentation_ids": json.dumps(ids), "tracks": json.dumps(tracks)}, add=add)
+
+
+__all__ = ["METHODS", "TrackConfig", "TrackJob", "TrackError", "MarksError", "PlayDataError", "track_play", "split_method"]

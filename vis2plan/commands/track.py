@@ -1,0 +1,79 @@
+"""``vis2plan track``."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from vis2plan.commands.common import name_list, nonneg_int, positive_int
+
+
+def _setting(text: str) -> tuple[str, str]:
+    import argparse
+
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return key.strip(), value.strip()
+
+
+def add_parser(sub) -> None:
+    from sim.layout import IMAGE, SEGMENTATION
+
+    p = sub.add_parser(
+        "track", help="object masks from RGB video alone: mark each object once, track it through the play",
+        description="For play data without a simulator's segmentation (a real camera's video, a dataset "
+                    "outside its simulator): the task objects, marked once on one frame (a box, a few points "
+                    "or a label PNG per object, in a small JSON file; the robot too, optionally, as \"robot\"), "
+                    "are found and tracked through every episode, and the masks are written into a copy of "
+                    "the dataset as its segmentation, so that symbolize and every later command work "
+                    "unchanged. Resumable by episode (an interrupted run goes on where it stopped); the input "
+                    "is never written to. Reads the images only: never a segmentation, never gt/.")
+    p.add_argument("play", metavar="PLAY.h5", help="play data in the robomimic/LIBERO layout (RGB images needed)")
+    p.add_argument("--objects", required=True, type=name_list, help="comma-separated task objects, as named in the marks")
+    p.add_argument("--marks", required=True, metavar="MARKS.json",
+                   help='the marked frame(s): {"episode": "demo_0", "frame": 0, "objects": {"bowl": {"box": '
+                        '[x0, y0, x1, y1]}, "pan": {"points": [[x, y], ...]}, "stove": {"label": 3}}, '
+                        '"robot": {"box": [...]}, "label_image": "marks.png"}; or {"frames": [...]} with a '
+                        "frame per episode (the first marks the whole dataset)")
+    p.add_argument("--out", required=True, metavar="OUT.h5", help="the copy with the masks (never the input)")
+    p.add_argument("--method", default="propagate",
+                   help="the tracking method: propagate (the default and, for now, the only one: weight-free, "
+                        "numpy and OpenCV; masks carried frame to frame from the marked frame)")
+    p.add_argument("--set", dest="settings", type=_setting, action="append", default=[], metavar="NAME=VALUE",
+                   help="a setting of the method (repeatable), e.g. --set search=10; propagate's settings are "
+                        "the fields of track.propagate.PropagateConfig")
+    p.add_argument("--image-key", default=IMAGE, help=f"the RGB stream to track (default {IMAGE})")
+    p.add_argument("--segmentation-key", default=SEGMENTATION,
+                   help=f"where the masks go in the copy (default {SEGMENTATION}, where symbolize looks)")
+    p.add_argument("--workers", type=positive_int, default=2, help="processes tracking episodes in parallel (default 2)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (GrabCut of box and point marks)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from tqdm import tqdm
+
+    from track.run import TrackConfig, TrackJob
+
+    cfg = TrackConfig(objects=args.objects, marks=args.marks, method=args.method, image_key=args.image_key,
+                      segmentation_key=args.segmentation_key, workers=args.workers, seed=args.seed,
+                      settings=dict(args.settings))
+    job = TrackJob(args.play, args.out, cfg)  # every check first: a bad input is one line, no bar
+    total, n_eps = job.total, len(job.episodes)
+    t0 = time.perf_counter()
+    with tqdm(total=total, unit="frame", unit_scale=True, desc="track", file=sys.stderr) as bar:
+        resumed = 0
+
+        def progress(ep: str, frames: int, was_done: bool) -> None:
+            nonlocal resumed
+            resumed += int(was_done)
+            bar.set_postfix(episode=ep, resumed=resumed)
+            bar.update(frames)
+
+        out = job.run(progress)
+    dt = time.perf_counter() - t0
+    print(f"wrote {out}: {n_eps} episodes, {total} frames tracked with {args.method} in {dt:.1f} s "
+          f"({total / dt:.0f} frames/s{f'; {resumed} episodes resumed' if resumed else ''}); "
+          f"symbolize it with: vis2plan symbolize {out} --objects {','.join(args.objects)} --out RUN")
+    return 0

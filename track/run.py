@@ -26,7 +26,7 @@ from sim.playdata import PlayData, PlayDataError, check_writable, copy_play
 from track.marks import ROBOT, MarkedFrame, MarksError, load_marks
 
 #: method name -> "module:class"; ``--method NAME[:PATH]``
-METHODS = {"propagate": "track.propagate:PropagateMethod"}
+METHODS = {"propagate": "track.propagate:PropagateMethod", "owlv2": "track.detect:Owlv2Method"}
 
 
 class TrackError(ValueError):
@@ -38,7 +38,7 @@ class TrackConfig:
     """Everything that decides a tracking run (recorded in the output's ``data.attrs['tracks']``)."""
 
     objects: list[str]
-    marks: str  # the marks JSON file
+    marks: str = ""  # the marks JSON file ("" for a method that finds the objects by name)
     method: str = "propagate"
     image_key: str = IMAGE
     segmentation_key: str = SEGMENTATION
@@ -60,20 +60,28 @@ def split_method(spec: str) -> tuple[str, str | None]:
     return name, (arg or None)
 
 
-def make_method(spec: str, marks: list[MarkedFrame], marked_images: list[np.ndarray], settings: dict, seed: int):
-    """The method ``spec`` names, set up with the marked frames."""
+def method_class(spec: str) -> type:
     from sim.lazy import resolve
 
-    name, arg = split_method(spec)
-    return resolve(METHODS[name])(arg, marks, marked_images, settings=settings, seed=seed)
+    return resolve(METHODS[split_method(spec)[0]])
 
 
-def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path) -> str:
+def make_method(spec: str, marks: list[MarkedFrame], marked_images: list[np.ndarray], settings: dict, seed: int,
+                objects: list[str] | None = None):
+    """The method ``spec`` names, set up with the marked frames (and the objects' names)."""
+    cls, arg = method_class(spec), split_method(spec)[1]
+    if getattr(cls, "needs_marks", True):
+        return cls(arg, marks, marked_images, settings=settings, seed=seed)
+    return cls(arg, marks, marked_images, settings=settings, seed=seed, objects=objects)
+
+
+def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path | None) -> str:
     st = os.stat(play.path)
-    blob = {"data": [str(Path(play.path).resolve()), st.st_size, st.st_mtime_ns], **cfg.to_dict(),
-            "marks_sha": hashlib.sha1(marks_path.read_bytes()).hexdigest()}
-    for f in sorted(marks_path.parent.glob("*.png")):  # label images the marks may name
-        blob.setdefault("pngs", []).append(hashlib.sha1(f.read_bytes()).hexdigest())
+    blob = {"data": [str(Path(play.path).resolve()), st.st_size, st.st_mtime_ns], **cfg.to_dict()}
+    if marks_path is not None:
+        blob["marks_sha"] = hashlib.sha1(marks_path.read_bytes()).hexdigest()
+        for f in sorted(marks_path.parent.glob("*.png")):  # label images the marks may name
+            blob.setdefault("pngs", []).append(hashlib.sha1(f.read_bytes()).hexdigest())
     from track.propagate import SOURCE_HASH
     blob["code"] = SOURCE_HASH
     return hashlib.sha1(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:16]
@@ -84,12 +92,19 @@ _W: dict = {}
 
 
 def _init(path: str, image_key: str, spec: str, marks: list[MarkedFrame], images: list[np.ndarray],
-          settings: dict, seed: int) -> None:
+          settings: dict, seed: int, objects: list[str]) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import cv2
 
     cv2.setNumThreads(1)
-    _W.update(play=PlayData(path, image_key=image_key), method=make_method(spec, marks, images, settings, seed),
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    _W.update(play=PlayData(path, image_key=image_key),
+              method=make_method(spec, marks, images, settings, seed, objects),
               marks={m.episode: m for m in marks})
 
 
@@ -127,14 +142,18 @@ class TrackJob:
                     raise IndexError(t)
                 return play.image(ep, t)
 
-            marks_path = Path(cfg.marks)
-            self.marks = load_marks(marks_path, cfg.objects, image_of, first.shape[:2], play.episodes, cfg.seed)
+            needs_marks = getattr(method_class(cfg.method), "needs_marks", True)
+            if needs_marks and not cfg.marks:
+                raise TrackError(f"--method {self.name} needs --marks (each object marked once on one frame)")
+            marks_path = Path(cfg.marks) if cfg.marks else None
+            self.marks = (load_marks(marks_path, cfg.objects, image_of, first.shape[:2], play.episodes, cfg.seed)
+                          if marks_path is not None else [])
             self.images = [play.image(m.episode, m.frame) for m in self.marks]
             self.episodes = list(play.episodes)
             self.frames = {ep: play.num_samples(ep) for ep in play.episodes}
             self.parts = out.parent / f".{out.name}.parts" / _digest(play, cfg, marks_path)
         # bad settings or a bad checkpoint fail here, before any work
-        self.method = make_method(cfg.method, self.marks, self.images, cfg.settings, cfg.seed)
+        self.method = make_method(cfg.method, self.marks, self.images, cfg.settings, cfg.seed, cfg.objects)
 
     @property
     def total(self) -> int:
@@ -169,11 +188,12 @@ class TrackJob:
             ctx = mp.get_context("spawn")
             with ctx.Pool(min(cfg.workers, len(todo)), initializer=_init,
                           initargs=(str(self.play_path), cfg.image_key, cfg.method, self.marks, self.images,
-                                    cfg.settings, cfg.seed)) as pool:
+                                    cfg.settings, cfg.seed, cfg.objects)) as pool:
                 for ep, labels in pool.imap(_work, todo):
                     keep(ep, labels)
         info = {"name": self.name, **getattr(self.method, "describe", lambda: {})()}
-        _assemble(self.play_path, self.out, parts, cfg, self.marks, info)
+        robot = self.marks[0].robot if self.marks else bool(getattr(self.method, "robot_query", ""))
+        _assemble(self.play_path, self.out, parts, cfg, self.marks, robot, info)
         shutil.rmtree(parts.parent, ignore_errors=True)
         return self.out
 
@@ -186,12 +206,12 @@ def track_play(play_path: str | os.PathLike, out: str | os.PathLike, cfg: TrackC
     return TrackJob(play_path, out, cfg).run(progress)
 
 
-def _assemble(play_path: Path, out: Path, parts: Path, cfg: TrackConfig, marks: list[MarkedFrame],
+def _assemble(play_path: Path, out: Path, parts: Path, cfg: TrackConfig, marks: list[MarkedFrame], robot: bool,
               method_info: dict) -> None:
     """A copy of the input (its own segmentation, if it had one, left out) with the tracked masks as
     its segmentation, renamed into place whole."""
     ids = {o: k + 1 for k, o in enumerate(cfg.objects)}
-    if marks[0].robot:
+    if robot:
         ids[ROBOT] = len(cfg.objects) + 1
     tracks = {**cfg.to_dict(), "method_info": method_info, "marked": [[m.episode, m.frame] for m in marks],
               "input": str(play_path.resolve())}

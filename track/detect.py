@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from track.marks import object_mask
-from track.propagate import PropagateConfig, Propagator
+from track.propagate import Propagator, config_from_settings
 
 
 def _track_error(message: str):
@@ -46,15 +46,7 @@ class Owlv2Method:
             self.min_score = float(settings.pop("min_score", 0.0))
         except ValueError:
             raise _track_error("owlv2 setting min_score must be a number") from None
-        known = set(PropagateConfig.__dataclass_fields__)
-        bad = sorted(set(settings) - known)
-        if bad:
-            raise _track_error(f"unknown owlv2 setting {bad[0]!r}; settings are robot, min_score and the propagate "
-                               f"settings ({', '.join(sorted(known))})")
-        try:
-            self.cfg = PropagateConfig(**{k: type(getattr(PropagateConfig, k))(v) for k, v in settings.items()})
-        except (TypeError, ValueError) as e:
-            raise _track_error(f"bad owlv2 setting ({e})") from None
+        self.cfg = config_from_settings(settings, "owlv2")  # the rest are propagate's
         try:
             import torch
             import transformers

@@ -48,7 +48,7 @@ class PropagateConfig:
     refind_match: int = 16  # colour error under which a pixel fits the marked look
     refind_fit: float = 0.6  # the marked look must fit this fraction of its area...
     refind_gain: float = 0.1  # ... and this fraction more than is seen now
-    colour_weight: float = 0.3  # score per decade a class's colour is less likely than the likeliest's
+    colour_weight: float = 1.0  # score per decade a class's colour is less likely than the likeliest's
     settle: int = 10  # frames after its last move an object's extent may still shrink
     touch: int = 3  # pixels within which the hand touches an object (only then can it move)
     move_margin: float = 2.0  # how much better (mean colour error) a shift must fit than staying
@@ -71,6 +71,24 @@ class PropagateConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def config_from_settings(settings: dict, method: str = "propagate") -> PropagateConfig:
+    """A :class:`PropagateConfig` from ``--set NAME=VALUE`` settings (strings, or values already
+    typed by a library caller); an unknown name or a bad value is a one-line error."""
+    from track.run import TrackError
+
+    fields = PropagateConfig.__dataclass_fields__
+    bad = sorted(set(settings) - set(fields))
+    if bad:
+        raise TrackError(f"unknown {method} setting {bad[0]!r}; settings are {', '.join(sorted(fields))}")
+    values = {}
+    try:
+        for k, v in settings.items():
+            values[k] = type(getattr(PropagateConfig, k))(v)
+        return PropagateConfig(**values)
+    except (TypeError, ValueError) as e:
+        raise TrackError(f"bad {method} setting ({e})") from None
 
 
 def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
@@ -352,24 +370,24 @@ class Propagator:
 
     def _refind(self, st: _State, image: np.ndarray, new: np.ndarray) -> np.ndarray:
         """Each object not fully seen is looked for by its marked look, near its extent and near
-        the hand; where that look fits better than what is tracked, the object is put there (an
+        the hand; where that look fits more of it than is tracked, the object is put there (an
         object set down after being carried looks as it did when marked)."""
         cfg = self.cfg
         H, W = new.shape
         R = self.K + 1 if self.robot else None
         for c in range(1, self.K + 1):
-            tmpl = self._templates[c]
-            if tmpl is None:
+            if self._templates[c] is None:
                 continue
-            y0, x0, T, M, area = tmpl
+            area = self._templates[c][4]
             seen = int((new == c).sum())
             if seen >= cfg.refind_seen * area:
                 continue
-            h, w = M.shape[:2]
             region = st.extent[c] | ((new == R) if R is not None else False)
             if not region.any():
                 region = np.ones_like(new, bool)
             ys, xs = np.nonzero(region)
+            _, _, T, M, _ = self._templates[c]
+            h, w = M.shape[:2]
             r = cfg.search
             sy0, sy1 = max(0, ys.min() - h // 2 - r), min(H, ys.max() + h // 2 + r + 1)
             sx0, sx1 = max(0, xs.min() - w // 2 - r), min(W, xs.max() + w // 2 + r + 1)
@@ -378,14 +396,14 @@ class Propagator:
             res = cv2.matchTemplate(image[sy0:sy1, sx0:sx1], T, cv2.TM_SQDIFF, mask=M)
             _, _, (bx, by), _ = cv2.minMaxLoc(np.nan_to_num(res, nan=np.inf))
             py, px = sy0 + by, sx0 + bx
-            err = _error(image[py:py + h, px:px + w], T)
-            fits = (err < cfg.refind_match) & (M[..., 0] > 0)
+            inside = M[..., 0] > 0
+            fits = (_error(image[py:py + h, px:px + w], T) < cfg.refind_match) & inside
             if fits.sum() < max(cfg.refind_fit * area, seen + cfg.refind_gain * area):
                 continue
+            h, w = inside.shape
             E = np.zeros_like(new, bool)
-            E[py:py + h, px:px + w] = M[..., 0] > 0
-            A = st.look[c]
-            A[py:py + h, px:px + w][M[..., 0] > 0] = T[M[..., 0] > 0]
+            E[py:py + h, px:px + w] = inside
+            st.look[c][py:py + h, px:px + w][inside] = T[inside]
             new[new == c] = BG
             ok = np.zeros_like(E)
             ok[py:py + h, px:px + w] = fits
@@ -426,14 +444,7 @@ class PropagateMethod:
 
         if arg:
             raise TrackError(f"the propagate method takes no checkpoint (got propagate:{arg})")
-        known = set(PropagateConfig.__dataclass_fields__)
-        bad = sorted(set(settings or {}) - known)
-        if bad:
-            raise TrackError(f"unknown propagate setting {bad[0]!r}; settings are {', '.join(sorted(known))}")
-        try:
-            self.cfg = PropagateConfig(**{k: type(getattr(PropagateConfig, k))(v) for k, v in (settings or {}).items()})
-        except (TypeError, ValueError) as e:
-            raise TrackError(f"bad propagate setting ({e})") from None
+        self.cfg = config_from_settings(settings or {})
         self.marks = {m.episode: (m, im) for m, im in zip(marks, marked_images)}
         first, image = marks[0], marked_images[0]
         self.n_objects, self.robot = len(first.objects), first.robot

@@ -23,9 +23,7 @@ only; about 8 ms a frame at 128 x 128 on one core.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -426,9 +424,6 @@ class Propagator:
                 labels[np.isin(comp, small)] = BG
         return labels
 
-
-
-SOURCE_HASH = hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:10]
 
 
 class PropagateMethod:

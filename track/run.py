@@ -14,6 +14,7 @@ import json
 import multiprocessing as mp
 import os
 import shutil
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -27,6 +28,10 @@ from track.marks import ROBOT, MarkedFrame, MarksError, load_marks
 
 #: method name -> "module:class"; ``--method NAME[:PATH]``
 METHODS = {"propagate": "track.propagate:PropagateMethod", "owlv2": "track.detect:Owlv2Method"}
+
+
+#: the tracker's own code: parts kept by another version are not reused
+CODE_HASH = hashlib.sha1(b"".join(f.read_bytes() for f in sorted(Path(__file__).parent.glob("*.py")))).hexdigest()[:10]
 
 
 class TrackError(ValueError):
@@ -53,7 +58,7 @@ class TrackConfig:
 
 
 def split_method(spec: str) -> tuple[str, str | None]:
-    """``"sam2:/ckpt"`` -> ("sam2", "/ckpt"); ``"propagate"`` -> ("propagate", None)."""
+    """``"owlv2:/ckpt"`` -> ("owlv2", "/ckpt"); ``"propagate"`` -> ("propagate", None)."""
     name, _, arg = spec.partition(":")
     if name not in METHODS:
         raise TrackError(f"unknown tracking method {name!r}; methods are {', '.join(sorted(METHODS))}")
@@ -82,8 +87,7 @@ def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path | None) -> str:
         blob["marks_sha"] = hashlib.sha1(marks_path.read_bytes()).hexdigest()
         for f in sorted(marks_path.parent.glob("*.png")):  # label images the marks may name
             blob.setdefault("pngs", []).append(hashlib.sha1(f.read_bytes()).hexdigest())
-    from track.propagate import SOURCE_HASH
-    blob["code"] = SOURCE_HASH
+    blob["code"] = CODE_HASH
     return hashlib.sha1(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -97,15 +101,11 @@ def _init(path: str, image_key: str, spec: str, marks: list[MarkedFrame], images
     import cv2
 
     cv2.setNumThreads(1)
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
     _W.update(play=PlayData(path, image_key=image_key),
               method=make_method(spec, marks, images, settings, seed, objects),
               marks={m.episode: m for m in marks})
+    if "torch" in sys.modules:  # a model's method: one thread per worker process
+        sys.modules["torch"].set_num_threads(1)
 
 
 def _work(ep: str) -> tuple[str, np.ndarray]:

@@ -103,10 +103,4 @@ class Owlv2Method:
 
     def track_episode(self, images: np.ndarray, marked=None) -> np.ndarray:
         labels0, robot = self.layout(images[0])
-        p = Propagator(images[0], labels0, len(self.objects), robot, self.cfg)
-        st = p.start(images[0], labels0)
-        out = np.zeros(images.shape[:3], np.int8)
-        out[0] = st.labels
-        for t in range(1, len(images)):
-            out[t] = p.step(st, images[t])
-        return out
+        return Propagator(images[0], labels0, len(self.objects), robot, self.cfg).track(images, 0, labels0)

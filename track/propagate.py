@@ -171,7 +171,7 @@ class Propagator:
         self.marked_image = np.ascontiguousarray(marked_image)
         self.marked_labels = marked_labels.astype(np.int8)
         self.colours = ColourModel(marked_image, marked_labels, self.n_classes, cfg.bins)
-        # each object's marked look: (top, left, image patch, mask patch, area)
+        # each object's marked look: (image patch, mask patch, area)
         self._templates = [None]
         for c in range(1, n_objects + 1):
             m = self.marked_labels == c
@@ -181,7 +181,7 @@ class Propagator:
             ys, xs = np.nonzero(m)
             y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
             M = np.repeat(m[y0:y1, x0:x1, None], 3, 2).astype(np.uint8)
-            self._templates.append((y0, x0, np.ascontiguousarray(self.marked_image[y0:y1, x0:x1]), M, int(m.sum())))
+            self._templates.append((np.ascontiguousarray(self.marked_image[y0:y1, x0:x1]), M, int(m.sum())))
         s = cfg.search
         dy, dx = np.mgrid[-s:s + 1, -s:s + 1]
         self._shifts = np.stack([dy.ravel(), dx.ravel()], 1)
@@ -263,7 +263,6 @@ class Propagator:
         K = self.K
         R = K + 1 if self.robot else None
         changed = _error(image, prev) > cfg.change
-        big = 10 ** 4
         # each class's error, scaled by its own threshold: below 1 it explains the pixel
         score = np.full((self.n_classes, H, W), np.inf, np.float32)
         moved = np.zeros(self.n_classes, bool)
@@ -304,13 +303,15 @@ class Propagator:
                 E = st.extent[c] = _shift(E, dy, dx, False)
                 A = st.look[c] = _shift(A, dy, dx)
             score[c] = np.where(E, _error(image, A) / cfg.match, np.inf)
-        score[BG] = np.where(st.known, _error(image, st.memory) / cfg.memory_match, np.inf)
+        memory_error = _error(image, st.memory)
+        score[BG] = np.where(st.known, memory_error / cfg.memory_match, np.inf)
         # within its extent an object that looks as it did is seen, whatever else fits too: the
         # hand's template, shifted, also fits the pixels of an object it carries
         score[1:K + 1] *= cfg.object_bias
         # a class's colours count too: a decade less likely than the likeliest class costs
         # ``colour_weight`` (the hand's pixels do not become the pan's because both moved alike)
-        logp = self.colours.logp[:, self.colours.index(image)]  # (classes, H, W)
+        colour = self.colours.index(image)
+        logp = self.colours.logp[:, colour]  # (classes, H, W)
         score[1:] += cfg.colour_weight * (logp.max(0) - logp[1:])
         best = score.argmin(0)
         best_score = np.take_along_axis(score, best[None], 0)[0]
@@ -322,7 +323,7 @@ class Propagator:
         undecided = new < 0
         if undecided.any():
             ys, xs = np.nonzero(undecided)
-            p = self.colours.p[:, self.colours.index(image[ys, xs])]  # (classes, n)
+            p = self.colours.p[:, colour[ys, xs]]  # (classes, n)
             prev_lab = L[ys, xs]
             allowed = np.zeros_like(p, bool)
             allowed[BG] = True
@@ -360,11 +361,24 @@ class Propagator:
         # the background memory learns what it sees where nothing else is, where it had not seen
         # the background before or sees it as it was (a hand just as grey as the wall behind it,
         # taken for background for a frame, does not become the memory of the wall)
-        bg = (new == BG) & (~st.known | (_error(image, st.memory) < cfg.memory_match))
+        bg = (new == BG) & (~st.known | (memory_error < cfg.memory_match))
         st.memory[bg] = image[bg]
         st.known |= bg
         st.labels, st.image = new, image
         return new
+
+    def track(self, images: np.ndarray, t0: int = 0, labels: np.ndarray | None = None) -> np.ndarray:
+        """(T, H, W) int8 labels of ``images`` (T, H, W, 3), followed forward and backward from
+        frame ``t0``, whose labels are ``labels`` (None: laid out by :meth:`start`)."""
+        out = np.zeros(images.shape[:3], np.int8)
+        for k, order in enumerate((range(t0 + 1, len(images)), range(t0 - 1, -1, -1))):
+            if k and not order:
+                break
+            st = self.start(images[t0], labels)
+            out[t0] = st.labels
+            for t in order:
+                out[t] = self.step(st, images[t])
+        return out
 
     def _refind(self, st: _State, image: np.ndarray, new: np.ndarray) -> np.ndarray:
         """Each object not fully seen is looked for by its marked look, near its extent and near
@@ -376,7 +390,7 @@ class Propagator:
         for c in range(1, self.K + 1):
             if self._templates[c] is None:
                 continue
-            area = self._templates[c][4]
+            T, M, area = self._templates[c]
             seen = int((new == c).sum())
             if seen >= cfg.refind_seen * area:
                 continue
@@ -384,7 +398,6 @@ class Propagator:
             if not region.any():
                 region = np.ones_like(new, bool)
             ys, xs = np.nonzero(region)
-            _, _, T, M, _ = self._templates[c]
             h, w = M.shape[:2]
             r = cfg.search
             sy0, sy1 = max(0, ys.min() - h // 2 - r), min(H, ys.max() + h // 2 + r + 1)
@@ -425,7 +438,6 @@ class Propagator:
         return labels
 
 
-
 class PropagateMethod:
     """``--method propagate`` (the default, weight-free): :class:`Propagator` over each episode,
     from the episode's own marked frame (forward and backward from it) or else from its first frame
@@ -450,21 +462,7 @@ class PropagateMethod:
 
     def track_episode(self, images: np.ndarray, marked=None) -> np.ndarray:
         """(T, H, W) int8 labels of the episode's frames ``images`` (T, H, W, 3)."""
-        T = len(images)
-        out = np.zeros(images.shape[:3], np.int8)
         if marked is None:
-            p = self.dataset_mark
-            st = p.start(images[0])
-            out[0] = st.labels
-            for t in range(1, T):
-                out[t] = p.step(st, images[t])
-            return out
+            return self.dataset_mark.track(images)
         mark, image = self.marks[marked.episode]
-        p = Propagator(image, mark.labels, self.n_objects, self.robot, self.cfg)
-        t0 = mark.frame
-        for order in (range(t0 + 1, T), range(t0 - 1, -1, -1)):
-            st = p.start(images[t0], mark.labels)
-            out[t0] = st.labels
-            for t in order:
-                out[t] = p.step(st, images[t])
-        return out
+        return Propagator(image, mark.labels, self.n_objects, self.robot, self.cfg).track(images, mark.frame, mark.labels)

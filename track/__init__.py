@@ -1,7 +1,8 @@
 """Object masks from RGB alone, for play data without a simulator's segmentation.
 
 ``vis2plan track`` marks (:mod:`track.marks`) -> a tracking method (:data:`track.run.METHODS`;
-``propagate``, :mod:`track.propagate`, the weight-free default) -> a copy of the dataset with the
+``propagate``, :mod:`track.propagate`, the weight-free default; ``owlv2``, :mod:`track.detect`;
+``sam2``, :mod:`track.sam2video`) -> a copy of the dataset with the
 masks as its segmentation (:mod:`track.run`), which ``symbolize`` reads as it reads a simulator's.
 """
 

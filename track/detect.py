@@ -53,6 +53,7 @@ class Owlv2Method:
         except ImportError:
             raise _track_error("--method owlv2 needs the transformers package: pip install 'vis2plan[siglip]'") from None
         transformers.logging.set_verbosity_error()
+        transformers.utils.logging.disable_progress_bar()  # tqdm's bar is the track command's
         self._torch = torch
         try:
             self.model = transformers.Owlv2ForObjectDetection.from_pretrained(self.path, local_files_only=True).eval()

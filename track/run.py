@@ -27,7 +27,8 @@ from sim.playdata import PlayData, PlayDataError, check_writable, copy_play
 from track.marks import ROBOT, MarkedFrame, MarksError, load_marks
 
 #: method name -> "module:class"; ``--method NAME[:PATH]``
-METHODS = {"propagate": "track.propagate:PropagateMethod", "owlv2": "track.detect:Owlv2Method"}
+METHODS = {"propagate": "track.propagate:PropagateMethod", "owlv2": "track.detect:Owlv2Method",
+           "sam2": "track.sam2video:Sam2Method"}
 
 
 #: the tracker's own code: parts kept by another version are not reused

@@ -15,47 +15,15 @@ from sim.playdata import PlayData, rgb_only_copy
 from track.run import TrackConfig, TrackJob
 from vis2plan.cli import main
 
-OBJECTS = ["bowl", "pan", "stove"]
-
-
-def user_marks(play_path, out):
-    """Boxes around the objects and the robot on demo_0's first frame, as a user would draw them."""
-    with h5py.File(play_path) as f:  # the test plays the user: straight from the file
-        seg = f["data/demo_0/obs/agentview_segmentation"][0]
-        ids = json.loads(f["data"].attrs["segmentation_ids"])
-
-    def box(i):
-        ys, xs = np.nonzero(seg == i)
-        return [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
-
-    out.write_text(json.dumps({"episode": "demo_0", "frame": 0, "objects": {o: {"box": box(ids[o])} for o in OBJECTS},
-                               "robot": {"box": box(ids["gripper"])}}))
-    return out
+OBJECTS = ["bowl", "pan", "stove"]  # the marks conftest.user_marks draws
 
 
 def sha(path):
     return hashlib.sha1(open(path, "rb").read()).hexdigest()
 
 
-@pytest.fixture
-def blind(monkeypatch):
-    """Reading a segmentation or ground truth from a file that is not a tracker's output fails."""
-    real_seg = PlayData.segmentation
-
-    def segmentation(self, ep, sl=slice(None)):
-        if "tracks" not in self.attrs:
-            raise AssertionError("read a segmentation that no tracker wrote")
-        return real_seg(self, ep, sl)
-
-    def ground_truth(self, ep):
-        raise AssertionError("read gt/")
-
-    monkeypatch.setattr(PlayData, "segmentation", segmentation)
-    monkeypatch.setattr(PlayData, "ground_truth", ground_truth)
-
-
 @pytest.mark.slow
-def test_track_then_symbolize_reading_images_only(tiny_play, tmp_path, monkeypatch, blind):
+def test_track_then_symbolize_reading_images_only(tiny_play, tmp_path, monkeypatch, blind, user_marks):
     rgb = rgb_only_copy(tiny_play, tmp_path / "rgb.h5")
     marks = user_marks(tiny_play, tmp_path / "marks.json")
     before = sha(rgb)
@@ -87,7 +55,7 @@ def test_track_then_symbolize_reading_images_only(tiny_play, tmp_path, monkeypat
 
 
 @pytest.mark.slow
-def test_interrupted_run_resumes_and_gives_the_same_file(tiny_play, tmp_path):
+def test_interrupted_run_resumes_and_gives_the_same_file(tiny_play, tmp_path, user_marks):
     rgb = rgb_only_copy(tiny_play, tmp_path / "rgb.h5")
     marks = user_marks(tiny_play, tmp_path / "marks.json")
     cfg = TrackConfig(objects=OBJECTS, marks=str(marks), workers=1)
@@ -107,7 +75,7 @@ def test_interrupted_run_resumes_and_gives_the_same_file(tiny_play, tmp_path):
             assert np.array_equal(a.segmentation(ep), b.segmentation(ep))
 
 
-def test_bad_input_is_one_line(tiny_play, tmp_path, capsys):
+def test_bad_input_is_one_line(tiny_play, tmp_path, capsys, user_marks):
     marks = user_marks(tiny_play, tmp_path / "marks.json")
     cases = [
         (["--out", str(tiny_play)], "is the input dataset"),

@@ -32,7 +32,7 @@ def add_parser(sub) -> None:
     p.add_argument("play", metavar="PLAY.h5", help="play data in the robomimic/LIBERO layout (RGB images needed)")
     p.add_argument("--objects", required=True, type=name_list, help="comma-separated task objects, as named in the marks (owlv2: the text each is found by)")
     p.add_argument("--marks", default="", metavar="MARKS.json",
-                   help='(needed by propagate) the marked frame(s): {"episode": "demo_0", "frame": 0, "objects": {"bowl": {"box": '
+                   help='(needed by propagate and sam2) the marked frame(s): {"episode": "demo_0", "frame": 0, "objects": {"bowl": {"box": '
                         '[x0, y0, x1, y1]}, "pan": {"points": [[x, y], ...]}, "stove": {"label": 3}}, '
                         '"robot": {"box": [...]}, "label_image": "marks.png"}; or {"frames": [...]} with a '
                         "frame per episode (the first marks the whole dataset)")
@@ -41,11 +41,13 @@ def add_parser(sub) -> None:
                    help="propagate (the default: weight-free, numpy and OpenCV; masks carried frame to frame "
                         "from the marked frame) or owlv2:CKPT (the objects found by name in each episode's first "
                         "frame by OWLv2, an open-vocabulary detector, from a local transformers checkpoint, then "
-                        "propagated; no marks needed); nothing is downloaded")
+                        "propagated; no marks needed) or sam2:CKPT (the marked masks followed by SAM 2's video "
+                        "predictor, from a local transformers Sam2VideoModel checkpoint); nothing is downloaded")
     p.add_argument("--set", dest="settings", type=_setting, action="append", default=[], metavar="NAME=VALUE",
                    help="a setting of the method (repeatable), e.g. --set search=10; propagate's settings are "
                         "the fields of track.propagate.PropagateConfig; owlv2 takes those and robot=QUERY "
-                        "(default 'robot gripper'; empty: no robot) and min_score=S")
+                        "(default 'robot gripper'; empty: no robot) and min_score=S; sam2 takes device=cpu|cuda and "
+                        "threshold=LOGIT")
     p.add_argument("--image-key", default=IMAGE, help=f"the RGB stream to track (default {IMAGE})")
     p.add_argument("--segmentation-key", default=SEGMENTATION,
                    help=f"where the masks go in the copy (default {SEGMENTATION}, where symbolize looks)")

@@ -56,6 +56,7 @@ class PropagateConfig:
     samples: int = 256  # template pixels used to find a class's shift
     bins: int = 16  # colour histogram bins per channel
     start_search: int = 24  # pixels around its marked place a class is looked for in a new episode
+    settle_cut: int = 6  # pixels around a moved object GrabCut cuts it out again in, once at rest (0: never)
 
     def __post_init__(self):
         if not 2 <= self.bins <= 64:
@@ -148,10 +149,13 @@ class _State:
     look: list  # per object: (H, W, 3) its appearance within its extent, as last seen
     frame: int = 0
     since_moved: list = None  # per object: frames since it last moved
+    pending: list = None  # per object: moved since it was last cut out at rest
 
     def __post_init__(self):
         if self.since_moved is None:
             self.since_moved = [0] * len(self.extent)
+        if self.pending is None:
+            self.pending = [False] * len(self.extent)
 
 
 class Propagator:
@@ -358,6 +362,15 @@ class Propagator:
                 st.extent[c] = seen | (st.extent[c] & (new != BG))
             else:
                 st.extent[c] |= seen
+        if cfg.settle_cut:
+            for c in range(1, K + 1):
+                if moved[c]:
+                    st.pending[c] = True
+                elif st.pending[c] and st.since_moved[c] >= cfg.settle:
+                    hand = (new == R) if R is not None else np.zeros_like(new, bool)
+                    if not (hand & _dilate(st.extent[c], cfg.settle_cut + 2)).any():
+                        new = self._cut(st, image, new, c)
+                        st.pending[c] = False
         # the background memory learns what it sees where nothing else is, where it had not seen
         # the background before or sees it as it was (a hand just as grey as the wall behind it,
         # taken for background for a frame, does not become the memory of the wall)
@@ -421,6 +434,46 @@ class Propagator:
             new[ok] = c
             st.extent[c] = E
         return new
+
+    def _cut(self, st: _State, image: np.ndarray, new: np.ndarray, c: int) -> np.ndarray:
+        cfg = self.cfg
+        H, W = new.shape
+        seen = new == c
+        core = st.extent[c] | seen
+        if not core.any():
+            return new
+        region = _dilate(core, cfg.settle_cut)
+        ys, xs = np.nonzero(region)
+        y0, y1, x0, x1 = max(0, ys.min() - 2), min(H, ys.max() + 3), max(0, xs.min() - 2), min(W, xs.max() + 3)
+        init = np.full((y1 - y0, x1 - x0), cv2.GC_BGD, np.uint8)
+        init[region[y0:y1, x0:x1]] = cv2.GC_PR_BGD
+        init[core[y0:y1, x0:x1]] = cv2.GC_PR_FGD
+        sure = cv2.erode(seen.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        init[sure[y0:y1, x0:x1]] = cv2.GC_FGD
+        if self.robot:
+            init[(new == self.K + 1)[y0:y1, x0:x1]] = cv2.GC_BGD
+        if not (init == cv2.GC_FGD).any() or not ((init == cv2.GC_BGD) | (init == cv2.GC_PR_BGD)).any():
+            return new
+        cv2.setRNGSeed(0)
+        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+        crop = np.ascontiguousarray(image[y0:y1, x0:x1, ::-1])
+        try:
+            cv2.grabCut(crop, init, None, bgd, fgd, 3, cv2.GC_INIT_WITH_MASK)
+        except cv2.error:
+            return new
+        fg = np.zeros_like(seen)
+        fg[y0:y1, x0:x1] = (init == cv2.GC_FGD) | (init == cv2.GC_PR_FGD)
+        lost = seen & ~fg
+        new[fg] = c
+        if lost.any():
+            give = np.zeros(lost.sum(), np.int8)
+            for o in range(1, self.K + 1):
+                if o != c:
+                    give[(give == 0) & st.extent[o][lost]] = o
+            new[lost] = give
+        st.extent[c] = fg
+        st.look[c][fg] = image[fg]
+        return self._clean(new)
 
     def _clean(self, labels: np.ndarray) -> np.ndarray:
         """Each class keeps its main pieces: a piece under ``min_piece`` of its largest is given

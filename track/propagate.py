@@ -13,8 +13,11 @@ hand or another object) and its look there. Per frame:
 3. a pixel nothing explains (a burner starting to glow, fingers opening, the scene seen for the
    first time) goes by colour among the classes near it, keeping its label unless another is much
    likelier;
-4. an object not fully seen is looked for by its marked look near its extent and the hand, and put
-   there if that look fits more of it (an object set down looks as it did when marked).
+4. an object not fully seen is looked for by its marked look (also turned a little: the hand turns
+   what it carries) near its extent and the hand, and put there if that look fits more of it (an
+   object set down looks much as it did when marked);
+5. once an object the hand moved has come to rest and the hand has left it, GrabCut cuts it out
+   afresh around where it is (what it lost or took while carried is mended from the image itself).
 
 A new episode of a fixed scene starts near the marked layout: each class is found by template
 matching of its marked look near its marked place (:meth:`Propagator.start`). Numpy and OpenCV
@@ -43,9 +46,10 @@ class PropagateConfig:
     min_seen: float = 0.3  # an object moves only while this fraction of its extent is seen
     refind_every: int = 2  # frames between looks for objects by their marked look
     refind_seen: float = 0.9  # an object seen this much of its marked area is not looked for
-    refind_match: int = 16  # colour error under which a pixel fits the marked look
-    refind_fit: float = 0.6  # the marked look must fit this fraction of its area...
+    refind_match: int = 22  # colour error under which a pixel fits the marked look
+    refind_fit: float = 0.5  # the marked look must fit this fraction of its area...
     refind_gain: float = 0.1  # ... and this fraction more than is seen now
+    refind_turn: int = 15  # the marked look is also looked for turned this many degrees either way (0: not)
     colour_weight: float = 1.0  # score per decade a class's colour is less likely than the likeliest's
     settle: int = 10  # frames after its last move an object's extent may still shrink
     touch: int = 3  # pixels within which the hand touches an object (only then can it move)
@@ -64,7 +68,8 @@ class PropagateConfig:
         for name in ("search", "samples", "refind_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, not {getattr(self, name)}")
-        for name in ("change", "match", "memory_match", "refind_match", "reach", "touch", "settle", "start_search"):
+        for name in ("change", "match", "memory_match", "refind_match", "refind_turn", "reach", "touch", "settle",
+                     "start_search", "settle_cut"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative, not {getattr(self, name)}")
 
@@ -175,17 +180,30 @@ class Propagator:
         self.marked_image = np.ascontiguousarray(marked_image)
         self.marked_labels = marked_labels.astype(np.int8)
         self.colours = ColourModel(marked_image, marked_labels, self.n_classes, cfg.bins)
-        # each object's marked look: (image patch, mask patch, area)
+        # each object's marked look, turned by each of the angles it is looked for at: a list of
+        # (image patch, mask patch, area) per object
         self._templates = [None]
+        # (0, -10, 10, -20, 20 fitted the pan a little better on the development play, 15 % slower)
+        angles = [0, -cfg.refind_turn, cfg.refind_turn] if cfg.refind_turn else [0]
         for c in range(1, n_objects + 1):
             m = self.marked_labels == c
             if not m.any():
                 self._templates.append(None)
                 continue
             ys, xs = np.nonzero(m)
-            y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
-            M = np.repeat(m[y0:y1, x0:x1, None], 3, 2).astype(np.uint8)
-            self._templates.append((np.ascontiguousarray(self.marked_image[y0:y1, x0:x1]), M, int(m.sum())))
+            centre = (float(xs.mean()), float(ys.mean()))
+            turned = []
+            for a in angles:
+                R = cv2.getRotationMatrix2D(centre, a, 1.0)
+                im = self.marked_image if a == 0 else cv2.warpAffine(self.marked_image, R, m.shape[::-1],
+                                                                      flags=cv2.INTER_NEAREST)
+                mk = m if a == 0 else cv2.warpAffine(m.astype(np.uint8), R, m.shape[::-1],
+                                                     flags=cv2.INTER_NEAREST) > 0
+                ys, xs = np.nonzero(mk)
+                y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+                M = np.repeat(mk[y0:y1, x0:x1, None], 3, 2).astype(np.uint8)
+                turned.append((np.ascontiguousarray(im[y0:y1, x0:x1]), M, int(mk.sum())))
+            self._templates.append(turned)
         s = cfg.search
         dy, dx = np.mgrid[-s:s + 1, -s:s + 1]
         self._shifts = np.stack([dy.ravel(), dx.ravel()], 1)
@@ -267,6 +285,7 @@ class Propagator:
         K = self.K
         R = K + 1 if self.robot else None
         changed = _error(image, prev) > cfg.change
+        colour = self.colours.index(image)
         # each class's error, scaled by its own threshold: below 1 it explains the pixel
         score = np.full((self.n_classes, H, W), np.inf, np.float32)
         moved = np.zeros(self.n_classes, bool)
@@ -314,7 +333,6 @@ class Propagator:
         score[1:K + 1] *= cfg.object_bias
         # a class's colours count too: a decade less likely than the likeliest class costs
         # ``colour_weight`` (the hand's pixels do not become the pan's because both moved alike)
-        colour = self.colours.index(image)
         logp = self.colours.logp[:, colour]  # (classes, H, W)
         score[1:] += cfg.colour_weight * (logp.max(0) - logp[1:])
         best = score.argmin(0)
@@ -403,7 +421,7 @@ class Propagator:
         for c in range(1, self.K + 1):
             if self._templates[c] is None:
                 continue
-            T, M, area = self._templates[c]
+            area = self._templates[c][0][2]
             seen = int((new == c).sum())
             if seen >= cfg.refind_seen * area:
                 continue
@@ -411,17 +429,24 @@ class Propagator:
             if not region.any():
                 region = np.ones_like(new, bool)
             ys, xs = np.nonzero(region)
-            h, w = M.shape[:2]
-            r = cfg.search
-            sy0, sy1 = max(0, ys.min() - h // 2 - r), min(H, ys.max() + h // 2 + r + 1)
-            sx0, sx1 = max(0, xs.min() - w // 2 - r), min(W, xs.max() + w // 2 + r + 1)
-            if sy1 - sy0 < h or sx1 - sx0 < w:
+            best = None
+            for T, M, _ in self._templates[c]:
+                h, w = M.shape[:2]
+                r = cfg.search
+                sy0, sy1 = max(0, ys.min() - h // 2 - r), min(H, ys.max() + h // 2 + r + 1)
+                sx0, sx1 = max(0, xs.min() - w // 2 - r), min(W, xs.max() + w // 2 + r + 1)
+                if sy1 - sy0 < h or sx1 - sx0 < w:
+                    continue
+                res = cv2.matchTemplate(image[sy0:sy1, sx0:sx1], T, cv2.TM_SQDIFF, mask=M)
+                _, _, (bx, by), _ = cv2.minMaxLoc(np.nan_to_num(res, nan=np.inf))
+                py, px = sy0 + by, sx0 + bx
+                inside = M[..., 0] > 0
+                fits = (_error(image[py:py + h, px:px + w], T) < cfg.refind_match) & inside
+                if best is None or fits.sum() > best[0].sum():
+                    best = (fits, inside, T, py, px)
+            if best is None:
                 continue
-            res = cv2.matchTemplate(image[sy0:sy1, sx0:sx1], T, cv2.TM_SQDIFF, mask=M)
-            _, _, (bx, by), _ = cv2.minMaxLoc(np.nan_to_num(res, nan=np.inf))
-            py, px = sy0 + by, sx0 + bx
-            inside = M[..., 0] > 0
-            fits = (_error(image[py:py + h, px:px + w], T) < cfg.refind_match) & inside
+            fits, inside, T, py, px = best
             if fits.sum() < max(cfg.refind_fit * area, seen + cfg.refind_gain * area):
                 continue
             h, w = inside.shape

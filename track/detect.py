@@ -12,18 +12,11 @@ best box whatever its score), and every :class:`~track.propagate.PropagateConfig
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
+from track.checkpoint import checkpoint_dir, load, quiet_transformers, track_error
 from track.marks import object_mask
 from track.propagate import Propagator, config_from_settings
-
-
-def _track_error(message: str):
-    from track.run import TrackError
-
-    return TrackError(message)
 
 
 class Owlv2Method:
@@ -34,32 +27,19 @@ class Owlv2Method:
 
     def __init__(self, arg: str | None, marks: list, marked_images: list, settings: dict | None = None, seed: int = 0,
                  objects: list[str] | None = None):
-        if not arg:
-            raise _track_error("owlv2 needs a local checkpoint: --method owlv2:PATH (nothing is downloaded)")
-        self.path = Path(arg)
-        if not (self.path / "config.json").is_file():
-            raise _track_error(f"owlv2 checkpoint {self.path}: not a checkpoint (no config.json; expected a local "
-                               "transformers directory with Owlv2ForObjectDetection weights and its processor)")
+        self.path = checkpoint_dir(arg, "owlv2", "Owlv2ForObjectDetection weights and its processor")
         settings = dict(settings or {})
         self.robot_query = str(settings.pop("robot", "robot gripper")).strip()
         try:
             self.min_score = float(settings.pop("min_score", 0.0))
         except ValueError:
-            raise _track_error("owlv2 setting min_score must be a number") from None
+            raise track_error("owlv2 setting min_score must be a number") from None
         self.cfg = config_from_settings(settings, "owlv2")  # the rest are propagate's
-        try:
-            import torch
-            import transformers
-        except ImportError:
-            raise _track_error("--method owlv2 needs the transformers package: pip install 'vis2plan[siglip]'") from None
-        transformers.logging.set_verbosity_error()
-        transformers.utils.logging.disable_progress_bar()  # tqdm's bar is the track command's
-        self._torch = torch
-        try:
-            self.model = transformers.Owlv2ForObjectDetection.from_pretrained(self.path, local_files_only=True).eval()
-            self.processor = transformers.Owlv2Processor.from_pretrained(self.path, local_files_only=True)
-        except (OSError, ValueError, TypeError) as e:
-            raise _track_error(f"owlv2 checkpoint {self.path}: cannot load ({str(e).splitlines()[0]})") from None
+        self._torch, transformers = quiet_transformers("owlv2")
+        self.model = load("owlv2", self.path, lambda: transformers.Owlv2ForObjectDetection.from_pretrained(
+            self.path, local_files_only=True).eval())
+        self.processor = load("owlv2", self.path, lambda: transformers.Owlv2Processor.from_pretrained(
+            self.path, local_files_only=True))
         self.objects = list(objects or (marks[0].objects if marks else []))
         self.seed = seed
 

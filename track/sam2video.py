@@ -24,14 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from track.checkpoint import checkpoint_dir, load, quiet_transformers, track_error
+
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
-
-
-def _track_error(message: str):
-    from track.run import TrackError
-
-    return TrackError(message)
 
 
 def _preprocessor(path: Path, image_size: int) -> tuple[tuple, tuple, tuple[int, int]]:
@@ -45,7 +41,7 @@ def _preprocessor(path: Path, image_size: int) -> tuple[tuple, tuple, tuple[int,
                 hw = (int(size.get("height", image_size)), int(size.get("width", image_size)))
                 return tuple(p.get("image_mean", IMAGENET_MEAN)), tuple(p.get("image_std", IMAGENET_STD)), hw
             except (ValueError, TypeError, AttributeError) as e:
-                raise _track_error(f"sam2 checkpoint {path}: {name} is not a preprocessor config ({e})") from None
+                raise track_error(f"sam2 checkpoint {path}: {name} is not a preprocessor config ({e})") from None
     return IMAGENET_MEAN, IMAGENET_STD, (image_size, image_size)
 
 
@@ -56,33 +52,19 @@ class Sam2Method:
     needs_marks = True
 
     def __init__(self, arg: str | None, marks: list, marked_images: list, settings: dict | None = None, seed: int = 0):
-        if not arg:
-            raise _track_error("sam2 needs a local checkpoint: --method sam2:PATH (nothing is downloaded)")
-        self.path = Path(arg)
-        if not (self.path / "config.json").is_file():
-            raise _track_error(f"sam2 checkpoint {self.path}: not a checkpoint (no config.json; expected a local "
-                               "transformers directory with Sam2VideoModel weights)")
+        self.path = checkpoint_dir(arg, "sam2", "Sam2VideoModel weights")
         settings = dict(settings or {})
         self.device = str(settings.pop("device", "cpu"))
         try:
             self.threshold = float(settings.pop("threshold", 0.0))
         except ValueError:
-            raise _track_error("sam2 setting threshold must be a number") from None
+            raise track_error("sam2 setting threshold must be a number") from None
         if settings:
-            raise _track_error(f"unknown sam2 setting(s) {', '.join(sorted(settings))}; sam2 takes device and threshold")
-        try:
-            import torch
-            import transformers
-        except ImportError:
-            raise _track_error("--method sam2 needs the transformers package: pip install 'vis2plan[siglip]'") from None
-        transformers.logging.set_verbosity_error()
-        transformers.utils.logging.disable_progress_bar()  # tqdm's bar is the track command's
+            raise track_error(f"unknown sam2 setting(s) {', '.join(sorted(settings))}; sam2 takes device and threshold")
+        torch, transformers = quiet_transformers("sam2")
         self._torch = torch
-        try:
-            self.model = transformers.Sam2VideoModel.from_pretrained(self.path, local_files_only=True)
-            self.model = self.model.to(self.device).eval()
-        except (OSError, ValueError, TypeError, KeyError, RuntimeError) as e:
-            raise _track_error(f"sam2 checkpoint {self.path}: cannot load ({str(e).splitlines()[0]})") from None
+        self.model = load("sam2", self.path, lambda: transformers.Sam2VideoModel.from_pretrained(
+            self.path, local_files_only=True).to(self.device).eval())
         size = self.model.config.image_size
         mean, std, self.size = _preprocessor(self.path, int(size[0] if isinstance(size, (list, tuple)) else size))
         self.mean = torch.tensor(mean, dtype=torch.float32).view(3, 1, 1)

@@ -54,18 +54,21 @@ def _number_list(v, n: int | None, what: str, where: str) -> list[float]:
     return [float(x) for x in v]
 
 
-def _grabcut(image: np.ndarray, init: np.ndarray, rect: tuple[int, int, int, int] | None, seed: int) -> np.ndarray:
+def grabcut(image: np.ndarray, init: np.ndarray, rect: tuple[int, int, int, int] | None, seed: int,
+            iters: int = 5) -> np.ndarray:
+    """GrabCut of RGB ``image`` from the ``cv2.GC_*`` seeds ``init`` (or the box ``rect``): the
+    foreground mask. Where GrabCut cannot run (one colour only), what ``init`` marks as foreground."""
     cv2.setRNGSeed(seed)
     bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
     mask = init.copy()
     bgr = np.ascontiguousarray(image[..., ::-1])
     try:
         if rect is not None:
-            cv2.grabCut(bgr, mask, rect, bgd, fgd, 5, cv2.GC_INIT_WITH_RECT)
+            cv2.grabCut(bgr, mask, rect, bgd, fgd, iters, cv2.GC_INIT_WITH_RECT)
         else:
-            cv2.grabCut(bgr, mask, None, bgd, fgd, 5, cv2.GC_INIT_WITH_MASK)
+            cv2.grabCut(bgr, mask, None, bgd, fgd, iters, cv2.GC_INIT_WITH_MASK)
     except cv2.error:  # a degenerate box (all one colour): the box itself
-        return init != cv2.GC_BGD
+        return (init == cv2.GC_FGD) | (init == cv2.GC_PR_FGD)
     return (mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)
 
 
@@ -95,7 +98,7 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
         init[y0:y1, x0:x1] = cv2.GC_PR_FGD
         if (x1 - x0) < 3 or (y1 - y0) < 3 or x0 == 0 and y0 == 0 and x1 == W and y1 == H:
             return init != cv2.GC_BGD
-        m = _grabcut(image, init, (x0, y0, x1 - x0, y1 - y0), seed)
+        m = grabcut(image, init, (x0, y0, x1 - x0, y1 - y0), seed)
         return m if m.any() else init != cv2.GC_BGD
     pts = mark["points"]
     if not isinstance(pts, list) or not pts:
@@ -111,7 +114,7 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
     init[max(0, yi.min() - pad):yi.max() + pad + 1, max(0, xi.min() - pad):xi.max() + pad + 1] = cv2.GC_PR_FGD
     for x, y in zip(xi, yi):
         cv2.circle(init, (int(x), int(y)), 1, int(cv2.GC_FGD), -1)
-    return _grabcut(image, init, None, seed)
+    return grabcut(image, init, None, seed)
 
 
 def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int, int], episodes: list[str],

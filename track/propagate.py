@@ -31,6 +31,8 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 
+from track.marks import grabcut
+
 BG = 0  # label of the background; objects are 1..K, the robot K + 1
 
 
@@ -381,11 +383,11 @@ class Propagator:
             else:
                 st.extent[c] |= seen
         if cfg.settle_cut:
+            hand = (new == R) if R is not None else np.zeros_like(new, bool)
             for c in range(1, K + 1):
                 if moved[c]:
                     st.pending[c] = True
                 elif st.pending[c] and st.since_moved[c] >= cfg.settle:
-                    hand = (new == R) if R is not None else np.zeros_like(new, bool)
                     if not (hand & _dilate(st.extent[c], cfg.settle_cut + 2)).any():
                         new = self._cut(st, image, new, c)
                         st.pending[c] = False
@@ -461,6 +463,10 @@ class Propagator:
         return new
 
     def _cut(self, st: _State, image: np.ndarray, new: np.ndarray, c: int) -> np.ndarray:
+        """Object ``c``, come to rest, cut out afresh by GrabCut within ``settle_cut`` pixels of
+        where it is: its seen pixels (eroded) surely its, its extent probably, the band around
+        probably not, the hand surely not. Pixels it gives up go to another object whose extent
+        covers them, else to the background."""
         cfg = self.cfg
         H, W = new.shape
         seen = new == c
@@ -479,15 +485,8 @@ class Propagator:
             init[(new == self.K + 1)[y0:y1, x0:x1]] = cv2.GC_BGD
         if not (init == cv2.GC_FGD).any() or not ((init == cv2.GC_BGD) | (init == cv2.GC_PR_BGD)).any():
             return new
-        cv2.setRNGSeed(0)
-        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
-        crop = np.ascontiguousarray(image[y0:y1, x0:x1, ::-1])
-        try:
-            cv2.grabCut(crop, init, None, bgd, fgd, 3, cv2.GC_INIT_WITH_MASK)
-        except cv2.error:
-            return new
         fg = np.zeros_like(seen)
-        fg[y0:y1, x0:x1] = (init == cv2.GC_FGD) | (init == cv2.GC_PR_FGD)
+        fg[y0:y1, x0:x1] = grabcut(image[y0:y1, x0:x1], init, None, seed=0, iters=3)
         lost = seen & ~fg
         new[fg] = c
         if lost.any():

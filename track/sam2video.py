@@ -72,8 +72,7 @@ class Sam2Method:
         # one SAM 2 object per marked object and the robot; the memory kept is what SAM 2 attends to
         cfg = self.model.config
         self.keep = max(int(cfg.num_maskmem), int(cfg.max_object_pointers_in_encoder)) + 1
-        self.marks = {m.episode: (m, im) for m, im in zip(marks, marked_images)}
-        self.dataset_mark = (marks[0], marked_images[0])
+        self.dataset_mark = (marks[0], marked_images[0])  # an episode's own mark is one of its frames
         self.n_objects, self.robot = len(marks[0].objects), marks[0].robot
         self.parallel = self.device == "cpu"
 
@@ -123,15 +122,10 @@ class Sam2Method:
 
     def track_episode(self, images: np.ndarray, marked=None) -> np.ndarray:
         """(T, H, W) int8 labels of the episode's frames ``images`` (T, H, W, 3)."""
-        n = self.n_objects + int(self.robot)
+        mark, image = self.dataset_mark if marked is None else (marked, None)
+        ids = [k for k in range(1, self.n_objects + int(self.robot) + 1) if (mark.labels == k).any()]
         if marked is None:
-            mark, image = self.dataset_mark
-            labels = mark.labels
-            ids = [k for k in range(1, n + 1) if (labels == k).any()]
-            frames = [image, *images]
-            return np.stack(self._stream(frames, labels, ids)[1:])
-        mark, _ = self.marks[marked.episode]
-        ids = [k for k in range(1, n + 1) if (mark.labels == k).any()]
+            return np.stack(self._stream([image, *images], mark.labels, ids)[1:])
         t0 = mark.frame
         forward = self._stream(images[t0:], mark.labels, ids)
         backward = self._stream(images[t0::-1], mark.labels, ids)[1:]

@@ -38,6 +38,22 @@ def user_marks():
 
 
 @pytest.fixture
+def symbolizes(capsys):
+    """``symbolizes(tracked, run)``: ``symbolize`` runs on a random model's masks, wherever they are:
+    it finishes with a graph, or stops with a one-line error naming the problem, never a traceback."""
+    from vis2plan.cli import main
+
+    def run_it(tracked, run):
+        code = main(["symbolize", str(tracked), "--objects", ",".join(OBJECTS), "--out", str(run), "--workers", "1",
+                     "--plot-episodes", "0"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 0 and (run / "symbols" / "graph.json").exists() or (
+            code == 2 and err[-1].startswith("vis2plan symbolize: error: ")), err[-3:]
+
+    return run_it
+
+
+@pytest.fixture
 def blind(monkeypatch):
     """Reading a segmentation or ground truth from a file that is not a tracker's output fails."""
     real_seg = PlayData.segmentation

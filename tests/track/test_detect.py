@@ -40,7 +40,7 @@ def tiny_owlv2(tmp_path_factory):
     return path
 
 
-def test_owlv2_finds_objects_by_name_into_symbolize(tiny_play, tmp_path, tiny_owlv2, capsys):
+def test_owlv2_finds_objects_by_name_into_symbolize(tiny_play, tmp_path, tiny_owlv2, symbolizes):
     rgb = rgb_only_copy(tiny_play, tmp_path / "rgb.h5")
     out = tmp_path / "tracked.h5"
     assert main(["track", str(rgb), "--objects", "bowl,pan,stove", "--method", f"owlv2:{tiny_owlv2}",
@@ -51,13 +51,8 @@ def test_owlv2_finds_objects_by_name_into_symbolize(tiny_play, tmp_path, tiny_ow
         assert tracks["method_info"]["name"] == "owlv2" and tracks["method_info"]["robot"] == "robot gripper"
         seg = f["data/demo_0/obs/agentview_segmentation"][:]
         assert seg.shape[0] == f["data/demo_0/actions"].shape[0] and (seg > 0).any()
-    run = tmp_path / "run"
     # a random detector's boxes are anywhere: symbolize runs on them, whatever it finds
-    code = main(["symbolize", str(out), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
-                 "--plot-episodes", "0"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 0 and (run / "symbols" / "graph.json").exists() or (
-        code == 2 and err[-1].startswith("vis2plan symbolize: error: ")), err[-3:]
+    symbolizes(out, tmp_path / "run")
 
 
 def test_owlv2_bad_checkpoint_is_one_line(tiny_play, tmp_path, capsys):

@@ -50,7 +50,7 @@ def tiny_sam2(tmp_path_factory):
 
 @pytest.mark.slow
 def test_sam2_propagates_the_marks_into_symbolize(tiny_play, tmp_path, tiny_sam2, blind, monkeypatch, user_marks,
-                                                  capsys):
+                                                  symbolizes):
     rgb = rgb_only_copy(tiny_play, tmp_path / "rgb.h5")
     # demo_0 marked at its start (and marking the dataset), demo_1 in its middle: followed both ways
     with PlayData(rgb) as p:
@@ -67,13 +67,8 @@ def test_sam2_propagates_the_marks_into_symbolize(tiny_play, tmp_path, tiny_sam2
             seg = f[f"data/{ep}/obs/agentview_segmentation"][:]
             assert seg.shape[0] == f[f"data/{ep}/actions"].shape[0] and seg.dtype == np.int16
         seg1 = f["data/demo_1/obs/agentview_segmentation"][:]
-    run = tmp_path / "run"
     # a random model's masks are anywhere after the marked frame: symbolize runs on them, whatever it finds
-    code = main(["symbolize", str(out), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
-                 "--plot-episodes", "0"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 0 and (run / "symbols" / "graph.json").exists() or (
-        code == 2 and err[-1].startswith("vis2plan symbolize: error: ")), err[-3:]
+    symbolizes(out, tmp_path / "run")
     monkeypatch.undo()
     # on its own marked frame, SAM 2 gives back the mark (its conditioning mask, through the
     # resize to the model's input and back): the ids, the order of the frames and the sizes are right

@@ -108,40 +108,42 @@ def seed_run(run_path: Path, seed: int) -> Path:
     return d
 
 
-def train_seeds(dirs: dict[int, Path], workers: int) -> None:
-    """Trains the policies that are missing, ``workers`` at a time, the cores shared among them."""
+def train_seed(job: tuple[int, str, str]) -> tuple[int, int, float]:
+    """Train the policy of seed ``s`` into run ``d`` with ``threads`` threads (an executor's unit:
+    ``vis2plan train`` in a process of its own, its log beside the policy); (seed, exit code, s)."""
+    s, d, threads = job
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-m", "vis2plan", "train", d, "--what", "policy", "--seed", str(s), "--threads", threads]
+    with open(Path(d) / "train.log", "w") as log:
+        rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "OMP_NUM_THREADS": threads}).returncode
+    return s, rc, time.perf_counter() - t0
+
+
+def train_seeds(dirs: dict[int, Path], workers: int, ray: str | None = None) -> None:
+    """Trains the policies that are missing, ``workers`` at a time (the cores shared among them),
+    as units of local processes or of the Ray cluster ``ray`` (each seed's run on a shared path)."""
+    from executor import make_executor
+
     threads = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    todo = [(s, d) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
-    running: list[tuple[int, Path, subprocess.Popen, float, object]] = []
-    while todo or running:
-        while todo and len(running) < max(1, workers):
-            s, d = todo.pop(0)
-            log = open(d / "train.log", "w")
-            cmd = [sys.executable, "-m", "vis2plan", "train", str(d), "--what", "policy",
-                   "--seed", str(s), "--threads", threads]
-            env = {**os.environ, "OMP_NUM_THREADS": threads}
-            running.append((s, d, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env),
-                            time.perf_counter(), log))
-            print(f"training the policy with seed {s} (log: {d / 'train.log'})", flush=True)
-        time.sleep(5)
-        for item in list(running):
-            s, d, proc, t0, log = item
-            if proc.poll() is None:
-                continue
-            running.remove(item)
-            log.close()
-            if proc.returncode != 0:
-                raise SystemExit(f"training the policy with seed {s} failed; see {d / 'train.log'}")
-            print(f"  seed {s} trained in {time.perf_counter() - t0:.0f} s", flush=True)
+    todo = [(s, str(d), threads) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
+    if not todo:
+        return
+    for s, d, _ in todo:
+        print(f"training the policy with seed {s} (log: {Path(d) / 'train.log'})", flush=True)
+    with make_executor(workers, ray, local_workers=workers) as ex:
+        for s, rc, dt in ex.map(train_seed, todo):
+            if rc != 0:
+                raise SystemExit(f"training the policy with seed {s} failed; see {dirs[s] / 'train.log'}")
+            print(f"  seed {s} trained in {dt:.0f} s", flush=True)
 
 
-def seed_runs(run_path: Path, seeds: list[int], workers: int) -> dict[int, Path]:
+def seed_runs(run_path: Path, seeds: list[int], workers: int, ray: str | None = None) -> dict[int, Path]:
     """Seed -> the run holding the policy trained with that seed (the run itself for its own
     policy's seed, else RUN/policy-seeds/seed-S), the missing ones trained first."""
     own = (policy_settings(run_path) or {}).get("seed")  # the run's own policy serves its seed
     dirs = {s: (run_path if s == own else seed_run(run_path, s)) for s in seeds}
     check_reused(run_path, dirs)
-    train_seeds({s: d for s, d in dirs.items() if d != run_path}, workers)
+    train_seeds({s: d for s, d in dirs.items() if d != run_path}, workers, ray)
     return dirs
 
 

@@ -20,12 +20,12 @@ so ``--train-workers 1`` is the faster choice there.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
 from common import DEFAULT_RUN, parse_seeds, seed_runs, trained_run
-from success import evaluate_row
+from executor import make_executor
+from success import evaluate_table, row_settings
 from vis2plan.context import RunContext
 
 TARGETS = {"short": 0.90, "long": 0.80}
@@ -37,25 +37,26 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1,2", help="comma-separated training seeds of the policy")
     ap.add_argument("--trials", type=int, default=20, help="trials per task (default 20, as success.py)")
     ap.add_argument("--tasks", default="short,long", help="short, long or task names (default short,long)")
-    ap.add_argument("--workers", type=int, default=2, help="evaluations in parallel (default 2)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="trials run in parallel: local processes (default 2), or with --ray the trials in flight "
+                         "(default: the cluster's CPUs)")
+    ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
+                    help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
     ap.add_argument("--train-workers", type=int, default=None,
-                    help="trainings in parallel, the cores shared among them (default --workers)")
+                    help="trainings in parallel, the cores shared among them (default --workers, else 2)")
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     run = trained_run(args.run)
-    dirs = seed_runs(run.path, seeds, args.train_workers or args.workers)
-
-    import multiprocessing as mp
+    dirs = seed_runs(run.path, seeds, args.train_workers or args.workers or 2, args.ray)
 
     tasks = RunContext(run.path).tasks(args.tasks)
-    table = {}
     # success.py's own vis2plan-astar row, on its trial seeds (base 0), once per policy
-    jobs = [("vis2plan-astar", str(dirs[s]), args.trials, args.tasks, 0, None) for s in seeds]
-    with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
-        for s, (_, rows, dt) in zip(seeds, pool.imap(evaluate_row, jobs)):
-            table[s] = rows
-            avg = {h: np.mean([r["success_rate"] for r in rows if r["horizon"] == h] or [np.nan]) for h in TARGETS}
-            print(f"seed {s}: short {avg['short']:.2f}  long {avg['long']:.2f}   ({dt:.0f} s)", flush=True)
+    rows = {s: row_settings("vis2plan-astar", dirs[s]) for s in seeds}
+    with make_executor(args.workers, args.ray, local_workers=2) as ex:
+        table = evaluate_table(rows, tasks, args.trials, ex, lambda s: f"seed {s}")
+    for s, per_task in table.items():
+        avg = {h: np.mean([r["success_rate"] for r in per_task if r["horizon"] == h] or [np.nan]) for h in TARGETS}
+        print(f"seed {s}: short {avg['short']:.2f}  long {avg['long']:.2f}", flush=True)
 
     print(f"\nVis2Plan-A* success per task and policy training seed ({args.trials} trials each, the same trials):")
     print(f"{'task':22s}" + "".join(f"{'seed ' + str(s):>9s}" for s in seeds) + f"{'mean':>9s}")

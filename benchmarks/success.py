@@ -26,9 +26,10 @@ import time
 import numpy as np
 
 from common import default_run, parse_seeds, seed_runs, trained_run
-from grounding.closed_loop import evaluate
+from executor import make_executor
 from sim.libero.tasks import PAPER_TABLE, paper_average
 from vis2plan.context import RunContext
+from vis2plan.trials import evaluate_rows
 
 # name: (method, controller, planner, retry after N steps without progress; None: the loop's default)
 ROWS = {
@@ -46,20 +47,31 @@ ROWS = {
 #: the rows each world's table has by default ("all": every row of ROWS)
 DEFAULT_ROWS = {"kitchen": "all",
                 "libero": "direct,gsr,uvd,vis2plan-astar,vis2plan-fd,vis2plan-oracle"}
-def evaluate_row(job):
-    """One row of the table: (name, run path, trials, tasks, seed, views) -> (name, per-task rows, seconds)."""
-    name, run_path, trials, tasks_spec, seed, views = job
-    import torch
-
-    torch.set_num_threads(1)
+def row_settings(name: str, run_path, views: int | None = None, seed: int = 0) -> tuple:
+    """Row ``name`` of the table as :func:`vis2plan.trials.evaluate_rows` takes it: (run folder, its
+    eval settings with the row's method, controller, planner and retries, trial seed, goal cache)."""
+    from dataclasses import replace
 
     method, controller, planner, retry = ROWS[name]
-    t0 = time.perf_counter()
     ctx = RunContext(run_path)
-    loop = ctx.closed_loop(method, controller, planner, retry_after=retry, views=views)
-    res = evaluate(loop, ctx.tasks(tasks_spec), trials, seed, keep_rollout=False, goal_cache=ctx.run.goal_cache)
-    loop.close()
-    return name, res["tasks"], time.perf_counter() - t0
+    cfg = replace(ctx.eval_config(), method=method, controller=controller, planner=planner,
+                  **{k: v for k, v in (("retry_after", retry), ("views", views)) if v is not None})
+    return str(run_path), cfg, seed, ctx.run.goal_cache
+
+
+def evaluate_table(rows: dict, tasks: list, trials: int, executor, label=str) -> dict:
+    """Every trial of every row (``rows``: key -> :func:`row_settings`) on ``executor``; each row's
+    averages are printed as its last trial comes in. Returns key -> per-task rows."""
+    total = {k: len(tasks) * trials for k in rows}
+    t0 = time.perf_counter()
+
+    def progress(key, task, result):
+        total[key] -= 1
+        if not total[key]:
+            print(f"{label(key):32s} done at {time.perf_counter() - t0:.0f} s", flush=True)
+
+    res = evaluate_rows(rows, tasks, trials, executor, progress, keep_rollout=False)
+    return {k: v["tasks"] for k, v in res.items()}
 
 
 def _average(rows: list[dict], horizon: str, key: str = "success_rate") -> float:
@@ -90,7 +102,11 @@ def main() -> None:
     ap.add_argument("--train-workers", type=int, default=1, help="policy trainings in parallel (default 1)")
     ap.add_argument("--views", type=int, default=None,
                     help="test-time augmentation of the learned policy (default: the eval default)")
-    ap.add_argument("--workers", type=int, default=2, help="rows evaluated in parallel (results do not depend on it)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="trials run in parallel: local processes (default 2), or with --ray the trials in flight "
+                         "(default: the cluster's CPUs); results do not depend on it")
+    ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
+                    help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
     args = ap.parse_args()
     run = trained_run(args.run or default_run(args.world), world=args.world)
     ctx = RunContext(run.path)
@@ -102,25 +118,27 @@ def main() -> None:
     if unknown:
         raise SystemExit(f"unknown row {unknown[0]!r}; rows are {', '.join(ROWS)}")
     seeds = parse_seeds(args.policy_seeds, "--policy-seeds") if args.policy_seeds else [None]
-    dirs = seed_runs(run.path, seeds, args.train_workers) if seeds != [None] else {None: run.path}
+    dirs = seed_runs(run.path, seeds, args.train_workers, args.ray) if seeds != [None] else {None: run.path}
     cfg = ctx.eval_config()
     print(f"{args.world}: {run.path}, budgets {cfg.budget_short} / {cfg.budget_long} steps, {args.trials} trials "
           f"per task, trial seed {args.seed}"
           + (f", policy seeds {','.join(map(str, seeds))}" if seeds != [None] else ""), flush=True)
     # a learned row once per policy seed, the oracle (no policy) once
     keys = [(n, s) for n in names for s in (seeds if ROWS[n][1] == "learned" else seeds[:1])]
-    jobs = [(n, str(dirs[s]), args.trials, args.tasks, args.seed, args.views) for n, s in keys]
-    table: dict[str, dict] = {n: {} for n in names}  # row -> policy seed -> per-task rows
-    import multiprocessing as mp
+    rows = {(n, s): row_settings(n, dirs[s], args.views, args.seed) for n, s in keys}
+
+    def label(key):
+        n, s = key
+        return f"{n} (policy seed {s})" if s is not None and ROWS[n][1] == "learned" else n
 
     t0 = time.perf_counter()
-    with mp.get_context("spawn").Pool(max(1, args.workers)) as pool:
-        for (name, s), (_, rows, dt) in zip(keys, pool.imap(evaluate_row, jobs)):
-            table[name][s] = rows
-            tag = f"{name} (policy seed {s})" if s is not None and ROWS[name][1] == "learned" else name
-            print(f"{tag:32s} short {_average(rows, 'short'):.2f}  long {_average(rows, 'long'):.2f}   ({dt:.0f} s)",
-                  flush=True)
-    print(f"all rows in {time.perf_counter() - t0:.0f} s with {args.workers} workers")
+    with make_executor(args.workers, args.ray, local_workers=2) as ex:
+        done = evaluate_table(rows, tasks, args.trials, ex, label)
+    table: dict[str, dict] = {n: {} for n in names}  # row -> policy seed -> per-task rows
+    for (name, s), per_task in done.items():
+        table[name][s] = per_task
+        print(f"{label((name, s)):32s} short {_average(per_task, 'short'):.2f}  long {_average(per_task, 'long'):.2f}")
+    print(f"all rows in {time.perf_counter() - t0:.0f} s, {ex.workers} {ex.name} workers")
     paper = PAPER_TABLE if args.world == "libero" else {}
     many = len(seeds) > 1
     print(f"\nsuccess rate per task ({args.trials} trials each" + (", mean over the policy seeds" if many else "")

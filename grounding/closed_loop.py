@@ -252,33 +252,50 @@ def trial_seed(base: int, task_index: int, trial: int) -> int:
     return int(np.random.SeedSequence([base, task_index, trial]).generate_state(1)[0] % (2**31))
 
 
+def run_trial(loop: ClosedLoop, goal_world, task: Task, task_index: int, trial: int, seed: int = 0,
+              record_every: int = 0, goal_cache=None) -> TrialResult:
+    """Trial ``trial`` of ``task`` (the ``task_index``-th task of the table): a pure function of
+    the run, the settings and (seed, task index, trial), so trials may run anywhere, in any order.
+    ``record_every``: steps between the frames kept (0: none)."""
+    s = trial_seed(seed, task_index, trial)
+    loop.record_every = record_every
+    try:
+        return loop.run(task, s, cached_goal_images(goal_world, task, s, goal_cache))
+    except (GroundingError, GoalStagingError) as e:  # e.g. a goal the data never showed: a failed trial, said why
+        return TrialResult(task.name, s, False, 0.0, 0, message=str(e))
+
+
+def summarize(tasks: list[Task], results: list[list[TrialResult]], keep_rollout: bool = True) -> dict:
+    """The table of :func:`evaluate` from each task's trial results (in trial order)."""
+    rows, rollouts = [], {}
+    for task, rs in zip(tasks, results):
+        if keep_rollout and rs:
+            rollouts[task.name] = rs[0].frames
+        notes = sorted({r.message for r in rs if r.message})
+        rows.append({"name": task.name, "horizon": task.horizon, "trials": len(rs), "notes": notes,
+                     "success_rate": float(np.mean([r.success for r in rs])),
+                     "subgoal_rate": float(np.mean([r.subgoal_rate for r in rs])),
+                     "mean_steps": float(np.mean([r.steps for r in rs])),
+                     "mean_retries": float(np.mean([r.retries for r in rs])),
+                     "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in rs]) if
+                                                       any(r.plan_ms for r in rs) else [0.0]))})
+    return {"tasks": rows, "rollouts": rollouts}
+
+
 def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, progress=None,
              keep_rollout: bool = True, record_every: int = RECORD_EVERY, goal_cache=None) -> dict:
-    """Success and subgoal rates per task; the same seeds give the same results.  ``goal_cache``: a
-    folder where the trials' goal images are kept once staged (every method then sees the same
-    photos without staging them again; see :mod:`sim.goal_cache`)."""
-    rows, rollouts = [], {}
+    """Success and subgoal rates per task, the trials one after another in this process; the same
+    seeds give the same results (``vis2plan.trials.evaluate_run`` runs them on an executor).
+    ``goal_cache``: a folder where the trials' goal images are kept once staged (every method then
+    sees the same photos without staging them again; see :mod:`sim.goal_cache`)."""
+    results = []
     with closing(make_world(world_name_of(loop.play))) as goal_world:  # the goals' photographer
         for ti, task in enumerate(tasks):
-            results = []
+            results.append([])
             for k in range(trials):
-                s = trial_seed(seed, ti, k)
-                loop.record_every = record_every if (keep_rollout and k == 0) else 0
-                try:
-                    r = loop.run(task, s, cached_goal_images(goal_world, task, s, goal_cache))
-                except (GroundingError, GoalStagingError) as e:  # e.g. a goal the data never showed: a failed trial, said why
-                    r = TrialResult(task.name, s, False, 0.0, 0, message=str(e))
-                results.append(r)
-                if k == 0 and keep_rollout:
-                    rollouts[task.name] = r.frames
+                r = run_trial(loop, goal_world, task, ti, k, seed, record_every if (keep_rollout and k == 0) else 0,
+                              goal_cache)
+                results[-1].append(r)
                 if progress:
                     progress(task, r)
-            notes = sorted({r.message for r in results if r.message})
-            rows.append({"name": task.name, "horizon": task.horizon, "trials": trials, "notes": notes,
-                         "success_rate": float(np.mean([r.success for r in results])),
-                         "subgoal_rate": float(np.mean([r.subgoal_rate for r in results])),
-                         "mean_steps": float(np.mean([r.steps for r in results])),
-                         "mean_retries": float(np.mean([r.retries for r in results])),
-                         "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in results]) if
-                                                           any(r.plan_ms for r in results) else [0.0]))})
-    return {"tasks": rows, "rollouts": rollouts}
+    return summarize(tasks, results, keep_rollout)

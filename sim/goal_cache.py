@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import socket
 import sys
 from pathlib import Path
 
@@ -58,7 +59,8 @@ def cached_goal_images(world, task, seed: int, cache: Path | str | None) -> list
             states = json.loads(str(z["states"]))
             return [GoalImage(rgb, seg, st) for rgb, seg, st in zip(z["rgb"], z["segmentation"], states)]
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")  # rows in parallel: the last rename wins
+    # trials in parallel, on several machines sharing the folder: the last rename wins
+    tmp = path.with_name(f".{path.name}.{socket.gethostname()}-{os.getpid()}.tmp.npz")
     try:
         goals = world.goal_images(task, seed)
     except GoalStagingError as e:

@@ -18,7 +18,6 @@ The world must implement ``dataset_mismatch(attrs)`` (why a file is not of its s
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -165,9 +164,9 @@ def _replay(job: tuple[str, str]) -> tuple[str, dict[str, np.ndarray]]:
     return name, out
 
 
-def _replayed(path: Path, names: list[str], world: str, image_size: int, workers: int) -> Iterator:
+def _replayed(path: Path, names: list[str], world: str, image_size: int, executor) -> Iterator:
     jobs = [(str(path), n) for n in names]
-    if workers <= 1:
+    if executor.runs_here(len(jobs)):
         global _world
         _init(world, image_size)
         try:
@@ -176,8 +175,8 @@ def _replayed(path: Path, names: list[str], world: str, image_size: int, workers
             _world.close()
             _world = None
         return
-    with mp.get_context("spawn").Pool(workers, initializer=_init, initargs=(world, image_size)) as pool:
-        yield from pool.imap(_replay, jobs)
+    # an episode is a unit: workers read the source file by its path
+    yield from executor.map(_replay, jobs, _init, (world, image_size))
 
 
 @dataclass
@@ -217,10 +216,14 @@ def plan_import(src: str | os.PathLike, out: str | os.PathLike, world: str = "li
     return ImportPlan(src, out, world, eps, n, attrs)
 
 
-def run_import(plan: ImportPlan, workers: int = 1, progress: Callable[[int, int], None] | None = None) -> dict:
-    """Replay and write ``plan`` (atomically); returns a summary (episodes, frames, image size)."""
+def run_import(plan: ImportPlan, workers: int = 1, progress: Callable[[int, int], None] | None = None,
+               executor=None) -> dict:
+    """Replay and write ``plan`` (atomically) with ``executor`` (None: ``workers`` local processes;
+    the file does not depend on it); returns a summary (episodes, frames, image size)."""
+    from executor import LocalExecutor
     from sim.world import world_class
 
+    executor = executor or LocalExecutor(workers)
     cls, attrs, n = world_class(plan.world), plan.attrs, plan.image_size
     source = {"file": plan.src.name, "episodes": [e.name for e in plan.episodes],
               **{k: attrs[k] for k in ("env_name", "bddl_file_name", "problem_info", "env_args") if k in attrs}}
@@ -229,7 +232,7 @@ def run_import(plan: ImportPlan, workers: int = 1, progress: Callable[[int, int]
     frames = 0
     with PlayWriter(plan.out, cls.env_name, env_args, dict(cls.segmentation_ids),
                     {o: list(cls.object_state_names[o]) for o in cls.task_objects}, list(cls.skills)) as w:
-        for name, arrays in _replayed(plan.src, [e.name for e in plan.episodes], plan.world, n, workers):
+        for name, arrays in _replayed(plan.src, [e.name for e in plan.episodes], plan.world, n, executor):
             w.add_episode(arrays, seed=int(name[5:]))
             frames += len(arrays["actions"])
             if progress:
@@ -239,8 +242,8 @@ def run_import(plan: ImportPlan, workers: int = 1, progress: Callable[[int, int]
 
 def import_dataset(src: str | os.PathLike, out: str | os.PathLike, world: str = "libero",
                    image_size: int | None = None, episodes: int | None = None, workers: int = 1,
-                   progress: Callable[[int, int], None] | None = None) -> dict:
+                   progress: Callable[[int, int], None] | None = None, executor=None) -> dict:
     """Write ``src`` (robomimic layout with ``states``) as a ``play.h5`` of ``world`` at ``out``,
     atomically; ``image_size`` defaults to the file's own, ``episodes`` to all of them.  Returns a
     summary (episodes, frames, image size)."""
-    return run_import(plan_import(src, out, world, image_size, episodes), workers, progress)
+    return run_import(plan_import(src, out, world, image_size, episodes), workers, progress, executor)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
 import os
 from pathlib import Path
 from typing import Callable
@@ -77,9 +76,14 @@ def _work(episode: str) -> tuple[str, dict[str, np.ndarray]]:
 
 def extract_all(play: PlayData, objects: list[str], spec: str, cache_dir: Path | None, workers: int = 1,
                 progress: Callable[[str, bool], None] | None = None,
-                tracks: str = "segmentation") -> dict[str, dict[str, np.ndarray]]:
+                tracks: str = "segmentation", executor=None) -> dict[str, dict[str, np.ndarray]]:
     """Raw features of every episode, ``{episode: {object: (T, D)}}``, from the cache where it has
-    them; ``tracks`` names the track source (:data:`symbolize.tracks.TRACK_SOURCES`)."""
+    them; ``tracks`` names the track source (:data:`symbolize.tracks.TRACK_SOURCES`). Episodes not
+    cached are units of ``executor`` (None: ``workers`` local processes), which read the play file
+    by its path."""
+    from executor import LocalExecutor
+
+    executor = executor or LocalExecutor(workers)
     extractor = get_extractor(spec)
     source = make_tracks(tracks, play, objects)
     folder = None
@@ -107,13 +111,11 @@ def extract_all(play: PlayData, objects: list[str], spec: str, cache_dir: Path |
         if progress:
             progress(ep, False)
 
-    if workers <= 1 or len(todo) <= 1:
+    if executor.runs_here(len(todo)):
         for ep in todo:
             store(ep, extract_episode(play, source, extractor, ep))
     else:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(min(workers, len(todo)), initializer=_init,
-                      initargs=(str(play.path), objects, spec, play.image_key, play.segmentation_key, tracks)) as pool:
-            for ep, feats in pool.imap(_work, todo):
-                store(ep, feats)
+        initargs = (str(Path(play.path).resolve()), objects, spec, play.image_key, play.segmentation_key, tracks)
+        for ep, feats in executor.map(_work, todo, _init, initargs):
+            store(ep, feats)
     return {ep: out[ep] for ep in play.episodes}

@@ -79,13 +79,15 @@ def _groups(views: list[RestViews], objects: list[str]) -> dict[str, np.ndarray]
 
 
 def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None = None,
-              progress: Progress | None = None) -> Symbols:
+              progress: Progress | None = None, executor=None) -> Symbols:
     """Stable states, object states and the transition graph of ``play``.
 
     Reads images, segmentation and proprioception only, never the dataset's ``gt/`` group.
     ``cache_dir`` keeps per-episode features between runs; ``progress(stage, done, total)``
     reports on the feature extraction (stage "features" or "features (cached)"), then on the rest
-    views (stage "rest views"), one call per episode.
+    views (stage "rest views"), one call per episode. ``executor`` (an :class:`executor.Executor`;
+    None: ``cfg.workers`` local processes) runs the feature extraction; the symbols do not depend
+    on it.
     """
     tracks = check_inputs(play, cfg)
     timings: dict[str, float] = {}
@@ -99,7 +101,7 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
             progress("features (cached)" if cached else "features", done[0], n_ep)
 
     raw = extract_all(play, list(cfg.objects), cfg.features, Path(cache_dir) if cache_dir else None,
-                      cfg.workers, tick, tracks=cfg.tracks)
+                      cfg.workers, tick, tracks=cfg.tracks, executor=executor)
     timings["features_s"] = time.perf_counter() - t0
     frames = sum(play.num_samples(ep) for ep in play.episodes)
     timings["frames"] = frames

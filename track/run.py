@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
 import os
 import shutil
 import sys
@@ -160,10 +159,15 @@ class TrackJob:
     def total(self) -> int:
         return sum(self.frames.values())
 
-    def run(self, progress: Callable[[str, int, bool], None] | None = None) -> Path:
+    def run(self, progress: Callable[[str, int, bool], None] | None = None, executor=None) -> Path:
         """Track every episode not yet kept in the parts folder, then write the copy.
-        ``progress(episode, frames, resumed)`` is called per episode."""
+        ``progress(episode, frames, resumed)`` is called per episode. Episodes are units of
+        ``executor`` (None: ``cfg.workers`` local processes), which read the play file by its path;
+        a method that cannot be run in parallel (a model on a GPU) runs here."""
+        from executor import LocalExecutor
+
         cfg, parts = self.cfg, self.parts
+        executor = executor or LocalExecutor(cfg.workers)
         parts.mkdir(parents=True, exist_ok=True)
         todo = []
         for ep in self.episodes:
@@ -181,17 +185,15 @@ class TrackJob:
                 progress(ep, len(labels), False)
 
         by_ep = {m.episode: m for m in self.marks}
-        if cfg.workers <= 1 or len(todo) <= 1 or not getattr(self.method, "parallel", True):
+        if executor.runs_here(len(todo)) or not getattr(self.method, "parallel", True):
             with PlayData(self.play_path, image_key=cfg.image_key) as play:
                 for ep in todo:
                     keep(ep, self.method.track_episode(play.images(ep), by_ep.get(ep)))
         else:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(min(cfg.workers, len(todo)), initializer=_init,
-                          initargs=(str(self.play_path), cfg.image_key, cfg.method, self.marks, self.images,
-                                    cfg.settings, cfg.seed, cfg.objects)) as pool:
-                for ep, labels in pool.imap(_work, todo):
-                    keep(ep, labels)
+            initargs = (str(self.play_path.resolve()), cfg.image_key, cfg.method, self.marks, self.images,
+                        cfg.settings, cfg.seed, cfg.objects)
+            for ep, labels in executor.map(_work, todo, _init, initargs):
+                keep(ep, labels)
         info = {"name": self.name, **getattr(self.method, "describe", lambda: {})()}
         robot = self.marks[0].robot if self.marks else bool(getattr(self.method, "robot_query", ""))
         _assemble(self.play_path, self.out, parts, cfg, self.marks, robot, info)

@@ -102,3 +102,32 @@ def print_table(rows: list[dict], columns: list[str]) -> None:
     print("  ".join(c.ljust(widths[c]) for c in columns))
     for r in rows:
         print("  ".join(str(r[c]).ljust(widths[c]) for c in columns))
+
+
+# ------------------------------------------------------------------ where the units of work run
+def add_executor_args(p, workers_default: int, what: str) -> None:
+    """``--workers N`` and ``--ray [ADDRESS]``: ``what`` (e.g. "episodes recorded") run in N local
+    processes, or as tasks on a Ray cluster."""
+    from executor import RAY_ENV
+
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help=f"{what} in parallel: local processes (default {workers_default}), or with --ray the "
+                        "units in flight (default: the cluster's CPUs); results do not depend on it")
+    p.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
+                   help="run the units on a Ray cluster: HOST:PORT of its head, auto (bare --ray: the cluster "
+                        "this machine joined with `ray start`) or local (a private Ray on this machine); "
+                        f"default ${RAY_ENV}, else local processes. Workers read the data by its path: on "
+                        "several machines, a filesystem they all mount at the same path")
+    p.set_defaults(workers_default=workers_default)
+
+
+def executor_from_args(args):
+    """The :class:`executor.Executor` that ``add_executor_args``' options ask for."""
+    from executor import make_executor
+
+    return make_executor(args.workers, args.ray, local_workers=args.workers_default)
+
+
+def workers_of(args) -> int:
+    """The worker count a command records (the local default when none was given)."""
+    return args.workers or args.workers_default

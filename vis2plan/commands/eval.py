@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from vis2plan.commands.common import nonneg_int, planner_help, positive_int, print_table, timeout
+from vis2plan.commands.common import (add_executor_args, executor_from_args, nonneg_int, planner_help, positive_int,
+                                      print_table, timeout)
 
 
 def add_parser(sub) -> None:
@@ -49,6 +50,7 @@ def add_parser(sub) -> None:
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
+    add_executor_args(p, 1, "trials run")
     p.set_defaults(func=run)
 
 
@@ -60,10 +62,10 @@ def run(args) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from grounding.closed_loop import evaluate
     from planners import check_planner
     from sim import contact_sheet
     from vis2plan.results import EvalResults
+    from vis2plan.trials import evaluate_run, prime
 
     check_planner(args.planner)
     ctx.check_world(args.world)
@@ -72,16 +74,17 @@ def run(args) -> int:
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
                           method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
                           timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long)
-    loop = ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg)
-    with tqdm(total=len(tasks) * cfg.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
-        res = evaluate(loop, tasks, cfg.trials, cfg.seed, progress=lambda t, r: bar.update(1),
-                       record_every=cfg.record_every, goal_cache=run.goal_cache)
-    loop.close()
+    with executor_from_args(args) as ex:
+        if ex.runs_here(len(tasks) * cfg.trials):  # built here: its bars shown, its errors said first
+            prime(run.path, cfg, ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg))
+        with tqdm(total=len(tasks) * cfg.trials, desc="eval", unit="trial", file=sys.stderr) as bar:
+            res = evaluate_run(run.path, cfg, tasks, ex, progress=lambda t, r: bar.update(1),
+                               goal_cache=run.goal_cache)
     run.update_config("eval", cfg)
     label = "oracle (privileged scripted controller)" if args.policy == "oracle" else "learned"
     out = EvalResults(planner=args.planner, policy=label, method=args.method, seed=args.seed,
-                      retry_after=loop.retry_after if args.policy == "learned" else 0,
-                      views=loop.policy.views if args.policy == "learned" else 0, tasks=res["tasks"],
+                      retry_after=cfg.retry_after if args.policy == "learned" else 0,
+                      views=cfg.views if args.policy == "learned" else 0, tasks=res["tasks"],
                       world=ctx.world_name)
     results_path = run.write_eval(out, args.method, args.planner, args.policy)
     rollouts_path = run.rollouts_of(results_path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from vis2plan.commands.common import positive_int
+from vis2plan.commands.common import add_executor_args, executor_from_args, positive_int
 
 
 def add_parser(sub) -> None:
@@ -30,8 +30,7 @@ def add_parser(sub) -> None:
                    help="rendered images are N x N (default: the file's own size, else 128)")
     p.add_argument("--episodes", type=positive_int, default=None, metavar="K",
                    help="import only the first K episodes (default all)")
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help="processes replaying episodes in parallel; results do not depend on it (default 1)")
+    add_executor_args(p, 1, "episodes replayed")
     p.set_defaults(func=run)
 
 
@@ -42,7 +41,8 @@ def run(args) -> int:
 
     plan = plan_import(args.file, args.out, args.world, args.image_size, args.episodes)  # every check first
     t0 = time.perf_counter()
-    with tqdm(total=len(plan.episodes), unit="ep", desc="import", file=sys.stderr) as bar:
+    with executor_from_args(args) as ex, tqdm(total=len(plan.episodes), unit="ep", desc="import",
+                                              file=sys.stderr) as bar:
         frames = 0
 
         def progress(done: int, n: int) -> None:
@@ -51,7 +51,7 @@ def run(args) -> int:
             bar.set_postfix(frames=frames)
             bar.update(done)
 
-        summary = run_import(plan, workers=args.workers, progress=progress)
+        summary = run_import(plan, progress=progress, executor=ex)
     dt = time.perf_counter() - t0
     print(f"wrote {summary['path']}: {summary['episodes']} episodes, {summary['frames']} frames re-rendered at "
           f"{summary['image_size']}x{summary['image_size']} in {dt:.1f} s ({summary['frames'] / dt:.0f} frames/s)")

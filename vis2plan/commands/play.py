@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 import time
 
-from vis2plan.commands.common import int_range, nonneg_int, positive_int, probability
+from vis2plan.commands.common import (add_executor_args, executor_from_args, int_range, nonneg_int, positive_int,
+                                      probability, workers_of)
 
 
 def add_parser(sub) -> None:
@@ -21,8 +22,7 @@ def add_parser(sub) -> None:
     p.add_argument("--episodes", type=positive_int, default=40, help="episodes to record (default 40)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (default 0)")
     p.add_argument("--out", default="play.h5", help="output HDF5 file (default play.h5)")
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help="processes recording episodes in parallel; results do not depend on it (default 1)")
+    add_executor_args(p, 1, "episodes recorded")
     p.add_argument("--skills", type=int_range, default=(5, 15), metavar="MIN-MAX",
                    help="sub-skills per episode, drawn uniformly (default 5-15, as in the paper)")
     p.add_argument("--fumbles", type=probability, default=OperatorConfig.fumble_prob, metavar="P",
@@ -55,10 +55,10 @@ def run(args) -> int:
 
     check_available(args.world)  # before the progress bar: one line, nothing else
     lo, hi = args.skills
-    cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=args.workers, world=args.world,
+    cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=workers_of(args), world=args.world,
                      operator=OperatorConfig(min_skills=lo, max_skills=hi, fumble_prob=args.fumbles))
     t0 = time.perf_counter()
-    with tqdm(total=cfg.episodes, unit="ep", desc="play", file=sys.stderr) as bar:
+    with executor_from_args(args) as ex, tqdm(total=cfg.episodes, unit="ep", desc="play", file=sys.stderr) as bar:
         frames = 0
 
         def progress(done: int, n: int) -> None:
@@ -67,7 +67,7 @@ def run(args) -> int:
             bar.set_postfix(frames=frames)
             bar.update(1)
 
-        summary = generate_play(cfg, args.out, progress)
+        summary = generate_play(cfg, args.out, progress, executor=ex)
     dt = time.perf_counter() - t0
     print(f"wrote {summary['path']}: {summary['episodes']} episodes, {summary['frames']} frames "
           f"in {dt:.1f} s ({summary['frames'] / dt:.0f} frames/s); "

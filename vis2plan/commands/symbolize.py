@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vis2plan.commands.common import name_list, nonneg_int, number, positive_int
+from vis2plan.commands.common import add_executor_args, executor_from_args, name_list, nonneg_int, number, positive_int, workers_of
 
 
 def add_parser(sub) -> None:
@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
     p.add_argument("--tracks", default=d.tracks,
                    help=f"where the objects' masks come from: {', '.join(sorted(TRACK_SOURCES))} (default {d.tracks}: "
                         "the dataset's instance segmentation)")
-    p.add_argument("--workers", type=positive_int, default=2, help="feature-extraction processes (default 2)")
+    add_executor_args(p, 2, "episodes' features extracted")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help="random seed recorded with the run")
     g = p.add_argument_group("stable states")
     g.add_argument("--sigma", type=number, default=d.sigma, help=f"Gaussian smoothing of S_t, frames (default {d.sigma})")
@@ -127,7 +127,7 @@ def run(args) -> int:
                           max_states=args.max_states, min_silhouette=args.min_silhouette,
                           min_separation=args.min_separation,
                           silhouette_tolerance=args.silhouette_tolerance, knn_k=args.knn_k,
-                          seed=args.seed, workers=args.workers, plot_episodes=args.plot_episodes, **given)
+                          seed=args.seed, workers=workers_of(args), plot_episodes=args.plot_episodes, **given)
     cfg.check()
     with PlayData(args.play, image_key=args.image_key, segmentation_key=args.segmentation_key) as play:
         cfg, taken = with_world_settings(cfg, play, set(given))
@@ -143,7 +143,8 @@ def run(args) -> int:
         check_inputs(play, cfg)  # before anything is created or drawn
         run = RunDir(args.out, create=True)
         run.check_symbols_can_change()  # before the features are computed, not after
-        with tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
+        with executor_from_args(args) as ex, \
+                tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
 
             step = ["features"]
 
@@ -154,7 +155,7 @@ def run(args) -> int:
                 bar.set_description(stage)
                 bar.update(1)
 
-            symbols = symbolize(play, cfg, None if args.no_cache else run.cache / "features", progress)
+            symbols = symbolize(play, cfg, None if args.no_cache else run.cache / "features", progress, ex)
         aliases = run.aliases()
         pictures = symbol_pictures(symbols, play, aliases)
         stale = run.save_symbols(symbols, pictures, args.play)

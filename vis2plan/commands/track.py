@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from vis2plan.commands.common import name_list, nonneg_int, positive_int
+from vis2plan.commands.common import add_executor_args, executor_from_args, name_list, nonneg_int, workers_of
 
 
 def _setting(text: str) -> tuple[str, str]:
@@ -51,7 +51,7 @@ def add_parser(sub) -> None:
     p.add_argument("--image-key", default=IMAGE, help=f"the RGB stream to track (default {IMAGE})")
     p.add_argument("--segmentation-key", default=SEGMENTATION,
                    help=f"where the masks go in the copy (default {SEGMENTATION}, where symbolize looks)")
-    p.add_argument("--workers", type=positive_int, default=2, help="processes tracking episodes in parallel (default 2)")
+    add_executor_args(p, 2, "episodes tracked")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (GrabCut of box and point marks)")
     p.set_defaults(func=run)
 
@@ -62,12 +62,13 @@ def run(args) -> int:
     from track.run import TrackConfig, TrackJob
 
     cfg = TrackConfig(objects=args.objects, marks=args.marks, method=args.method, image_key=args.image_key,
-                      segmentation_key=args.segmentation_key, workers=args.workers, seed=args.seed,
+                      segmentation_key=args.segmentation_key, workers=workers_of(args), seed=args.seed,
                       settings=dict(args.settings))
     job = TrackJob(args.play, args.out, cfg)  # every check first: a bad input is one line, no bar
     total, n_eps = job.total, len(job.episodes)
     t0 = time.perf_counter()
-    with tqdm(total=total, unit="frame", unit_scale=True, desc="track", file=sys.stderr) as bar:
+    with executor_from_args(args) as ex, \
+            tqdm(total=total, unit="frame", unit_scale=True, desc="track", file=sys.stderr) as bar:
         resumed = 0
 
         def progress(ep: str, frames: int, was_done: bool) -> None:
@@ -76,7 +77,7 @@ def run(args) -> int:
             bar.set_postfix(episode=ep, resumed=resumed)
             bar.update(frames)
 
-        out = job.run(progress)
+        out = job.run(progress, ex)
     dt = time.perf_counter() - t0
     print(f"wrote {out}: {n_eps} episodes, {total} frames tracked with {args.method} in {dt:.1f} s "
           f"({total / dt:.0f} frames/s{f'; {resumed} episodes resumed' if resumed else ''}); "

@@ -1,0 +1,110 @@
+"""Throughput of the executor's backends: play frames/s and closed-loop trials/min with 1 and 2
+workers on local processes and on Ray, in one run, and whether every backend wrote the same bytes.
+
+Play: ``--episodes`` kitchen episodes (seed ``--seed``). Eval: Vis2Plan-A* with the learned policy
+on a small run this script trains once (runs/bench-scaling: 6 episodes, a short training; its
+success is not the point, the trials' cost is), ``--trials`` trials of each of two short tasks.
+Ray is a cluster of one node on this machine (``ray start --head``, as many CPUs as the most
+workers asked for), started before the timings as a user's cluster would be; each measurement
+connects to it afresh, as a command does (``--ray ADDRESS``: a running cluster instead). Every
+measurement is end to end, as the command would run it: worker processes started, the simulator or
+the run's models loaded in each. Targets on 2 cores: 2 workers >= 1.7 x one, Ray within 15 % of
+local processes.
+
+    python benchmarks/scaling.py [--episodes 16] [--trials 10] [--workers 1,2] [--ray ADDRESS]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import tempfile
+import time
+from contextlib import nullcontext
+from pathlib import Path
+
+from executor import make_executor
+from executor.cluster import LocalCluster
+from sim import OperatorConfig, PlayConfig, generate_play
+from vis2plan.commands import run_command
+from vis2plan.context import RunContext
+from vis2plan.rundir import PLAY, RunDir
+from vis2plan.trials import evaluate_run
+
+RUN = Path("runs/bench-scaling")
+TASKS = "turn_on_stove,bowl_on_shelf"
+
+
+def small_run() -> Path:
+    """A small trained kitchen run (made once)."""
+    run = RunDir(RUN, create=True)
+    if not (RUN / PLAY).exists():
+        assert run_command("play", episodes=6, seed=9501, workers=2, out=str(RUN / PLAY)) == 0
+    if not run.graph_path.exists():
+        assert run_command("symbolize", play=str(RUN / PLAY), objects=["bowl", "pan", "stove"], out=str(RUN)) == 0
+    if not run.model_path("reachability").exists():
+        assert run_command("train", run=str(RUN), what=["predictor", "reachability"], steps=400) == 0
+    if not run.model_path("policy").exists():
+        assert run_command("train", run=str(RUN), what=["policy"], steps=300) == 0
+    return RUN
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=16, help="play episodes per measurement (default 16)")
+    ap.add_argument("--seed", type=int, default=9601, help="play seed (default 9601)")
+    ap.add_argument("--trials", type=int, default=10, help="trials per task per measurement (default 10, two tasks)")
+    ap.add_argument("--workers", default="1,2", help="worker counts to measure (default 1,2)")
+    ap.add_argument("--ray", default=None, metavar="ADDRESS",
+                    help="the Ray backend's cluster, HOST:PORT or auto (default: one started here for the run)")
+    args = ap.parse_args()
+    counts = [int(w) for w in args.workers.split(",")]
+    run = small_run()
+    ctx = RunContext(run)
+    tasks = ctx.tasks(TASKS)
+    cfg = ctx.eval_config(trials=args.trials)
+    play_cfg = PlayConfig(episodes=args.episodes, seed=args.seed, operator=OperatorConfig(min_skills=5, max_skills=8))
+
+    rows, digests = [], {"play": set(), "eval": set()}
+    with tempfile.TemporaryDirectory() as tmp, \
+            (nullcontext() if args.ray else LocalCluster(nodes=1, cpus=max(counts))) as cluster:
+        address = args.ray or cluster.address
+        for backend in ("local", "ray"):
+            for w in counts:
+                where = None if backend == "local" else address
+                out = Path(tmp) / f"play-{backend}-{w}.h5"
+                t0 = time.perf_counter()  # each a command of its own: a fresh pool, or a fresh Ray job
+                with make_executor(w, where) as ex:
+                    summary = generate_play(play_cfg, out, executor=ex)
+                play_s = time.perf_counter() - t0
+                digests["play"].add(hashlib.sha1(out.read_bytes()).hexdigest())
+                t0 = time.perf_counter()
+                with make_executor(w, where) as ex:
+                    res = evaluate_run(run, cfg, tasks, ex, keep_rollout=False, goal_cache=ctx.run.goal_cache)
+                eval_s = time.perf_counter() - t0
+                for r in res["tasks"]:
+                    r.pop("median_plan_ms")  # a timing
+                digests["eval"].add(hashlib.sha1(json.dumps(res["tasks"], sort_keys=True).encode()).hexdigest())
+                rows.append((backend, w, summary["frames"] / play_s, 60 * len(tasks) * args.trials / eval_s))
+                print(f"{backend:5s} {w} workers: play {rows[-1][2]:6.0f} frames/s ({summary['frames']} frames, "
+                      f"{play_s:.1f} s)   eval {rows[-1][3]:5.1f} trials/min ({eval_s:.1f} s)", flush=True)
+    by = {(b, w): (p, e) for b, w, p, e in rows}
+    print(f"\n{'backend':8s}{'workers':>8s}{'play frames/s':>15s}{'eval trials/min':>17s}")
+    for b, w, p, e in rows:
+        print(f"{b:8s}{w:>8d}{p:>15.0f}{e:>17.1f}")
+    lo, hi = min(counts), max(counts)
+    if lo != hi:
+        for b in ("local", "ray"):
+            print(f"{b}: {hi} workers / {lo}: play {by[b, hi][0] / by[b, lo][0]:.2f}x, eval "
+                  f"{by[b, hi][1] / by[b, lo][1]:.2f}x (target >= 1.7x)")
+    for w in counts:
+        print(f"{w} workers, Ray's overhead versus local processes: play "
+              f"{100 * (1 - by['ray', w][0] / by['local', w][0]):+.1f} %, eval "
+              f"{100 * (1 - by['ray', w][1] / by['local', w][1]):+.1f} % (target <= 15 %)")
+    print(f"artifacts identical on every backend and worker count: play {len(digests['play']) == 1}, "
+          f"eval {len(digests['eval']) == 1}")
+
+
+if __name__ == "__main__":
+    main()

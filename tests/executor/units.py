@@ -1,0 +1,19 @@
+"""Units for the executor tests: importable by the spawned processes (its folder is on sys.path),
+sent by value to Ray's workers."""
+
+import os
+import time
+
+_STATE = {}
+
+
+def init(tag):
+    _STATE["tag"] = tag
+    _STATE["inits"] = _STATE.get("inits", 0) + 1
+
+
+def unit(x):
+    if x == "bad":
+        raise ValueError("a bad job")
+    time.sleep(0.01 * (x % 3))  # finishing out of order
+    return x, _STATE["tag"], os.getpid(), _STATE["inits"]

@@ -11,7 +11,7 @@ measurement is end to end, as the command would run it: worker processes started
 the run's models loaded in each. Targets on 2 cores: 2 workers >= 1.7 x one, Ray within 15 % of
 local processes.
 
-    python benchmarks/scaling.py [--episodes 16] [--trials 10] [--workers 1,2] [--ray ADDRESS]
+    python benchmarks/scaling.py [--episodes 24] [--trials 12] [--workers 1,2] [--ray ADDRESS]
 """
 
 from __future__ import annotations
@@ -52,9 +52,9 @@ def small_run() -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=16, help="play episodes per measurement (default 16)")
+    ap.add_argument("--episodes", type=int, default=24, help="play episodes per measurement (default 24)")
     ap.add_argument("--seed", type=int, default=9601, help="play seed (default 9601)")
-    ap.add_argument("--trials", type=int, default=10, help="trials per task per measurement (default 10, two tasks)")
+    ap.add_argument("--trials", type=int, default=12, help="trials per task per measurement (default 12, two tasks)")
     ap.add_argument("--workers", default="1,2", help="worker counts to measure (default 1,2)")
     ap.add_argument("--ray", default=None, metavar="ADDRESS",
                     help="the Ray backend's cluster, HOST:PORT or auto (default: one started here for the run)")

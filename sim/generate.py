@@ -9,9 +9,9 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from sim.episode import Episode, EpisodeFailed
+from sim.episode import EpisodeFailed
 from sim.play_config import OperatorConfig, PlayConfig
-from sim.playdata import PlayDataError, PlayWriter
+from sim.playdata import PlayDataError, PlayWriter, pack_episode
 
 MAX_ATTEMPTS = 25  # per episode, before generation gives up
 
@@ -31,20 +31,23 @@ def _worker_init(world: str, image_size: int, operator: OperatorConfig) -> None:
     _worker_op = make_world(world, image_size=image_size).play_operator(operator)
 
 
-def _make_episode(args: tuple[int, int]) -> tuple[int, Episode, list[str]]:
-    """Record episode ``index``, drawing new seeds until one succeeds; returns the failures too."""
+def _make_episode(args: tuple[int, int]) -> tuple[int, dict, int, list[str]]:
+    """Record episode ``index``, drawing new seeds until one succeeds: (index, its arrays with the
+    image streams packed for the writer, its seed, the failures)."""
     seed, index = args
     failures = []
     for attempt in range(MAX_ATTEMPTS):
         s = episode_seed(seed, index, attempt)
         try:
-            return index, _worker_op.episode(s), failures
+            ep = _worker_op.episode(s)
         except EpisodeFailed as e:
             failures.append(e.reason)
+            continue
+        return index, pack_episode(ep.arrays()), ep.seed, failures
     raise RuntimeError(f"episode {index}: {MAX_ATTEMPTS} attempts failed (last: {failures[-1]})")
 
 
-def iter_episodes(cfg: PlayConfig, executor=None) -> Iterator[tuple[int, Episode, list[str]]]:
+def iter_episodes(cfg: PlayConfig, executor=None) -> Iterator[tuple[int, dict, int, list[str]]]:
     """Episodes in index order, recorded by ``executor`` (an :class:`executor.Executor`; None:
     ``cfg.workers`` local processes). An episode is a unit: a pure function of (seed, index)."""
     from executor import LocalExecutor
@@ -74,11 +77,12 @@ def generate_play(cfg: PlayConfig, out: str | os.PathLike,
     frames = 0
     with PlayWriter(out, world.env_name, env_args, dict(world.segmentation_ids),
                     {o: list(world.object_state_names[o]) for o in world.task_objects}, list(world.skills)) as w:
-        for done, (index, ep, failures) in enumerate(iter_episodes(cfg, executor), 1):
-            w.add_episode(ep.arrays(), ep.seed)
-            frames += len(ep)
+        for done, (index, arrays, seed, failures) in enumerate(iter_episodes(cfg, executor), 1):
+            w.add_episode(arrays, seed)
+            n = len(arrays["actions"])
+            frames += n
             discarded += failures
             if progress:
-                progress(done, len(ep))
+                progress(done, n)
     return {"path": str(out), "episodes": cfg.episodes, "frames": frames,
             "discarded": len(discarded), "discard_reasons": discarded}

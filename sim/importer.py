@@ -27,7 +27,7 @@ import h5py
 import numpy as np
 
 from sim.episode import state_codes
-from sim.playdata import PlayDataError, PlayWriter, check_writable
+from sim.playdata import PlayDataError, PlayWriter, check_writable, pack_episode
 
 #: the file's end-effector positions, by the names LIBERO and robomimic give them
 SOURCE_EEF_POS = ("obs/ee_pos", "obs/robot0_eef_pos")
@@ -161,7 +161,7 @@ def _replay(job: tuple[str, str]) -> tuple[str, dict[str, np.ndarray]]:
     out = {k: arrays[k] for k in core}
     out.update({f"obs/{k}": v for k, v in arrays.items() if k not in core})
     out.update(actions=actions, states=states, skill=np.full(len(states), -1, np.int16))
-    return name, out
+    return name, pack_episode(out)  # the image streams deflated here, in the worker
 
 
 def _replayed(path: Path, names: list[str], world: str, image_size: int, executor) -> Iterator:

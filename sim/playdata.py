@@ -107,6 +107,49 @@ class GroundTruth:
 
 
 # ------------------------------------------------------------------------------------- writing
+CHUNK_FRAMES = 32  # frames per stored chunk of an image stream
+
+
+@dataclass
+class Packed:
+    """An image stream already cut into HDF5 chunks and deflated (``zlib`` level 1, HDF5's gzip
+    filter's format), as a worker sends it: the command that writes the file only copies the
+    chunks in, and 20 times fewer bytes travel to it."""
+
+    shape: tuple
+    dtype: str
+    chunks: list  # bytes per chunk of CHUNK_FRAMES frames, the last one padded with zeros
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+
+def pack(a: np.ndarray) -> Packed:
+    """``a`` (T, ...) as :class:`Packed` chunks."""
+    import zlib
+
+    a = np.ascontiguousarray(a)
+    n = min(len(a), CHUNK_FRAMES)
+    chunks = []
+    for s in range(0, len(a), n):
+        part = a[s:s + n]
+        if len(part) < n:  # HDF5 stores an edge chunk whole
+            part = np.concatenate([part, np.zeros((n - len(part),) + a.shape[1:], a.dtype)])
+        chunks.append(zlib.compress(part.tobytes(), 1))
+    return Packed(a.shape, a.dtype.str, chunks)
+
+
+def pack_episode(arrays: dict) -> dict:
+    """An episode's arrays (:meth:`PlayWriter.add_episode`'s) with its image streams packed."""
+    out = dict(arrays)
+    out["agentview_image"] = pack(np.asarray(arrays["agentview_image"], np.uint8))
+    out["agentview_segmentation"] = pack(np.asarray(arrays["agentview_segmentation"], np.int16))
+    for key, value in arrays.items():
+        if key.startswith("obs/") and value.ndim == 4 and value.dtype == np.uint8:
+            out[key] = pack(value)
+    return out
+
+
 class PlayWriter:
     """Stream episodes into a new ``play.h5``; the file appears only when :meth:`close` succeeds.
 
@@ -141,12 +184,23 @@ class PlayWriter:
         g.attrs["seed"] = int(seed)
         comp = dict(compression=self._compression, compression_opts=1) if self._compression == "gzip" else (
             dict(compression=self._compression) if self._compression else {})
-        img = arrays["agentview_image"]
-        chunk = (min(T, 32),) + img.shape[1:]
+
+        def stream(key: str, value, dtype=None) -> None:
+            if isinstance(value, Packed):
+                if self._compression != "gzip":
+                    raise ValueError("packed streams are deflated: the writer's compression must be gzip")
+                n = min(value.shape[0], CHUNK_FRAMES)
+                ds = g.create_dataset(key, shape=value.shape, dtype=np.dtype(value.dtype),
+                                      chunks=(n,) + tuple(value.shape[1:]), **comp)
+                for k, c in enumerate(value.chunks):
+                    ds.id.write_direct_chunk((k * n,) + (0,) * (len(value.shape) - 1), c)
+            else:
+                value = value if dtype is None else value.astype(dtype)
+                g.create_dataset(key, data=value, chunks=(min(T, CHUNK_FRAMES),) + value.shape[1:], **comp)
+
         g.create_dataset(ACTIONS, data=arrays["actions"].astype(np.float32))
-        g.create_dataset(IMAGE, data=img, chunks=chunk, **comp)
-        g.create_dataset(SEGMENTATION, data=arrays["agentview_segmentation"].astype(np.int16),
-                         chunks=chunk[:3], **comp)
+        stream(IMAGE, arrays["agentview_image"])
+        stream(SEGMENTATION, arrays["agentview_segmentation"], np.int16)
         g.create_dataset(EEF_POS, data=arrays["robot0_eef_pos"].astype(np.float32))
         g.create_dataset(EEF_QUAT, data=arrays["robot0_eef_quat"].astype(np.float32))
         g.create_dataset(GRIPPER, data=arrays["robot0_gripper_qpos"].astype(np.float32))
@@ -154,10 +208,12 @@ class PlayWriter:
         g.create_dataset(GT_OBJECT_STATES, data=arrays["object_states"].astype(np.int16))
         g.create_dataset(GT_SKILL, data=arrays["skill"].astype(np.int16))
         for key, value in arrays.items():  # a world's further streams (an eye-in-hand camera)
-            if key.startswith("obs/"):
-                image = value.ndim == 4 and value.dtype == np.uint8
-                g.create_dataset(key, data=value, **(dict(chunks=(min(T, 32),) + value.shape[1:], **comp)
-                                                      if image else {}))
+            if not key.startswith("obs/"):
+                continue
+            if isinstance(value, Packed) or (value.ndim == 4 and value.dtype == np.uint8):
+                stream(key, value)
+            else:
+                g.create_dataset(key, data=value)
         self._count += 1
         self._total += T
         return name

@@ -3,7 +3,8 @@ workers on local processes and on Ray, in one run, and whether every backend wro
 
 Play: ``--episodes`` kitchen episodes (seed ``--seed``). Eval: Vis2Plan-A* with the learned policy
 on a small run this script trains once (runs/bench-scaling: 6 episodes, a short training; its
-success is not the point, the trials' cost is), ``--trials`` trials of each of two short tasks.
+success is not the point, the trials' cost is), ``--trials`` trials of each of two short tasks
+(success.py runs 20 of each of nine).
 Ray is a cluster of one node on this machine (``ray start --head``, as many CPUs as the most
 workers asked for), started before the timings as a user's cluster would be; each measurement
 connects to it afresh, as a command does (``--ray ADDRESS``: a running cluster instead). Every
@@ -11,7 +12,7 @@ measurement is end to end, as the command would run it: worker processes started
 the run's models loaded in each. Targets on 2 cores: 2 workers >= 1.7 x one, Ray within 15 % of
 local processes.
 
-    python benchmarks/scaling.py [--episodes 24] [--trials 12] [--workers 1,2] [--ray ADDRESS]
+    python benchmarks/scaling.py [--episodes 24] [--trials 20] [--workers 1,2] [--ray ADDRESS]
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=24, help="play episodes per measurement (default 24)")
     ap.add_argument("--seed", type=int, default=9601, help="play seed (default 9601)")
-    ap.add_argument("--trials", type=int, default=12, help="trials per task per measurement (default 12, two tasks)")
+    ap.add_argument("--trials", type=int, default=20,
+                    help="trials per task per measurement (default 20, as success.py; two tasks)")
     ap.add_argument("--workers", default="1,2", help="worker counts to measure (default 1,2)")
     ap.add_argument("--ray", default=None, metavar="ADDRESS",
                     help="the Ray backend's cluster, HOST:PORT or auto (default: one started here for the run)")
@@ -74,21 +76,26 @@ def main() -> None:
             for w in counts:
                 where = None if backend == "local" else address
                 out = Path(tmp) / f"play-{backend}-{w}.h5"
+                first = []  # when the first unit came back: the fixed cost (processes, imports, loading)
                 t0 = time.perf_counter()  # each a command of its own: a fresh pool, or a fresh Ray job
                 with make_executor(w, where) as ex:
-                    summary = generate_play(play_cfg, out, executor=ex)
+                    summary = generate_play(play_cfg, out, lambda *_: first.append(time.perf_counter() - t0),
+                                            executor=ex)
                 play_s = time.perf_counter() - t0
                 digests["play"].add(hashlib.sha1(out.read_bytes()).hexdigest())
                 t0 = time.perf_counter()
                 with make_executor(w, where) as ex:
-                    res = evaluate_run(run, cfg, tasks, ex, keep_rollout=False, goal_cache=ctx.run.goal_cache)
+                    res = evaluate_run(run, cfg, tasks, ex, lambda *_: first.append(time.perf_counter() - t0),
+                                       keep_rollout=False, goal_cache=ctx.run.goal_cache)
                 eval_s = time.perf_counter() - t0
+                first_eval = first[summary["episodes"]]
                 for r in res["tasks"]:
                     r.pop("median_plan_ms")  # a timing
                 digests["eval"].add(hashlib.sha1(json.dumps(res["tasks"], sort_keys=True).encode()).hexdigest())
                 rows.append((backend, w, summary["frames"] / play_s, 60 * len(tasks) * args.trials / eval_s))
                 print(f"{backend:5s} {w} workers: play {rows[-1][2]:6.0f} frames/s ({summary['frames']} frames, "
-                      f"{play_s:.1f} s)   eval {rows[-1][3]:5.1f} trials/min ({eval_s:.1f} s)", flush=True)
+                      f"{play_s:.1f} s, the first episode back at {first[0]:.1f} s)   eval {rows[-1][3]:5.1f} "
+                      f"trials/min ({eval_s:.1f} s, the first trial back at {first_eval:.1f} s)", flush=True)
     by = {(b, w): (p, e) for b, w, p, e in rows}
     print(f"\n{'backend':8s}{'workers':>8s}{'play frames/s':>15s}{'eval trials/min':>17s}")
     for b, w, p, e in rows:

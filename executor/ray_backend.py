@@ -70,7 +70,8 @@ def _resolve(ref):
     return out
 
 
-def _unit(token: str, init, initargs, fn, job):
+def _unit(token: str, env: dict, init, initargs, fn, job):
+    os.environ.update(env)  # before the unit imports what reads it (MuJoCo its GL backend)
     if init is not None and _done_init["token"] != token:
         _resolve(init)(*initargs)
         _done_init["token"] = token
@@ -99,10 +100,11 @@ class RayExecutor(Executor):
             raise ExecutorError("Ray is not installed: pip install 'vis2plan[ray]' (or run without --ray)")
         self.address, self.retries = address, int(retries)
         self._owns = False
+        # passed with every task rather than as a runtime_env, which would cost every job fresh
+        # worker processes instead of the node's idle ones
+        self.env = {k: os.environ[k] for k in PASSED_ENV if k in os.environ}
         if not ray.is_initialized():
-            env = {k: os.environ[k] for k in PASSED_ENV if k in os.environ}
-            kw = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR,
-                      runtime_env={"env_vars": env} if env else None)
+            kw = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR)
             try:
                 if address == "local":
                     ray.init(num_cpus=workers or os.cpu_count(), **kw)
@@ -132,7 +134,7 @@ class RayExecutor(Executor):
         try:
             while nxt < len(jobs) or pending:
                 while nxt < len(jobs) and len(pending) < self.workers:
-                    pending.append((nxt, task.remote(token, init, args, fn, jobs[nxt])))
+                    pending.append((nxt, task.remote(token, self.env, init, args, fn, jobs[nxt])))
                     nxt += 1
                 i, ref = pending.popleft()
                 yield self._get(i, jobs[i], ref)

@@ -108,27 +108,35 @@ def seed_run(run_path: Path, seed: int) -> Path:
     return d
 
 
-def train_seed(job: tuple[int, str, str]) -> tuple[int, int, float]:
-    """Train the policy of seed ``s`` into run ``d`` with ``threads`` threads (an executor's unit:
-    ``vis2plan train`` in a process of its own, its log beside the policy); (seed, exit code, s)."""
-    s, d, threads = job
+#: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
+RECIPE = ("select", "select_trials", "select_tasks", "select_seed")
+
+
+def train_seed(job: tuple) -> tuple[int, int, float]:
+    """Train the policy of seed ``s`` into run ``d`` with ``threads`` threads and the recipe's
+    ``options`` (an executor's unit: ``vis2plan train`` in a process of its own, its log beside the
+    policy); (seed, exit code, seconds)."""
+    s, d, threads, options = job
     t0 = time.perf_counter()
-    cmd = [sys.executable, "-m", "vis2plan", "train", d, "--what", "policy", "--seed", str(s), "--threads", threads]
+    cmd = [sys.executable, "-m", "vis2plan", "train", d, "--what", "policy", "--seed", str(s), "--threads", threads,
+           *options]
     with open(Path(d) / "train.log", "w") as log:
         rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "OMP_NUM_THREADS": threads}).returncode
     return s, rc, time.perf_counter() - t0
 
 
-def train_seeds(dirs: dict[int, Path], workers: int, ray: str | None = None) -> None:
+def train_seeds(dirs: dict[int, Path], workers: int, ray: str | None = None, recipe: dict | None = None) -> None:
     """Trains the policies that are missing, ``workers`` at a time (the cores shared among them),
-    as units of local processes or of the Ray cluster ``ray`` (each seed's run on a shared path)."""
+    as units of local processes or of the Ray cluster ``ray`` (each seed's run on a shared path),
+    with the ``recipe`` settings (:data:`RECIPE`) given."""
     from executor import make_executor
 
     threads = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    todo = [(s, str(d), threads) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
+    options = [f"--{k.replace('_', '-')}={v}" for k, v in (recipe or {}).items() if k in RECIPE]
+    todo = [(s, str(d), threads, options) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
     if not todo:
         return
-    for s, d, _ in todo:
+    for s, d, *_ in todo:
         print(f"training the policy with seed {s} (log: {Path(d) / 'train.log'})", flush=True)
     with make_executor(workers, ray, local_workers=workers) as ex:
         for s, rc, dt in ex.map(train_seed, todo):
@@ -143,7 +151,7 @@ def seed_runs(run_path: Path, seeds: list[int], workers: int, ray: str | None = 
     own = (policy_settings(run_path) or {}).get("seed")  # the run's own policy serves its seed
     dirs = {s: (run_path if s == own else seed_run(run_path, s)) for s in seeds}
     check_reused(run_path, dirs)
-    train_seeds({s: d for s, d in dirs.items() if d != run_path}, workers, ray)
+    train_seeds({s: d for s, d in dirs.items() if d != run_path}, workers, ray, policy_settings(run_path))
     return dirs
 
 

@@ -89,6 +89,23 @@ class PolicyConfig:
     keypoints: int = 0
     #: the world's action bounds, which actions are scaled by (filled from the play data at training)
     action_high: list[float] = field(default_factory=list)
+    #: selection by validation rollouts (part of training, as robomimic keeps the checkpoint with the
+    #: best rollout success): this many checkpoints, evenly spaced over the second half of training
+    #: and the last among them, each run closed loop (Vis2Plan-A*) ``select_trials`` times on each
+    #: of ``select_tasks`` from initial states of trial-seed base ``select_seed``, which the
+    #: benchmarks never use (they use base 0); the best mean success is kept (ties: subgoal rate,
+    #: then the later). 0 or 1: the last checkpoint, no rollouts
+    select: int = 0
+    select_trials: int = 2
+    select_tasks: str = "long"
+    select_seed: int = 1000
+
+    def selection_steps(self) -> list[int]:
+        """The training steps whose checkpoints :attr:`select` compares (the last one included)."""
+        if self.select <= 1:
+            return [self.steps]
+        half = self.steps // 2
+        return sorted({half + round(k * (self.steps - half) / self.select) for k in range(1, self.select + 1)})
 
 
 @dataclass

@@ -167,17 +167,25 @@ class RunContext:
 
         return solve_path
 
-    def policy(self, views: int | None = None):
+    def policy(self, views: int | None = None, path: str | Path | None = None):
+        """The run's learned policy (``path``: another checkpoint of it, e.g. a training candidate)."""
         from grounding.policy import DEFAULT_VIEWS, Policy
 
-        return Policy(self.run.load_checkpoint("policy"), views=DEFAULT_VIEWS if views is None else views)
+        if path is None:
+            ckpt = self.run.load_checkpoint("policy")
+        else:
+            import torch
+
+            ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views)
 
     def closed_loop(self, method: str, controller: str, planner: str, quiet: bool = True,
                     retry_after: int | None = None, views: int | None = None, timeout: float | None = None,
-                    cfg=None):
+                    cfg=None, policy_path: str | Path | None = None):
         """A ClosedLoop for this run (eval, demo and the success benchmark), with the settings of
         ``cfg`` (an :class:`~grounding.config.EvalConfig`; :meth:`eval_config` if None); ``retry_after``,
-        ``views`` and ``timeout``, when given, override it."""
+        ``views`` and ``timeout``, when given, override it; ``policy_path``: a policy checkpoint to use
+        instead of the run's."""
         from dataclasses import replace
 
         from grounding import gsr_graph, uvd_graph
@@ -188,7 +196,7 @@ class RunContext:
                       **{k: v for k, v in (("retry_after", retry_after), ("views", views), ("timeout", timeout))
                          if v is not None})
         graph, play = self.graph, self.play
-        policy = self.policy(cfg.views) if controller == "learned" else None
+        policy = self.policy(cfg.views, policy_path) if controller == "learned" else None
         store = self.frame_store(quiet)
         grounder = self.grounder(quiet)
         fg = gsr_graph(store, self.models) if method == "gsr" else \

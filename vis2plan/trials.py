@@ -30,14 +30,15 @@ class TrialJob:
     seed: int
     record_every: int = 0
     goal_cache: str | None = None
+    policy: str | None = None  # a policy checkpoint instead of the run's (a training candidate)
 
 
 _LOOPS: OrderedDict = OrderedDict()  # (run, settings) -> (closed loop, goal world), this process's
 _KEEP = 2
 
 
-def _key(run: str | Path, cfg) -> tuple:
-    return str(Path(run).resolve()), json.dumps(asdict(cfg), sort_keys=True, default=str)
+def _key(run: str | Path, cfg, policy: str | None = None) -> tuple:
+    return str(Path(run).resolve()), json.dumps(asdict(cfg), sort_keys=True, default=str), policy
 
 
 def prime(run: str | Path, cfg, loop) -> None:
@@ -48,8 +49,8 @@ def prime(run: str | Path, cfg, loop) -> None:
     _LOOPS[_key(run, cfg)] = (loop, make_world(world_name_of(loop.play)))
 
 
-def _loop(run: str, cfg):
-    key = _key(run, cfg)
+def _loop(run: str, cfg, policy: str | None = None):
+    key = _key(run, cfg, policy)
     if key not in _LOOPS:
         from sim.world import make_world, world_name_of
         from vis2plan.context import RunContext
@@ -58,7 +59,7 @@ def _loop(run: str, cfg):
             loop, world = _LOOPS.popitem(last=False)[1]
             loop.close()
             world.close()
-        loop = RunContext(run).closed_loop(cfg.method, cfg.controller, cfg.planner, cfg=cfg)
+        loop = RunContext(run).closed_loop(cfg.method, cfg.controller, cfg.planner, cfg=cfg, policy_path=policy)
         _LOOPS[key] = (loop, make_world(world_name_of(loop.play)))
     _LOOPS.move_to_end(key)
     return _LOOPS[key]
@@ -71,7 +72,7 @@ def trial(job: TrialJob) -> TrialResult:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        loop, goal_world = _loop(job.run, job.cfg)
+        loop, goal_world = _loop(job.run, job.cfg, job.policy)
         return run_trial(loop, goal_world, job.task, job.task_index, job.trial, job.seed, job.record_every,
                          job.goal_cache)
     finally:
@@ -87,11 +88,12 @@ def close_loops() -> None:
 
 
 def trial_jobs(run: str | Path, cfg, tasks: list, trials: int, seed: int, keep_rollout: bool = True,
-               record_every: int = RECORD_EVERY, goal_cache=None) -> list[TrialJob]:
+               record_every: int = RECORD_EVERY, goal_cache=None, policy: str | Path | None = None) -> list[TrialJob]:
     """Every trial of a table row, task by task."""
     run = str(Path(run).resolve())
     cache = str(goal_cache) if goal_cache is not None else None
-    return [TrialJob(run, cfg, t, i, k, seed, record_every if keep_rollout and k == 0 else 0, cache)
+    policy = str(Path(policy).resolve()) if policy is not None else None
+    return [TrialJob(run, cfg, t, i, k, seed, record_every if keep_rollout and k == 0 else 0, cache, policy)
             for i, t in enumerate(tasks) for k in range(trials)]
 
 
@@ -99,13 +101,14 @@ def evaluate_rows(rows: dict, tasks: list, trials: int, executor=None, progress=
                   record_every: int = RECORD_EVERY) -> dict:
     """Each row's table (as :func:`grounding.closed_loop.evaluate` gives it), every trial of every
     row a unit of ``executor`` (None: here, one after another). ``rows``: name -> (run folder,
-    EvalConfig, base seed, goal cache or None); ``progress(name, task, result)`` per trial, in order."""
+    EvalConfig, base seed, goal cache or None[, a policy checkpoint instead of the run's]);
+    ``progress(name, task, result)`` per trial, in order."""
     from executor import LocalExecutor
 
     executor = executor or LocalExecutor(1)
     jobs, owner = [], []
-    for name, (run, cfg, seed, cache) in rows.items():
-        js = trial_jobs(run, cfg, tasks, trials, seed, keep_rollout, record_every, cache)
+    for name, (run, cfg, seed, cache, *policy) in rows.items():
+        js = trial_jobs(run, cfg, tasks, trials, seed, keep_rollout, record_every, cache, *policy)
         jobs += js
         owner += [name] * len(js)
     results = {name: [[] for _ in tasks] for name in rows}

@@ -53,6 +53,8 @@ class TrainedPolicy:
     cfg: PolicyConfig
     metrics: dict
     losses: list[float]
+    #: step -> the weights then, for the checkpoints of ``cfg.selection_steps()`` (the last included)
+    snapshots: dict = None
 
 
 def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
@@ -70,7 +72,12 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     sched = one_cycle(opt, cfg.lr, cfg.steps, 0.05)
 
+    keep = set(cfg.selection_steps()) if cfg.select > 1 else set()
+    snapshots = {}
+
     def batch_loss(step):
+        if step in keep:  # the weights after ``step`` steps, before this one changes them
+            snapshots[step] = {k: v.detach().clone() for k, v in net.state_dict().items()}
         idx = rng.choice(train_idx, cfg.batch)
         goal, target = _sample(data, idx, cfg, rng)
         c = net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True))
@@ -78,6 +85,8 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
 
     t0 = time.perf_counter()
     losses = fit(net, opt, sched, cfg.steps, batch_loss, "policy", progress)
+    if keep:
+        snapshots[cfg.steps] = {k: v.detach().clone() for k, v in net.state_dict().items()}
     metrics = {"train_s": time.perf_counter() - t0}
     if len(val_eps):  # held-out action error of the first executed actions
         val_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in val_eps])
@@ -89,12 +98,14 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
         err = np.abs(pred[:, :k] - target[:, :k]).reshape(-1, cfg.execute, 7).mean((0, 1))
         metrics.update(val_mae_per_dim=[float(v) for v in err], val_mae=float(err.mean()),
                        val_episodes=[store.episodes[e] for e in val_eps])
-    return TrainedPolicy(net, cfg, metrics, losses)
+    return TrainedPolicy(net, cfg, metrics, losses, snapshots or None)
 
 
-def policy_bytes(tp: TrainedPolicy) -> bytes:
+def policy_bytes(tp: TrainedPolicy, step: int | None = None) -> bytes:
+    """The checkpoint of ``tp`` (``step``: of its snapshot after that many steps)."""
     buf = io.BytesIO()
-    torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": tp.net.state_dict(),
+    state = tp.net.state_dict() if step is None else tp.snapshots[step]
+    torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": state,
                 "box_dim": 2 * tp.net.box_dim,
                 "metrics": tp.metrics,
                 "losses": tp.losses}, buf)

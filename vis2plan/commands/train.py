@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from vis2plan.commands.common import name_list, nonneg_int, positive_int
+from vis2plan.commands.common import add_executor_args, executor_from_args, name_list, nonneg_int, positive_int
 from vis2plan.rundir import RunError
 
 MODULES = ("predictor", "reachability", "policy")
@@ -41,8 +41,21 @@ def add_parser(sub) -> None:
     p.add_argument("--batch", type=positive_int,
                    help=f"batch size of every module trained (default predictor and reachability {d.batch}, "
                         f"policy {dp.batch})")
+    p.add_argument("--select", type=nonneg_int, default=dp.select, metavar="N",
+                   help="selection by validation rollouts, part of the policy's training: N checkpoints over the "
+                        "second half of training (the last among them) each run closed loop (Vis2Plan-A*) from "
+                        "validation initial states the benchmarks never use, and the best kept; recorded in "
+                        f"config.toml and metrics.json (default {dp.select}: the last checkpoint, no rollouts)")
+    p.add_argument("--select-trials", type=positive_int, default=dp.select_trials, metavar="K",
+                   help=f"rollouts per task per checkpoint (default {dp.select_trials})")
+    p.add_argument("--select-tasks", default=dp.select_tasks,
+                   help=f"the tasks rolled out: short, long, all or names (default {dp.select_tasks})")
+    p.add_argument("--select-seed", type=nonneg_int, default=dp.select_seed, metavar="BASE",
+                   help=f"trial-seed base of the validation initial states (default {dp.select_seed}; the "
+                        "benchmarks use 0)")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
+    add_executor_args(p, 2, "selection rollouts")
     p.set_defaults(func=run)
 
 
@@ -77,8 +90,14 @@ def run(args) -> int:
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
-                        crop_size=args.close_up,
+                        crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
+                        select_tasks=args.select_tasks, select_seed=args.select_seed,
                         **world_settings(ctx.world_name, "policy"))
+    if "policy" in args.what and pcfg.select > 1:  # before any training: what the rollouts need
+        from vis2plan.selection import check_selectable
+
+        check_selectable(run, list(args.what))
+        ctx.tasks(pcfg.select_tasks)
     if args.steps:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:
@@ -101,14 +120,24 @@ def run(args) -> int:
                                        wrist_camera=pcfg.wrist_camera)
                 tr = train_policy(data, pcfg, progress)
                 pcfg = tr.cfg  # with what training filled in (the world's action bounds)
-                blob = policy_bytes(tr)
+                chosen = None
+                if tr.snapshots:
+                    chosen, report = _select(run, tr, args)
+                    tr.metrics["selection"] = report
+                blob = policy_bytes(tr, chosen)
         atomic_write(run.model_path(what), blob)
         metrics[what] = tr.metrics
         curves[what] = tr.losses
         m = tr.metrics
         if what == "policy":
             print(f"policy ({pcfg.head} head): held-out mean absolute error of the executed actions "
-                  f"{m.get('val_mae', float('nan')):.3f} (normalized units) ({m['train_s']:.0f} s)")
+                  f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's) ({m['train_s']:.0f} s)")
+            if "selection" in m:
+                sel = m["selection"]
+                print(f"  selection by {sel['trials']} validation rollouts of {', '.join(sel['tasks'])} (trial-seed base "
+                      f"{sel['seed_base']}): success " + ", ".join(f"step {st} {v:.2f}" for st, v in
+                                                           zip(sel["steps"], sel["success"]))
+                      + f"; kept step {sel['chosen']} ({sel['seconds']:.0f} s)")
         elif what == "predictor":
             print(f"predictor: held-out top-1 {m.get('top1', float('nan')):.3f}, top-3 {m.get('top3', float('nan')):.3f} "
                   f"on {m.get('val_frames', 0)} frames of {len(m.get('val_episodes', []))} episodes "
@@ -128,3 +157,16 @@ def run(args) -> int:
         run.update_config("train_policy", pcfg)
     print(f"wrote {run.models}/ " + " ".join(run.model_path(w).name for w in args.what) + f" {METRICS} {LOSS_CURVES}")
     return 0
+
+
+def _select(run, trained, args):
+    """The policy's selection by validation rollouts, with a progress bar."""
+    from tqdm import tqdm
+
+    from vis2plan.context import RunContext
+    from vis2plan.selection import select_policy
+
+    cfg = trained.cfg
+    n = len(trained.snapshots) * len(RunContext(run).tasks(cfg.select_tasks)) * cfg.select_trials
+    with executor_from_args(args) as ex, tqdm(total=n, desc="selection", unit="rollout", file=sys.stderr) as bar:
+        return select_policy(run, trained, ex, lambda *_: bar.update(1))

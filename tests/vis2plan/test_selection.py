@@ -1,0 +1,57 @@
+"""The policy's selection by validation rollouts (vis2plan train --select): checkpoints kept during
+training, rolled out from validation states the benchmarks never use, the best kept, recorded."""
+
+import shutil
+
+import numpy as np
+import pytest
+import torch
+
+from grounding.closed_loop import trial_seed
+from grounding.config import PolicyConfig
+from vis2plan.cli import main
+from vis2plan.rundir import RunDir
+
+pytestmark = pytest.mark.slow
+
+
+def test_selection_steps():
+    assert PolicyConfig(steps=40, select=2).selection_steps() == [30, 40]
+    assert PolicyConfig(steps=24000, select=4).selection_steps() == [15000, 18000, 21000, 24000]
+    assert PolicyConfig(steps=40, select=0).selection_steps() == [40]
+    # the validation states are not the benchmarks' (base 0)
+    assert not {trial_seed(1000, i, k) for i in range(9) for k in range(20)} & \
+        {trial_seed(0, i, k) for i in range(9) for k in range(20)}
+
+
+def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
+    # bad input first: no C and R to roll out with, a task that does not exist; nothing trained
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2"]) == 2
+    assert "train predictor and reachability first" in capsys.readouterr().err
+    assert main(["train", str(run), "--what", "predictor,reachability,policy", "--steps", "40", "--select", "2",
+                 "--select-tasks", "nope"]) == 2
+    assert not RunDir(run).model_path("predictor").exists()
+
+    assert main(["train", str(run), "--what", "predictor,reachability", "--steps", "200", "--batch", "128"]) == 0
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2", "--select-trials", "1",
+                 "--select-tasks", "turn_on_stove,bowl_on_shelf", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "selection by 1 validation rollouts" in out and "kept step" in out
+    rd = RunDir(run)
+    sel = rd.read_metrics()["policy"]["selection"]
+    assert sel["steps"] == [30, 40] and sel["chosen"] in (30, 40) and sel["seed_base"] == 1000
+    assert sel["tasks"] == ["turn_on_stove", "bowl_on_shelf"] and all(0 <= v <= 1 for v in sel["success"])
+    best = max(zip(sel["success"], sel["subgoal"], sel["steps"]))[2]
+    assert sel["chosen"] == best
+    rec = rd.config()["train_policy"]
+    assert rec["select"] == 2 and rec["select_trials"] == 1 and rec["select_seed"] == 1000
+    assert not (rd.models / "selection").exists()  # the candidates are gone, the chosen one is the policy
+
+    # the kept weights are the chosen step's: training again without selection gives step 40's
+    policy = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
+    assert main(["train", str(run), "--what", "policy", "--steps", "40"]) == 0
+    last = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
+    same = all(np.array_equal(policy[k].numpy(), last[k].numpy()) for k in last)
+    assert same == (sel["chosen"] == 40)

@@ -15,7 +15,6 @@ sub-skill that turns the current simulator state into that frame's stored state.
 from __future__ import annotations
 
 import time
-from contextlib import closing
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -266,7 +265,8 @@ def run_trial(loop: ClosedLoop, goal_world, task: Task, task_index: int, trial: 
 
 
 def summarize(tasks: list[Task], results: list[list[TrialResult]], keep_rollout: bool = True) -> dict:
-    """The table of :func:`evaluate` from each task's trial results (in trial order)."""
+    """Per-task success, subgoal and retry rates (and the first trial's frames) from each task's
+    trial results, in trial order (``vis2plan.trials`` runs the trials on an executor)."""
     rows, rollouts = [], {}
     for task, rs in zip(tasks, results):
         if keep_rollout and rs:
@@ -280,22 +280,3 @@ def summarize(tasks: list[Task], results: list[list[TrialResult]], keep_rollout:
                      "median_plan_ms": float(np.median(np.concatenate([r.plan_ms for r in rs]) if
                                                        any(r.plan_ms for r in rs) else [0.0]))})
     return {"tasks": rows, "rollouts": rollouts}
-
-
-def evaluate(loop: ClosedLoop, tasks: list[Task], trials: int, seed: int = 0, progress=None,
-             keep_rollout: bool = True, record_every: int = RECORD_EVERY, goal_cache=None) -> dict:
-    """Success and subgoal rates per task, the trials one after another in this process; the same
-    seeds give the same results (``vis2plan.trials.evaluate_run`` runs them on an executor).
-    ``goal_cache``: a folder where the trials' goal images are kept once staged (every method then
-    sees the same photos without staging them again; see :mod:`sim.goal_cache`)."""
-    results = []
-    with closing(make_world(world_name_of(loop.play))) as goal_world:  # the goals' photographer
-        for ti, task in enumerate(tasks):
-            results.append([])
-            for k in range(trials):
-                r = run_trial(loop, goal_world, task, ti, k, seed, record_every if (keep_rollout and k == 0) else 0,
-                              goal_cache)
-                results[-1].append(r)
-                if progress:
-                    progress(task, r)
-    return summarize(tasks, results, keep_rollout)

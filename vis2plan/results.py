@@ -36,7 +36,7 @@ class EvalResults:
     seed: int
     retry_after: int
     views: int
-    #: per task: name, horizon, trials, success_rate, subgoal_rate, mean_steps, ... (see grounding.closed_loop.evaluate)
+    #: per task: name, horizon, trials, success_rate, subgoal_rate, mean_steps, ... (see grounding.closed_loop.summarize)
     tasks: list[dict] = field(default_factory=list)
     #: the world evaluated in (files from before worlds were named are the kitchen's)
     world: str = "kitchen"

@@ -99,7 +99,7 @@ def trial_jobs(run: str | Path, cfg, tasks: list, trials: int, seed: int, keep_r
 
 def evaluate_rows(rows: dict, tasks: list, trials: int, executor=None, progress=None, keep_rollout: bool = True,
                   record_every: int = RECORD_EVERY) -> dict:
-    """Each row's table (as :func:`grounding.closed_loop.evaluate` gives it), every trial of every
+    """Each row's table (as :func:`grounding.closed_loop.summarize` gives it), every trial of every
     row a unit of ``executor`` (None: here, one after another). ``rows``: name -> (run folder,
     EvalConfig, base seed, goal cache or None[, a policy checkpoint instead of the run's]);
     ``progress(name, task, result)`` per trial, in order."""

@@ -12,7 +12,13 @@ measurement is end to end, as the command would run it: worker processes started
 the run's models loaded in each. Targets on 2 cores: 2 workers >= 1.7 x one, Ray within 15 % of
 local processes.
 
-    python benchmarks/scaling.py [--episodes 24] [--trials 20] [--workers 1,2] [--ray ADDRESS]
+Every configuration is measured ``--repeats`` times, in alternating order, and judged by its
+median (this 2-core VM's own speed drifts: one worker's play ran at 219-376 frames/s on the same
+code); each pass's ratios are printed too. Each pass first measures the machine's own ceiling
+(two processes against one on pure CPU work), the baseline that says what 2 workers could give
+here at best.
+
+    python benchmarks/scaling.py [--episodes 24] [--trials 20] [--workers 1,2] [--repeats 3] [--ray ADDRESS]
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ import tempfile
 import time
 from contextlib import nullcontext
 from pathlib import Path
+
+import numpy as np
 
 from executor import make_executor
 from executor.cluster import LocalCluster
@@ -51,6 +59,30 @@ def small_run() -> Path:
     return RUN
 
 
+def _spin(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return s
+
+
+def ceiling(n: int = 40_000_000) -> float:
+    """What this machine gives two processes over one on pure CPU work (no memory traffic, no
+    I/O, workers started beforehand): the most any backend can reach here, the baseline of the run.
+    On a VM whose two vCPUs share a physical core, or a busy host, it is well under 2."""
+    import multiprocessing as mp
+
+    t = time.perf_counter()
+    _spin(n)
+    one = time.perf_counter() - t
+    with mp.get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, [1000, 1000])
+        t = time.perf_counter()
+        pool.map(_spin, [n, n])
+        two = time.perf_counter() - t
+    return 2 * one / two
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=24, help="play episodes per measurement (default 24)")
@@ -58,24 +90,37 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=20,
                     help="trials per task per measurement (default 20, as success.py; two tasks)")
     ap.add_argument("--workers", default="1,2", help="worker counts to measure (default 1,2)")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="passes over every backend and worker count, in alternating order; figures are the "
+                         "median over passes (default 3: one pass is at the mercy of a shared machine's moods)")
     ap.add_argument("--ray", default=None, metavar="ADDRESS",
                     help="the Ray backend's cluster, HOST:PORT or auto (default: one started here for the run)")
     args = ap.parse_args()
+    if args.repeats < 1:
+        ap.error(f"--repeats must be at least 1, not {args.repeats}")
     counts = [int(w) for w in args.workers.split(",")]
     run = small_run()
     ctx = RunContext(run)
     tasks = ctx.tasks(TASKS)
     cfg = ctx.eval_config(trials=args.trials)
     play_cfg = PlayConfig(episodes=args.episodes, seed=args.seed, operator=OperatorConfig(min_skills=5, max_skills=8))
+    n_trials = len(tasks) * args.trials
+    configs = [(b, w) for b in ("local", "ray") for w in counts]
 
-    rows, digests = [], {"play": set(), "eval": set()}
+    got: dict = {c: [] for c in configs}  # (backend, workers) -> per pass (frames/s, trials/min)
+    digests = {"play": set(), "eval": set()}
+    ceilings: list[float] = []
     with tempfile.TemporaryDirectory() as tmp, \
             (nullcontext() if args.ray else LocalCluster(nodes=1, cpus=max(counts))) as cluster:
         address = args.ray or cluster.address
-        for backend in ("local", "ray"):
-            for w in counts:
+        for rep in range(args.repeats):
+            ceilings.append(ceiling())
+            print(f"pass {rep + 1}: this machine gives 2 processes {ceilings[-1]:.2f}x one on pure CPU work", flush=True)
+            # alternating order: a machine that slows down or speeds up over the run does not
+            # favour the configurations measured first
+            for backend, w in (configs if rep % 2 == 0 else configs[::-1]):
                 where = None if backend == "local" else address
-                out = Path(tmp) / f"play-{backend}-{w}.h5"
+                out = Path(tmp) / "play.h5"
                 first = []  # when the first unit came back: the fixed cost (processes, imports, loading)
                 t0 = time.perf_counter()  # each a command of its own: a fresh pool, or a fresh Ray job
                 with make_executor(w, where) as ex:
@@ -83,6 +128,7 @@ def main() -> None:
                                             executor=ex)
                 play_s = time.perf_counter() - t0
                 digests["play"].add(hashlib.sha1(out.read_bytes()).hexdigest())
+                out.unlink()
                 t0 = time.perf_counter()
                 with make_executor(w, where) as ex:
                     res = evaluate_run(run, cfg, tasks, ex, lambda *_: first.append(time.perf_counter() - t0),
@@ -92,24 +138,32 @@ def main() -> None:
                 for r in res["tasks"]:
                     r.pop("median_plan_ms")  # a timing
                 digests["eval"].add(hashlib.sha1(json.dumps(res["tasks"], sort_keys=True).encode()).hexdigest())
-                rows.append((backend, w, summary["frames"] / play_s, 60 * len(tasks) * args.trials / eval_s))
-                print(f"{backend:5s} {w} workers: play {rows[-1][2]:6.0f} frames/s ({summary['frames']} frames, "
-                      f"{play_s:.1f} s, the first episode back at {first[0]:.1f} s)   eval {rows[-1][3]:5.1f} "
-                      f"trials/min ({eval_s:.1f} s, the first trial back at {first_eval:.1f} s)", flush=True)
-    by = {(b, w): (p, e) for b, w, p, e in rows}
-    print(f"\n{'backend':8s}{'workers':>8s}{'play frames/s':>15s}{'eval trials/min':>17s}")
-    for b, w, p, e in rows:
+                fps, tpm = summary["frames"] / play_s, 60 * n_trials / eval_s
+                got[backend, w].append((fps, tpm))
+                print(f"pass {rep + 1} {backend:5s} {w} workers: play {fps:6.0f} frames/s ({summary['frames']} frames, "
+                      f"{play_s:.1f} s, the first episode back at {first[0]:.1f} s)   eval {tpm:5.1f} trials/min "
+                      f"({eval_s:.1f} s, the first trial back at {first_eval:.1f} s)", flush=True)
+    med = {c: tuple(float(np.median([v[k] for v in got[c]])) for k in (0, 1)) for c in configs}
+    print(f"\nmedian over {args.repeats} passes\n{'backend':8s}{'workers':>8s}{'play frames/s':>15s}"
+          f"{'eval trials/min':>17s}")
+    for (b, w), (p, e) in med.items():
         print(f"{b:8s}{w:>8d}{p:>15.0f}{e:>17.1f}")
     lo, hi = min(counts), max(counts)
     if lo != hi:
+        top = float(np.median(ceilings))
+        print(f"this machine's ceiling, 2 processes / 1 on pure CPU work: {top:.2f}x (each pass: "
+              f"{'  '.join(f'{c:.2f}' for c in ceilings)})")
         for b in ("local", "ray"):
-            print(f"{b}: {hi} workers / {lo}: play {by[b, hi][0] / by[b, lo][0]:.2f}x, eval "
-                  f"{by[b, hi][1] / by[b, lo][1]:.2f}x (target >= 1.7x)")
+            each = "  ".join(f"{x[0] / y[0]:.2f}/{x[1] / y[1]:.2f}" for x, y in zip(got[b, hi], got[b, lo]))
+            play, ev = med[b, hi][0] / med[b, lo][0], med[b, hi][1] / med[b, lo][1]
+            print(f"{b}: {hi} workers / {lo}: play {play:.2f}x, eval {ev:.2f}x (target >= 1.7x; "
+                  f"of the machine's ceiling: play {play / top:.0%}, eval {ev / top:.0%}; "
+                  f"each pass, play/eval: {each})")
     for w in counts:
         print(f"{w} workers, Ray's overhead versus local processes: play "
-              f"{100 * (1 - by['ray', w][0] / by['local', w][0]):+.1f} %, eval "
-              f"{100 * (1 - by['ray', w][1] / by['local', w][1]):+.1f} % (target <= 15 %)")
-    print(f"artifacts identical on every backend and worker count: play {len(digests['play']) == 1}, "
+              f"{100 * (1 - med['ray', w][0] / med['local', w][0]):+.1f} %, eval "
+              f"{100 * (1 - med['ray', w][1] / med['local', w][1]):+.1f} % (target <= 15 %)")
+    print(f"artifacts identical on every backend, worker count and pass: play {len(digests['play']) == 1}, "
           f"eval {len(digests['eval']) == 1}")
 
 

@@ -2,9 +2,9 @@
 
 Each unit is one task of one CPU. A task lost with its worker or node is run again elsewhere
 (``retries`` times, Ray's own task retry), so a run finishes complete, or fails naming the unit it
-lost; results are fetched in the jobs' order, at most ``workers`` units in flight. A worker
-process builds a map's ``init`` once (the ``initargs`` go through the object store once, not with
-every task). Units of a module that is not installed (a benchmark script, ``__main__``) are loaded
+lost; results are fetched in the jobs' order, at most ``workers`` units in flight, a new one sent
+as soon as any finishes. A worker process builds a map's ``init`` once (the ``initargs`` go
+through the object store once, not with every task). Units of a module that is not installed (a benchmark script, ``__main__``) are loaded
 by the script's path, like the data: workers need the installed toolkit and the shared paths.
 """
 
@@ -15,14 +15,14 @@ import os
 import socket
 import sys
 import uuid
-from collections import deque
 
 from executor import Executor, ExecutorError
 
 #: packages a worker imports itself (the toolkit, installed on every node); others go by value
 INSTALLED = {"sim", "track", "symbolize", "pddl_out", "planners", "grounding", "vis2plan", "executor"}
-#: environment a worker needs as the driver has it (MuJoCo's offscreen GL backend)
-PASSED_ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM")
+#: environment a worker needs as the driver has it (MuJoCo's offscreen GL backend; the driver's
+#: thread count, if it sets one, else a unit's pools have the node's cores as a local process's do)
+PASSED_ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "OMP_NUM_THREADS")
 
 try:
     import ray
@@ -70,8 +70,21 @@ def _resolve(ref):
     return out
 
 
+def _threads(n: int) -> None:
+    """This worker's thread pools as a local process has them (Ray gives a task of one CPU a single
+    BLAS/OpenMP thread, which made a closed-loop trial 12-17 % slower than in a local process):
+    libraries loaded already are set, those loaded later read the environment."""
+    os.environ["OMP_NUM_THREADS"] = str(n)
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return
+    threadpool_limits(n)
+
+
 def _unit(token: str, env: dict, init, initargs, fn, job):
     os.environ.update(env)  # before the unit imports what reads it (MuJoCo its GL backend)
+    _threads(int(env.get("OMP_NUM_THREADS") or os.cpu_count() or 1))  # every unit: Ray sets its own per task
     if init is not None and _done_init["token"] != token:
         _resolve(init)(*initargs)
         _done_init["token"] = token
@@ -129,17 +142,27 @@ class RayExecutor(Executor):
         token = uuid.uuid4().hex
         args = ray.put(tuple(initargs)) if init is not None else ()
         task = ray.remote(_unit).options(num_cpus=1, max_retries=self.retries, retry_exceptions=False)
-        pending: deque = deque()
-        nxt = 0
+        # a new unit goes out as soon as any finishes (not the oldest: trials differ in length, and
+        # waiting on the oldest would leave a worker idle); results still come back in order, the
+        # finished ones ahead of it held here, at most `window` jobs ahead
+        window = max(4 * self.workers, 8)
+        pending: dict = {}  # ref -> index, running or queued on the cluster
+        done: dict = {}  # index -> ref, finished ahead of the next one to yield
+        nxt = emit = 0
         try:
-            while nxt < len(jobs) or pending:
-                while nxt < len(jobs) and len(pending) < self.workers:
-                    pending.append((nxt, task.remote(token, self.env, init, args, fn, jobs[nxt])))
+            while emit < len(jobs):
+                while nxt < len(jobs) and len(pending) < self.workers and nxt - emit < window:
+                    pending[task.remote(token, self.env, init, args, fn, jobs[nxt])] = nxt
                     nxt += 1
-                i, ref = pending.popleft()
-                yield self._get(i, jobs[i], ref)
+                if emit in done:
+                    yield self._get(emit, jobs[emit], done.pop(emit))
+                    emit += 1
+                    continue
+                ready, _ = ray.wait(list(pending), num_returns=1)
+                for ref in ready:
+                    done[pending.pop(ref)] = ref
         finally:
-            for _, ref in pending:  # stopped early (an error, the caller gone): nothing left running
+            for ref in pending:  # stopped early (an error, the caller gone): nothing left running
                 ray.cancel(ref, force=True)
 
     def _get(self, i: int, job, ref):

@@ -14,7 +14,7 @@ from sklearn.metrics import roc_auc_score
 
 from grounding.config import TrainConfig  # noqa: F401  (re-exported: its home before)
 from grounding.data import FrameStore, node_targets, split_episodes
-from grounding.nets import Predictor, Reachability, fit, nce_binary_loss, one_cycle, random_shift, to_tensor
+from grounding.nets import Predictor, Reachability, fit, nce_binary_loss, one_cycle, shifted, to_tensor
 from symbolize.graph import SymbolicGraph
 
 Progress = Callable[[str, int, int, float], None]  # (what, step, total, loss)
@@ -61,7 +61,7 @@ def train_predictor(store: FrameStore, graph: SymbolicGraph, cfg: TrainConfig,
 
     def batch_loss(step):
         b = rng.choice(train_idx, cfg.batch)
-        x = random_shift(to_tensor(store.images[b]), cfg.shift, gen)
+        x = shifted(store.images[b], cfg.shift, gen)
         return F.cross_entropy(model(x), torch.from_numpy(targets[b]))
 
     t0 = time.perf_counter()
@@ -99,8 +99,8 @@ def train_reachability(store: FrameStore, cfg: TrainConfig, progress: Progress |
     def batch_loss(step):
         s = rng.choice(train_idx, cfg.batch)
         g = _future(rng, store, s, cfg.gamma)
-        xs = random_shift(to_tensor(store.images[s]), cfg.shift, gen)
-        xg = random_shift(to_tensor(store.images[g]), cfg.shift, gen)
+        xs = shifted(store.images[s], cfg.shift, gen)
+        xg = shifted(store.images[g], cfg.shift, gen)
         return nce_binary_loss(model(xs, xg))
 
     t0 = time.perf_counter()

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from grounding.data import split_episodes
-from grounding.nets import fit, one_cycle, random_shift, to_tensor
+from grounding.nets import fit, one_cycle, shifted
 from grounding.policy.configuration import PolicyConfig
 from grounding.policy.data import PolicyData
 from grounding.policy.modeling import PolicyNet
@@ -36,13 +36,10 @@ def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random
 
 
 def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
-    obs = to_tensor(data.store.images[idx])
-    g = to_tensor((data.goal_store or data.store).images[goal])
-    crop = to_tensor(data.crops[idx]) if data.crops is not None else None
-    if augment:
-        obs, g = random_shift(obs, cfg.shift, gen), random_shift(g, cfg.shift, gen)
-        if crop is not None:
-            crop = random_shift(crop, cfg.shift, gen)
+    pad = cfg.shift if augment else 0
+    obs = shifted(data.store.images[idx], pad, gen)
+    g = shifted((data.goal_store or data.store).images[goal], pad, gen)
+    crop = shifted(data.crops[idx], pad, gen) if data.crops is not None else None
     return (obs, g, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
             torch.from_numpy(data.boxes[goal]), crop)
 

@@ -17,3 +17,16 @@ def unit(x):
         raise ValueError("a bad job")
     time.sleep(0.01 * (x % 3))  # finishing out of order
     return x, _STATE["tag"], os.getpid(), _STATE["inits"]
+
+
+def nap(seconds):
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def threads(_):
+    """The unit's thread pools: the environment's OMP_NUM_THREADS and what the loaded BLAS use."""
+    import numpy  # noqa: F401  (its BLAS loaded)
+    from threadpoolctl import threadpool_info
+
+    return os.environ.get("OMP_NUM_THREADS"), sorted({p["num_threads"] for p in threadpool_info()})

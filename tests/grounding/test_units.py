@@ -3,7 +3,7 @@ import torch
 
 from grounding import FrameStore, node_targets, split_episodes
 from grounding.baselines import uvd_subgoals
-from grounding.nets import nce_binary_loss, random_shift
+from grounding.nets import nce_binary_loss, random_shift, shifted, to_tensor
 from symbolize.graph import ObjectInfo, build_graph
 
 
@@ -37,6 +37,16 @@ def test_random_shift_moves_content_and_is_seeded():
     b = random_shift(x, 2, torch.Generator().manual_seed(0))
     assert torch.equal(a, b) and a.shape == x.shape
     assert (a.sum((1, 2, 3)) == 3).all()  # the dot is kept, somewhere within +-2 px
+
+
+def test_shifted_is_random_shift_of_the_converted_images():
+    # the uint8 crop of training batches must give the float shift's values exactly (the same
+    # offsets from the same generator), edges replicated included
+    im = np.random.default_rng(0).integers(0, 256, (16, 12, 12, 3)).astype(np.uint8)
+    g1, g2 = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
+    for pad in (0, 1, 3):
+        assert torch.equal(shifted(im, pad, g1), random_shift(to_tensor(im), pad, g2))
+    assert torch.equal(torch.randint(0, 9, (4,), generator=g1), torch.randint(0, 9, (4,), generator=g2))
 
 
 def test_uvd_splits_where_progress_towards_the_subgoal_stops():
@@ -144,8 +154,6 @@ def test_policy_views_average_shifted_images_and_are_seeded():
     four.reseed(3)
     assert np.array_equal(c, four.chunk(*args))  # the same seed, the same shifts
     # ... which is the mean of the one-view chunks of those shifted images
-    from grounding.nets import to_tensor
-
     gen = torch.Generator().manual_seed(3 + 1)
 
     def views(im):

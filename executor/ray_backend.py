@@ -4,8 +4,10 @@ Each unit is one task of one CPU. A task lost with its worker or node is run aga
 (``retries`` times, Ray's own task retry), so a run finishes complete, or fails naming the unit it
 lost; results are fetched in the jobs' order, at most ``workers`` units in flight, a new one sent
 as soon as any finishes. A worker process builds a map's ``init`` once (the ``initargs`` go
-through the object store once, not with every task). Units of a module that is not installed (a benchmark script, ``__main__``) are loaded
-by the script's path, like the data: workers need the installed toolkit and the shared paths.
+through the object store once, not with every task). Units of a module that is not installed (a
+benchmark script, ``__main__``) are loaded by the script's path, like the data: workers need the
+installed toolkit and the shared paths. A unit's thread pools are a local process's (the driver's
+``OMP_NUM_THREADS``, else the node's cores), not the single thread Ray gives a task of one CPU.
 """
 
 from __future__ import annotations
@@ -84,7 +86,7 @@ def _threads(n: int) -> None:
 
 def _unit(token: str, env: dict, init, initargs, fn, job):
     os.environ.update(env)  # before the unit imports what reads it (MuJoCo its GL backend)
-    _threads(int(env.get("OMP_NUM_THREADS") or os.cpu_count() or 1))  # every unit: Ray sets its own per task
+    _threads(int(env.get("OMP_NUM_THREADS") or os.cpu_count() or 1))  # every unit: Ray resets it per task
     if init is not None and _done_init["token"] != token:
         _resolve(init)(*initargs)
         _done_init["token"] = token

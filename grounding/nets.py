@@ -34,7 +34,7 @@ def random_shift(x: torch.Tensor, pad: int, generator: torch.Generator) -> torch
 def shifted(images: np.ndarray, pad: int, generator: torch.Generator) -> torch.Tensor:
     """``random_shift(to_tensor(images), pad, generator)``, value for value (the same offsets from
     ``generator``), cropped from the uint8 images before they are converted: a quarter of the bytes
-    and a slice per image instead of a gather (a policy training step at batch 128 ~10 ms sooner)."""
+    and a slice per image instead of a gather (a policy training step at batch 128: 88 -> 81 ms)."""
     if pad <= 0:
         return to_tensor(images)
     n, h, w = images.shape[:3]

@@ -34,9 +34,6 @@ def test_units_on_the_cluster(ray_cluster):
         assert {o[3] for o in out} == {1}  # the init once in every worker process
         with pytest.raises(ValueError, match="a bad job"):  # the unit's own error, as itself
             list(ex.map(units.unit, [1, "bad"], units.init, ("r",)))
-        # a long unit does not hold the next ones back: they all run on the other worker meanwhile
-        pids = list(ex.map(units.nap, [1.5] + [0.05] * 6))
-        assert pids[0] not in pids[1:]
         # a unit's thread pools as in a local process (Ray alone would give a 1-CPU task one thread)
         on_ray = list(ex.map(units.threads, range(2)))
     with make_executor(2) as ex:

@@ -19,11 +19,6 @@ def unit(x):
     return x, _STATE["tag"], os.getpid(), _STATE["inits"]
 
 
-def nap(seconds):
-    time.sleep(seconds)
-    return os.getpid()
-
-
 def threads(_):
     """The unit's thread pools: the environment's OMP_NUM_THREADS and what the loaded BLAS use."""
     import numpy  # noqa: F401  (its BLAS loaded)

@@ -9,8 +9,12 @@ Ray is a cluster of one node on this machine (``ray start --head``, as many CPUs
 workers asked for), started before the timings as a user's cluster would be; each measurement
 connects to it afresh, as a command does (``--ray ADDRESS``: a running cluster instead). Every
 measurement is end to end, as the command would run it: worker processes started, the simulator or
-the run's models loaded in each. Targets on 2 cores: 2 workers >= 1.7 x one, Ray within 15 % of
-local processes.
+the run's models loaded in each. Two figures per measurement: **throughput**, the rate once the
+workers run (from the first unit back to the last: what a long run, the reason to use a cluster,
+gets), on which the targets are judged (2 cores: 2 workers >= 1.7 x one, Ray within 15 % of local
+processes); and **end to end**, the whole command's rate, which adds the fixed cost of starting it
+(processes, imports, models: seconds, printed as when the first unit came back; one local worker
+runs in this process, which has paid for all of it already).
 
 Every configuration is measured ``--repeats`` times, in alternating order, and judged by its
 median (this 2-core VM's own speed drifts: one worker's play ran at 219-376 frames/s on the same
@@ -98,7 +102,14 @@ def main() -> None:
     args = ap.parse_args()
     if args.repeats < 1:
         ap.error(f"--repeats must be at least 1, not {args.repeats}")
-    counts = [int(w) for w in args.workers.split(",")]
+    try:
+        counts = [int(w) for w in args.workers.split(",")]
+    except ValueError:
+        ap.error(f"--workers: expected comma-separated worker counts, got {args.workers!r}")
+    if min(counts) < 1:
+        ap.error(f"--workers: counts must be at least 1, got {args.workers!r}")
+    if args.episodes <= max(counts) or 2 * args.trials <= max(counts):  # a rate once every worker runs
+        ap.error(f"--episodes and 2 x --trials must exceed the most workers measured ({max(counts)})")
     run = small_run()
     ctx = RunContext(run)
     tasks = ctx.tasks(TASKS)
@@ -107,7 +118,8 @@ def main() -> None:
     n_trials = len(tasks) * args.trials
     configs = [(b, w) for b in ("local", "ray") for w in counts]
 
-    got: dict = {c: [] for c in configs}  # (backend, workers) -> per pass (frames/s, trials/min)
+    got: dict = {c: [] for c in configs}  # (backend, workers) -> per pass (frames/s, trials/min), end to end
+    steady: dict = {c: [] for c in configs}  # the same once the workers run: from the first unit back to the last
     digests = {"play": set(), "eval": set()}
     ceilings: list[float] = []
     with tempfile.TemporaryDirectory() as tmp, \
@@ -121,38 +133,52 @@ def main() -> None:
             for backend, w in (configs if rep % 2 == 0 else configs[::-1]):
                 where = None if backend == "local" else address
                 out = Path(tmp) / "play.h5"
-                first = []  # when the first unit came back: the fixed cost (processes, imports, loading)
+                back, sizes = [], []  # when each unit came back; each episode's frames
                 t0 = time.perf_counter()  # each a command of its own: a fresh pool, or a fresh Ray job
                 with make_executor(w, where) as ex:
-                    summary = generate_play(play_cfg, out, lambda *_: first.append(time.perf_counter() - t0),
-                                            executor=ex)
+                    summary = generate_play(play_cfg, out, lambda _, n: (back.append(time.perf_counter() - t0),
+                                                                         sizes.append(n)), executor=ex)
                 play_s = time.perf_counter() - t0
                 digests["play"].add(hashlib.sha1(out.read_bytes()).hexdigest())
                 out.unlink()
+                trials_back = []
                 t0 = time.perf_counter()
                 with make_executor(w, where) as ex:
-                    res = evaluate_run(run, cfg, tasks, ex, lambda *_: first.append(time.perf_counter() - t0),
+                    res = evaluate_run(run, cfg, tasks, ex, lambda *_: trials_back.append(time.perf_counter() - t0),
                                        keep_rollout=False, goal_cache=ctx.run.goal_cache)
                 eval_s = time.perf_counter() - t0
-                first_eval = first[summary["episodes"]]
                 for r in res["tasks"]:
                     r.pop("median_plan_ms")  # a timing
                 digests["eval"].add(hashlib.sha1(json.dumps(res["tasks"], sort_keys=True).encode()).hexdigest())
                 fps, tpm = summary["frames"] / play_s, 60 * n_trials / eval_s
                 got[backend, w].append((fps, tpm))
-                print(f"pass {rep + 1} {backend:5s} {w} workers: play {fps:6.0f} frames/s ({summary['frames']} frames, "
-                      f"{play_s:.1f} s, the first episode back at {first[0]:.1f} s)   eval {tpm:5.1f} trials/min "
-                      f"({eval_s:.1f} s, the first trial back at {first_eval:.1f} s)", flush=True)
+                # from the w-th unit back (every worker has started: the first w ran side by side)
+                steady[backend, w].append((sum(sizes[w:]) / (back[-1] - back[w - 1]),
+                                           60 * (len(trials_back) - w) / (trials_back[-1] - trials_back[w - 1])))
+                sp, se = steady[backend, w][-1]
+                print(f"pass {rep + 1} {backend:5s} {w} workers: play {sp:6.0f} frames/s, end to end {fps:4.0f} "
+                      f"({summary['frames']} frames, {play_s:.1f} s, the first episode back at {back[0]:.1f} s)   "
+                      f"eval {se:5.1f} trials/min, end to end {tpm:5.1f} ({eval_s:.1f} s, the first trial back "
+                      f"at {trials_back[0]:.1f} s)", flush=True)
+    top = float(np.median(ceilings))
+    print(f"\nthis machine's ceiling, 2 processes / 1 on pure CPU work: {top:.2f}x (each pass: "
+          f"{'  '.join(f'{c:.2f}' for c in ceilings)})")
+    for title, figures in (("throughput, once the workers run (the targets)", steady),
+                           ("end to end, the fixed cost of starting a command included", got)):
+        report(title, figures, configs, counts, top, args.repeats)
+    print(f"artifacts identical on every backend, worker count and pass: play {len(digests['play']) == 1}, "
+          f"eval {len(digests['eval']) == 1}")
+
+
+def report(title: str, got: dict, configs: list, counts: list[int], top: float, repeats: int) -> None:
+    """The medians over passes of one kind of figure, the ratios and Ray's overhead."""
     med = {c: tuple(float(np.median([v[k] for v in got[c]])) for k in (0, 1)) for c in configs}
-    print(f"\nmedian over {args.repeats} passes\n{'backend':8s}{'workers':>8s}{'play frames/s':>15s}"
+    print(f"\n{title}: median over {repeats} passes\n{'backend':8s}{'workers':>8s}{'play frames/s':>15s}"
           f"{'eval trials/min':>17s}")
     for (b, w), (p, e) in med.items():
         print(f"{b:8s}{w:>8d}{p:>15.0f}{e:>17.1f}")
     lo, hi = min(counts), max(counts)
     if lo != hi:
-        top = float(np.median(ceilings))
-        print(f"this machine's ceiling, 2 processes / 1 on pure CPU work: {top:.2f}x (each pass: "
-              f"{'  '.join(f'{c:.2f}' for c in ceilings)})")
         for b in ("local", "ray"):
             each = "  ".join(f"{x[0] / y[0]:.2f}/{x[1] / y[1]:.2f}" for x, y in zip(got[b, hi], got[b, lo]))
             play, ev = med[b, hi][0] / med[b, lo][0], med[b, hi][1] / med[b, lo][1]
@@ -163,8 +189,6 @@ def main() -> None:
         print(f"{w} workers, Ray's overhead versus local processes: play "
               f"{100 * (1 - med['ray', w][0] / med['local', w][0]):+.1f} %, eval "
               f"{100 * (1 - med['ray', w][1] / med['local', w][1]):+.1f} % (target <= 15 %)")
-    print(f"artifacts identical on every backend, worker count and pass: play {len(digests['play']) == 1}, "
-          f"eval {len(digests['eval']) == 1}")
 
 
 if __name__ == "__main__":

@@ -1,11 +1,17 @@
-"""How much closed-loop success depends on the policy's training seed.
+"""The policy recipe judged by its closed-loop success over training seeds, each seed shown.
 
 The success table (success.py) evaluates one trained policy. This benchmark trains the
-goal-conditioned policy again with other seeds, on the same play data, symbols, C and R, and
-evaluates Vis2Plan-A* with each of them on the same trials as success.py (the same task seeds, so
-the run's own policy reproduces success.py's vis2plan-astar row). It prints every seed's
-per-task success, and the mean, standard deviation and range over seeds of the short- and
-long-horizon averages, next to the targets (short >= 0.90, long >= 0.80).
+goal-conditioned policy again with other seeds, on the same play data, symbols, C and R, with the
+run's own recipe (its selection by validation rollouts included), and evaluates Vis2Plan-A* with
+each of them on the same trials as success.py (the same task seeds, so the run's own policy
+reproduces success.py's vis2plan-astar row), and the ``direct`` row (the policy alone, given only
+the final goal image) beside it. It prints every seed's per-task success, and the mean, standard
+deviation and range over seeds of the short- and long-horizon averages, next to the targets
+(short mean >= 0.95; long mean >= 0.80 and every seed >= 0.70).
+
+``--last``: also each seed's last checkpoint where its selection kept an earlier one (training
+keeps it beside the policy, ``models/policy-last.pt``): selection against none on the same
+trainings, the paired difference over seeds and its standard error printed.
 
 Each seed's policy lives in RUN/policy-seeds/seed-S/, a run folder that links to RUN's play data,
 symbols, frame cache, C and R and holds only its own policy (made with ``vis2plan train
@@ -14,12 +20,13 @@ symbols, frame cache, C and R and holds only its own policy (made with ``vis2pla
 2 cores one training with both threads ran at about 15 steps/s, two side by side at about 5 each,
 so ``--train-workers 1`` is the faster choice there.
 
-    python benchmarks/policy_seeds.py [--run runs/bench-grounding] [--seeds 0,1,2] [--trials 20]
+    python benchmarks/policy_seeds.py [--run runs/bench-grounding] [--seeds 0,1,2] [--trials 20] [--last]
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -27,8 +34,15 @@ from common import DEFAULT_RUN, parse_seeds, seed_runs, trained_run
 from executor import make_executor
 from success import evaluate_table, row_settings
 from vis2plan.context import RunContext
+from vis2plan.selection import LAST_POLICY
 
-TARGETS = {"short": 0.90, "long": 0.80}
+#: horizon -> (the mean over seeds at least, every seed at least)
+TARGETS = {"short": (0.95, None), "long": (0.80, 0.70)}
+RECIPE_ROW, BASELINE_ROW = "vis2plan-astar", "direct"
+
+
+def _averages(per_task: list[dict]) -> dict:
+    return {h: float(np.mean([r["success_rate"] for r in per_task if r["horizon"] == h] or [np.nan])) for h in TARGETS}
 
 
 def main() -> None:
@@ -37,6 +51,11 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1,2", help="comma-separated training seeds of the policy")
     ap.add_argument("--trials", type=int, default=20, help="trials per task (default 20, as success.py)")
     ap.add_argument("--tasks", default="short,long", help="short, long or task names (default short,long)")
+    ap.add_argument("--no-direct", action="store_true",
+                    help=f"leave out the {BASELINE_ROW} row (the policy alone), which is evaluated beside by default")
+    ap.add_argument("--last", action="store_true",
+                    help="also each seed's last checkpoint where its selection kept an earlier one (selection "
+                         "against none, on the same trainings)")
     ap.add_argument("--workers", type=int, default=None,
                     help="trials run in parallel: local processes (default 2), or with --ray the trials in flight "
                          "(default: the cluster's CPUs)")
@@ -45,34 +64,54 @@ def main() -> None:
     ap.add_argument("--train-workers", type=int, default=None,
                     help="trainings in parallel, the cores shared among them (default --workers, else 2)")
     args = ap.parse_args()
+    if args.trials < 1:
+        ap.error(f"--trials must be at least 1, not {args.trials}")
     seeds = parse_seeds(args.seeds)
     run = trained_run(args.run)
     dirs = seed_runs(run.path, seeds, args.train_workers or args.workers or 2, args.ray)
 
     tasks = RunContext(run.path).tasks(args.tasks)
-    # success.py's own vis2plan-astar row, on its trial seeds (base 0), once per policy
-    rows = {s: row_settings("vis2plan-astar", dirs[s]) for s in seeds}
+    # success.py's own rows, on its trial seeds (base 0), once per policy
+    rows = {(s, RECIPE_ROW): row_settings(RECIPE_ROW, dirs[s]) for s in seeds}
+    if not args.no_direct:
+        rows.update({(s, BASELINE_ROW): row_settings(BASELINE_ROW, dirs[s]) for s in seeds})
+    last = {s: Path(dirs[s]) / "models" / LAST_POLICY for s in seeds} if args.last else {}
+    for s, path in last.items():
+        if path.exists():  # else the selection kept the last checkpoint: the same policy as the recipe's
+            rows[s, "last"] = (*row_settings(RECIPE_ROW, dirs[s]), path)
     with make_executor(args.workers, args.ray, local_workers=2) as ex:
-        table = evaluate_table(rows, tasks, args.trials, ex, lambda s: f"seed {s}")
-    for s, per_task in table.items():
-        avg = {h: np.mean([r["success_rate"] for r in per_task if r["horizon"] == h] or [np.nan]) for h in TARGETS}
-        print(f"seed {s}: short {avg['short']:.2f}  long {avg['long']:.2f}", flush=True)
+        table = evaluate_table(rows, tasks, args.trials, ex, lambda k: f"seed {k[0]} {k[1]}")
+    same = [s for s in seeds if args.last and (s, "last") not in table]
+    for s in same:
+        table[s, "last"] = table[s, RECIPE_ROW]
+    avg = {k: _averages(v) for k, v in table.items()}
 
     print(f"\nVis2Plan-A* success per task and policy training seed ({args.trials} trials each, the same trials):")
     print(f"{'task':22s}" + "".join(f"{'seed ' + str(s):>9s}" for s in seeds) + f"{'mean':>9s}")
     for i, task in enumerate(tasks):
-        vals = [table[s][i]["success_rate"] for s in seeds]
+        vals = [table[s, RECIPE_ROW][i]["success_rate"] for s in seeds]
         print(f"{task.name:22s}" + "".join(f"{v:>9.2f}" for v in vals) + f"{np.mean(vals):>9.2f}")
-    for h, target in TARGETS.items():
-        idx = [i for i, t in enumerate(tasks) if t.horizon == h]
-        if not idx:
+    for h, (target, each) in TARGETS.items():
+        if not any(t.horizon == h for t in tasks):
             continue
-        avgs = np.array([np.mean([table[s][i]["success_rate"] for i in idx]) for s in seeds])
+        avgs = np.array([avg[s, RECIPE_ROW][h] for s in seeds])
         print(f"{h + ' average':22s}" + "".join(f"{v:>9.2f}" for v in avgs) + f"{avgs.mean():>9.2f}")
         sd = avgs.std(ddof=1) if len(avgs) > 1 else float("nan")
+        met = avgs.mean() >= target and (each is None or avgs.min() >= each)
         print(f"  {h}: mean {avgs.mean():.3f}, sd over seeds {sd:.3f}, range {avgs.min():.2f}-{avgs.max():.2f}; "
-              f"target >= {target:.2f}: met by {int((avgs >= target).sum())} of {len(avgs)} seeds")
-
+              f"target mean >= {target:.2f}" + (f", every seed >= {each:.2f}" if each is not None else "")
+              + f": {'met' if met else 'not met'}")
+        others = ([BASELINE_ROW] if not args.no_direct else []) + (["last"] if args.last else [])
+        for row in others:
+            vals = np.array([avg[s, row][h] for s in seeds])
+            line = (f"  {row + ' row' if row != 'last' else 'last checkpoint'} on the same seeds: "
+                    + " ".join(f"{v:.2f}" for v in vals) + f", mean {vals.mean():.3f}")
+            if row == "last" and len(seeds) > 1:  # paired over seeds: selection's own effect
+                d = avgs - vals
+                line += f"; recipe - last {d.mean():+.3f} (standard error {d.std(ddof=1) / np.sqrt(len(d)):.3f})"
+            if row == "last" and same:
+                line += f" (seed {', '.join(map(str, same))}: selection kept the last, the same policy)"
+            print(line)
 
 if __name__ == "__main__":
     main()

@@ -15,6 +15,11 @@ import numpy as np
 
 from vis2plan.rundir import RunDir, RunError, atomic_write
 
+#: ``models/`` file of the last checkpoint, kept beside the policy when selection chose an earlier
+#: one: what training without selection would have given, so that selection's own benefit can be
+#: measured on the same trainings (benchmarks/policy_seeds.py --last) instead of training twice
+LAST_POLICY = "policy-last.pt"
+
 
 def check_selectable(run: RunDir, what: list[str]) -> None:
     """A :class:`RunError` unless the run will have C and R by the time the policy is trained."""
@@ -58,4 +63,4 @@ def select_policy(run: RunDir, trained, executor=None, progress=None) -> tuple[i
     return chosen, report
 
 
-__all__ = ["check_selectable", "select_policy"]
+__all__ = ["LAST_POLICY", "check_selectable", "select_policy"]

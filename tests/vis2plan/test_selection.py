@@ -11,6 +11,7 @@ from grounding.closed_loop import trial_seed
 from grounding.config import PolicyConfig
 from vis2plan.cli import main
 from vis2plan.rundir import RunDir
+from vis2plan.selection import LAST_POLICY
 
 pytestmark = pytest.mark.slow
 
@@ -48,10 +49,17 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
     rec = rd.config()["train_policy"]
     assert rec["select"] == 2 and rec["select_trials"] == 1 and rec["select_seed"] == 1000
     assert not (rd.models / "selection").exists()  # the candidates are gone, the chosen one is the policy
+    kept_last = rd.models / LAST_POLICY
+    assert kept_last.exists() == (sel["chosen"] != 40)  # the last beside an earlier choice, for comparison
 
-    # the kept weights are the chosen step's: training again without selection gives step 40's
+    # the kept weights are the chosen step's: training again without selection gives step 40's,
+    # which is also the last checkpoint kept beside an earlier choice (and no stale one is left)
     policy = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
+    beside = torch.load(kept_last, weights_only=True)["state_dict"] if kept_last.exists() else None
     assert main(["train", str(run), "--what", "policy", "--steps", "40"]) == 0
     last = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     same = all(np.array_equal(policy[k].numpy(), last[k].numpy()) for k in last)
     assert same == (sel["chosen"] == 40)
+    if beside is not None:
+        assert all(np.array_equal(beside[k].numpy(), last[k].numpy()) for k in last)
+    assert not kept_last.exists()

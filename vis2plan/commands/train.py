@@ -44,7 +44,8 @@ def add_parser(sub) -> None:
     p.add_argument("--select", type=nonneg_int, default=dp.select, metavar="N",
                    help="selection by validation rollouts, part of the policy's training: N checkpoints over the "
                         "second half of training (the last among them) each run closed loop (Vis2Plan-A*) from "
-                        "validation initial states the benchmarks never use, and the best kept; recorded in "
+                        "validation initial states the benchmarks never use, and the best kept (an earlier one chosen, "
+                        "the last stays beside it as models/policy-last.pt, for comparison); recorded in "
                         f"config.toml and metrics.json (default {dp.select}: the last checkpoint, no rollouts)")
     p.add_argument("--select-trials", type=positive_int, default=dp.select_trials, metavar="K",
                    help=f"rollouts per task per checkpoint (default {dp.select_trials})")
@@ -120,12 +121,21 @@ def run(args) -> int:
                                        wrist_camera=pcfg.wrist_camera)
                 tr = train_policy(data, pcfg, progress)
                 pcfg = tr.cfg  # with what training filled in (the world's action bounds)
-                chosen = None
+                chosen = last = None
                 if tr.snapshots:
                     chosen, report = _select(run, tr, args)
                     tr.metrics["selection"] = report
+                    if chosen != pcfg.steps:
+                        last = policy_bytes(tr, pcfg.steps)
                 blob = policy_bytes(tr, chosen)
         atomic_write(run.model_path(what), blob)
+        if what == "policy":
+            from vis2plan.selection import LAST_POLICY
+
+            if last is not None:
+                atomic_write(run.models / LAST_POLICY, last)
+            else:  # one from an earlier training would not be this policy's last checkpoint
+                (run.models / LAST_POLICY).unlink(missing_ok=True)
         metrics[what] = tr.metrics
         curves[what] = tr.losses
         m = tr.metrics

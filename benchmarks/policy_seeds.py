@@ -113,5 +113,6 @@ def main() -> None:
                 line += f" (seed {', '.join(map(str, same))}: selection kept the last, the same policy)"
             print(line)
 
+
 if __name__ == "__main__":
     main()

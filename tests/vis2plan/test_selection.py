@@ -11,6 +11,7 @@ from grounding.closed_loop import trial_seed
 from grounding.config import PolicyConfig
 from vis2plan.cli import main
 from vis2plan.rundir import RunDir
+from vis2plan import selection
 from vis2plan.selection import LAST_POLICY
 
 pytestmark = pytest.mark.slow
@@ -25,7 +26,7 @@ def test_selection_steps():
         {trial_seed(0, i, k) for i in range(9) for k in range(20)}
 
 
-def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, capsys):
+def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, capsys, monkeypatch):
     run = tmp_path / "run"
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
     # bad input first: no C and R to roll out with, a task that does not exist; nothing trained
@@ -63,3 +64,17 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
     if beside is not None:
         assert all(np.array_equal(beside[k].numpy(), last[k].numpy()) for k in last)
     assert not kept_last.exists()
+
+    # a selection that keeps the earlier checkpoint: the policy is step 30's, and step 40's (what
+    # training without selection gives) stays beside it for comparison
+    def earlier(run_dir, trained, executor=None, progress=None):
+        return 30, {**sel, "chosen": 30}
+
+    monkeypatch.setattr(selection, "select_policy", earlier)
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2", "--select-trials", "1",
+                 "--select-tasks", "turn_on_stove", "--workers", "1"]) == 0
+    beside = torch.load(kept_last, weights_only=True)["state_dict"]
+    assert all(np.array_equal(beside[k].numpy(), last[k].numpy()) for k in last)
+    chosen = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
+    assert not all(np.array_equal(chosen[k].numpy(), last[k].numpy()) for k in last)
+    assert rd.read_metrics()["policy"]["selection"]["chosen"] == 30

@@ -10,8 +10,8 @@ workers asked for), started before the timings as a user's cluster would be; eac
 connects to it afresh, as a command does (``--ray ADDRESS``: a running cluster instead). Every
 measurement is end to end, as the command would run it: worker processes started, the simulator or
 the run's models loaded in each. Two figures per measurement: **throughput**, the rate once the
-workers run (from the first unit back to the last: what a long run, the reason to use a cluster,
-gets), on which the targets are judged (2 cores: 2 workers >= 1.7 x one, Ray within 15 % of local
+workers run (from the w-th unit back, w the workers, to the last: what a long run, the reason to
+use a cluster, gets), on which the targets are judged (2 cores: 2 workers >= 1.7 x one, Ray within 15 % of local
 processes); and **end to end**, the whole command's rate, which adds the fixed cost of starting it
 (processes, imports, models: seconds, printed as when the first unit came back; one local worker
 runs in this process, which has paid for all of it already).
@@ -119,7 +119,7 @@ def main() -> None:
     configs = [(b, w) for b in ("local", "ray") for w in counts]
 
     got: dict = {c: [] for c in configs}  # (backend, workers) -> per pass (frames/s, trials/min), end to end
-    steady: dict = {c: [] for c in configs}  # the same once the workers run: from the first unit back to the last
+    steady: dict = {c: [] for c in configs}  # the same once the workers run: from the w-th unit back to the last
     digests = {"play": set(), "eval": set()}
     ceilings: list[float] = []
     with tempfile.TemporaryDirectory() as tmp, \

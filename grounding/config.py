@@ -33,6 +33,10 @@ class TrainConfig:
 DEFAULT_VIEWS = 8
 
 
+#: how far apart the seeds of one recipe's candidates are (:meth:`PolicyConfig.candidate_seeds`)
+SEED_STRIDE = 10000
+
+
 @dataclass
 class PolicyConfig:
     """Settings of the goal-conditioned policy and its training."""
@@ -99,6 +103,20 @@ class PolicyConfig:
     select_trials: int = 2
     select_tasks: str = "long"
     select_seed: int = 1000
+    #: candidates trained, each :attr:`steps` steps, with the seeds :meth:`candidate_seeds`; the
+    #: rollouts then compare the checkpoints of all of them (a few seeds of the recipe's own, as
+    #: selection by validation rollouts may): a long-horizon policy's success depends on its seed
+    #: far more than on its checkpoint. 1: one training, of :attr:`seed`
+    select_seeds: int = 1
+
+    def candidate_seeds(self) -> list[int]:
+        """The training seeds of the :attr:`select_seeds` candidates: :attr:`seed` first, then
+        ``seed + 10000 j`` (apart from any other recipe seed's candidates while seeds stay below 10000)."""
+        return [self.seed + SEED_STRIDE * j for j in range(max(1, self.select_seeds))]
+
+    def rolls_out(self) -> bool:
+        """Whether training ends with selection rollouts (several checkpoints or candidates)."""
+        return self.select > 1 or self.select_seeds > 1
 
     def selection_steps(self) -> list[int]:
         """The training steps whose checkpoints :attr:`select` compares (the last one included)."""

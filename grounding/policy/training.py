@@ -69,7 +69,7 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     sched = one_cycle(opt, cfg.lr, cfg.steps, 0.05)
 
-    keep = set(cfg.selection_steps()) if cfg.select > 1 else set()
+    keep = set(cfg.selection_steps()) if cfg.rolls_out() else set()
     snapshots = {}
 
     def batch_loss(step):

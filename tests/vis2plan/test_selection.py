@@ -19,6 +19,8 @@ pytestmark = pytest.mark.slow
 
 def test_selection_steps():
     assert PolicyConfig(steps=40, select=2).selection_steps() == [30, 40]
+    assert PolicyConfig(seed=2, select_seeds=3).candidate_seeds() == [2, 10002, 20002]
+    assert not PolicyConfig(select=1).rolls_out() and PolicyConfig(select_seeds=2).rolls_out()
     assert PolicyConfig(steps=24000, select=4).selection_steps() == [15000, 18000, 21000, 24000]
     assert PolicyConfig(steps=40, select=0).selection_steps() == [40]
     # the validation states are not the benchmarks' (base 0)
@@ -67,8 +69,8 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
 
     # a selection that keeps the earlier checkpoint: the policy is step 30's, and step 40's (what
     # training without selection gives) stays beside it for comparison
-    def earlier(run_dir, trained, executor=None, progress=None):
-        return 30, {**sel, "chosen": 30}
+    def earlier(run_dir, candidates, executor=None, progress=None):
+        return (0, 30), {**sel, "chosen": 30}
 
     monkeypatch.setattr(selection, "select_policy", earlier)
     assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2", "--select-trials", "1",
@@ -78,3 +80,30 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
     chosen = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     assert not all(np.array_equal(chosen[k].numpy(), last[k].numpy()) for k in last)
     assert rd.read_metrics()["policy"]["selection"]["chosen"] == 30
+
+
+def test_train_select_seeds_compares_candidates(small_symbols, tmp_path, capsys):
+    """--select-seeds 2: two trainings (seeds S and S + 10000), the best of both kept; it is the
+    chosen candidate's own training, and the recipe's time is both trainings'."""
+    run = tmp_path / "run"
+    shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
+    assert main(["train", str(run), "--what", "predictor,reachability", "--steps", "200", "--batch", "128"]) == 0
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", "3", "--select-seeds", "2",
+                 "--select-trials", "1", "--select-tasks", "turn_on_stove", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "seed 3 step 40" in out and "seed 10003 step 40" in out
+    rd = RunDir(run)
+    m = rd.read_metrics()["policy"]
+    sel = m["selection"]
+    assert sel["seeds"] == [3, 10003] and sel["steps"] == [40, 40] and sel["chosen_seed"] in (3, 10003)
+    assert [c["seed"] for c in m["candidates"]] == [3, 10003]
+    assert m["train_s"] == pytest.approx(sum(c["train_s"] for c in m["candidates"]))
+    rec = rd.config()["train_policy"]
+    assert rec["seed"] == 3 and rec["select_seeds"] == 2
+    # the first candidate's last checkpoint stays beside the policy only when another was chosen
+    assert (rd.models / LAST_POLICY).exists() == (sel["chosen_seed"] != 3)
+    policy = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
+    # the kept weights are those of the chosen seed's training alone
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", str(sel["chosen_seed"])]) == 0
+    alone = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
+    assert all(np.array_equal(policy[k].numpy(), alone[k].numpy()) for k in alone)

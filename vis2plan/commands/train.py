@@ -54,6 +54,11 @@ def add_parser(sub) -> None:
     p.add_argument("--select-seed", type=nonneg_int, default=dp.select_seed, metavar="BASE",
                    help=f"trial-seed base of the validation initial states (default {dp.select_seed}; the "
                         "benchmarks use 0)")
+    p.add_argument("--select-seeds", type=positive_int, default=dp.select_seeds, metavar="K",
+                   help="candidates the selection compares: the policy trained K times, each --steps steps, with "
+                        "seeds S, S+10000, ... (S: --seed), and the best checkpoint of them all kept (default "
+                        f"{dp.select_seeds}; a long-horizon policy's success depends more on its seed than on its "
+                        "checkpoint)")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
     add_executor_args(p, 2, "selection rollouts")
@@ -93,8 +98,8 @@ def run(args) -> int:
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
                         crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
                         select_tasks=args.select_tasks, select_seed=args.select_seed,
-                        **world_settings(ctx.world_name, "policy"))
-    if "policy" in args.what and pcfg.select > 1:  # before any training: what the rollouts need
+                        select_seeds=args.select_seeds, **world_settings(ctx.world_name, "policy"))
+    if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable
 
         check_selectable(run, list(args.what))
@@ -102,10 +107,13 @@ def run(args) -> int:
     if args.steps:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:
-        total = {"predictor": cfg.predictor_steps, "reachability": cfg.reach_steps, "policy": pcfg.steps}[what]
+        total = {"predictor": cfg.predictor_steps, "reachability": cfg.reach_steps,
+                 "policy": pcfg.steps * pcfg.select_seeds}[what]
         with tqdm(total=total, desc=what, unit="step", file=sys.stderr) as bar:
+            done = [0]  # steps of the candidates trained before this one
+
             def progress(name, step, n, loss):
-                bar.update(step - bar.n)
+                bar.update(done[0] + step - bar.n)
                 bar.set_postfix(loss=f"{loss:.4f}")
 
             if what == "predictor":
@@ -119,14 +127,23 @@ def run(args) -> int:
                 crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
                 data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop,
                                        wrist_camera=pcfg.wrist_camera)
-                tr = train_policy(data, pcfg, progress)
-                pcfg = tr.cfg  # with what training filled in (the world's action bounds)
-                chosen = last = None
+                candidates = []
+                for seed in pcfg.candidate_seeds():
+                    candidates.append(train_policy(data, replace(pcfg, seed=seed), progress))
+                    done[0] += pcfg.steps
+                # with what training filled in (the world's action bounds), the recipe's own seed
+                pcfg = replace(candidates[0].cfg, seed=pcfg.seed)
+                tr, chosen, last = candidates[0], None, None
                 if tr.snapshots:
-                    chosen, report = _select(run, tr, args)
+                    (j, chosen), report = _select(run, candidates, args)
+                    if (j, chosen) != (0, pcfg.steps):
+                        last = policy_bytes(candidates[0], pcfg.steps)
+                    tr = candidates[j]
                     tr.metrics["selection"] = report
-                    if chosen != pcfg.steps:
-                        last = policy_bytes(tr, pcfg.steps)
+                if len(candidates) > 1:  # the recipe's time is all of theirs
+                    tr.metrics["candidates"] = [{"seed": c.cfg.seed, "train_s": c.metrics["train_s"],
+                                                 "val_mae": c.metrics.get("val_mae")} for c in candidates]
+                    tr.metrics["train_s"] = sum(c.metrics["train_s"] for c in candidates)
                 blob = policy_bytes(tr, chosen)
         atomic_write(run.model_path(what), blob)
         if what == "policy":
@@ -144,10 +161,13 @@ def run(args) -> int:
                   f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's) ({m['train_s']:.0f} s)")
             if "selection" in m:
                 sel = m["selection"]
+                several = len(set(sel.get("seeds", []))) > 1
+                label = (lambda sd, st: f"seed {sd} step {st}") if several else (lambda sd, st: f"step {st}")
+                seeds = sel.get("seeds", [None] * len(sel["steps"]))
                 print(f"  selection by {sel['trials']} validation rollouts of {', '.join(sel['tasks'])} (trial-seed base "
-                      f"{sel['seed_base']}): success " + ", ".join(f"step {st} {v:.2f}" for st, v in
-                                                           zip(sel["steps"], sel["success"]))
-                      + f"; kept step {sel['chosen']} ({sel['seconds']:.0f} s)")
+                      f"{sel['seed_base']}): success " + ", ".join(f"{label(sd, st)} {v:.2f}" for sd, st, v in
+                                                           zip(seeds, sel["steps"], sel["success"]))
+                      + f"; kept {label(sel.get('chosen_seed'), sel['chosen'])} ({sel['seconds']:.0f} s)")
         elif what == "predictor":
             print(f"predictor: held-out top-1 {m.get('top1', float('nan')):.3f}, top-3 {m.get('top3', float('nan')):.3f} "
                   f"on {m.get('val_frames', 0)} frames of {len(m.get('val_episodes', []))} episodes "
@@ -169,14 +189,14 @@ def run(args) -> int:
     return 0
 
 
-def _select(run, trained, args):
+def _select(run, candidates, args):
     """The policy's selection by validation rollouts, with a progress bar."""
     from tqdm import tqdm
 
     from vis2plan.context import RunContext
-    from vis2plan.selection import select_policy
+    from vis2plan import selection
 
-    cfg = trained.cfg
-    n = len(trained.snapshots) * len(RunContext(run).tasks(cfg.select_tasks)) * cfg.select_trials
+    cfg = candidates[0].cfg
+    n = sum(len(c.snapshots) for c in candidates) * len(RunContext(run).tasks(cfg.select_tasks)) * cfg.select_trials
     with executor_from_args(args) as ex, tqdm(total=n, desc="selection", unit="rollout", file=sys.stderr) as bar:
-        return select_policy(run, trained, ex, lambda *_: bar.update(1))
+        return selection.select_policy(run, candidates, ex, lambda *_: bar.update(1))

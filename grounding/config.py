@@ -111,7 +111,7 @@ class PolicyConfig:
 
     def candidate_seeds(self) -> list[int]:
         """The training seeds of the :attr:`select_seeds` candidates: :attr:`seed` first, then
-        ``seed + 10000 j`` (apart from any other recipe seed's candidates while seeds stay below 10000)."""
+        ``seed + 10000 j`` (apart from other recipe seeds' candidates while seeds stay below 10000)."""
         return [self.seed + SEED_STRIDE * j for j in range(max(1, self.select_seeds))]
 
     def rolls_out(self) -> bool:

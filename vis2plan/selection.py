@@ -1,9 +1,10 @@
 """Selection by validation rollouts: the part of the policy's training that keeps, of the
 checkpoints :attr:`~grounding.config.PolicyConfig.select` names (of each of the
-:attr:`~grounding.config.PolicyConfig.select_seeds` candidates trained), the one with the best closed-loop
-success from validation initial states (trial-seed base ``select_seed``, never the benchmarks' base
-0), as robomimic keeps the checkpoint with the best rollout success. Rollouts are Vis2Plan-A* with
-the run's C and R, on an executor (in parallel); their time counts as training time.
+:attr:`~grounding.config.PolicyConfig.select_seeds` candidates trained), the one with the best
+closed-loop success from validation initial states (trial-seed base ``select_seed``, never the
+benchmarks' base 0), as robomimic keeps the checkpoint with the best rollout success. Rollouts
+are Vis2Plan-A* with the run's C and R, on an executor (in parallel); their time counts as
+training time.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from vis2plan.rundir import RunDir, RunError, atomic_write
 
 #: ``models/`` file of the last checkpoint (of the first candidate, the recipe's own seed), kept
 #: beside the policy when selection chose another: what training without selection would have
-#: given, so that selection's own benefit can be measured on the same trainings (benchmarks/policy_seeds.py --last) instead of training twice
+#: given, so that selection's own benefit can be measured on the same trainings
+#: (benchmarks/policy_seeds.py --last) instead of training twice
 LAST_POLICY = "policy-last.pt"
 
 

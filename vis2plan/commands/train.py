@@ -161,13 +161,12 @@ def run(args) -> int:
                   f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's) ({m['train_s']:.0f} s)")
             if "selection" in m:
                 sel = m["selection"]
-                several = len(set(sel.get("seeds", []))) > 1
+                several = len(set(sel["seeds"])) > 1
                 label = (lambda sd, st: f"seed {sd} step {st}") if several else (lambda sd, st: f"step {st}")
-                seeds = sel.get("seeds", [None] * len(sel["steps"]))
                 print(f"  selection by {sel['trials']} validation rollouts of {', '.join(sel['tasks'])} (trial-seed base "
                       f"{sel['seed_base']}): success " + ", ".join(f"{label(sd, st)} {v:.2f}" for sd, st, v in
-                                                           zip(seeds, sel["steps"], sel["success"]))
-                      + f"; kept {label(sel.get('chosen_seed'), sel['chosen'])} ({sel['seconds']:.0f} s)")
+                                                           zip(sel["seeds"], sel["steps"], sel["success"]))
+                      + f"; kept {label(sel['chosen_seed'], sel['chosen'])} ({sel['seconds']:.0f} s)")
         elif what == "predictor":
             print(f"predictor: held-out top-1 {m.get('top1', float('nan')):.3f}, top-3 {m.get('top3', float('nan')):.3f} "
                   f"on {m.get('val_frames', 0)} frames of {len(m.get('val_episodes', []))} episodes "

@@ -109,7 +109,7 @@ def seed_run(run_path: Path, seed: int) -> Path:
 
 
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
-RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds")
+RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble")
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:

@@ -1,12 +1,14 @@
 """Policy inference speed on the CPU (target >= 50 chunks/s), flow-matching and regression heads,
-with and without test-time augmentation (``--views``: the chunk averaged over N shifted views).
+with and without test-time augmentation (``--views``: the chunk averaged over N shifted views), one
+network and an ensemble (``--ensemble``: the mean of K members' chunks, each over its views).
 
-    python benchmarks/policy_speed.py [--run runs/bench-grounding] [--chunks 300] [--views 8]
+    python benchmarks/policy_speed.py [--run runs/bench-grounding] [--chunks 300] [--views 8] [--ensemble 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import time
 
 import numpy as np
@@ -50,7 +52,11 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--views", type=int, default=DEFAULT_VIEWS,
                     help=f"views of the test-time augmentation to time beside 1 (default {DEFAULT_VIEWS}, eval's)")
+    ap.add_argument("--ensemble", type=int, default=2,
+                    help="members of the ensemble to time beside one network (default 2)")
     args = ap.parse_args()
+    if args.ensemble < 1 or args.views < 1:
+        ap.error("--ensemble and --views must be at least 1")
     views = sorted({1, args.views})
     torch.set_num_threads(args.threads)
     if args.run:
@@ -60,16 +66,19 @@ def main() -> None:
         for v in views:
             p = Policy(trained, views=v)
             close = f"wrist camera {p.cfg.wrist_camera}" if p.cfg.wrist_camera else "gripper close-up"
-            print(f"trained policy ({p.cfg.head} head, {close} {p.cfg.crop_size or 'none'}, {v} view(s)): "
-                  f"{chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
+            print(f"trained policy ({p.cfg.head} head, {close} {p.cfg.crop_size or 'none'}, {len(p.nets)} "
+                  f"member(s), {v} view(s)): {chunks_per_second(p, args.chunks):.0f} chunks/s   (target >= 50)")
     for head in ("flow", "regression"):
         cfg = PolicyConfig(head=head, objects=["a", "b", "c"])  # three objects, as in the kitchen
-        net = PolicyNet(cfg, 4 * len(cfg.objects))
-        ckpt = torch.load(__import__("io").BytesIO(policy_bytes(TrainedPolicy(net, cfg, {}, []))), weights_only=True)
-        for v in views:
-            p = Policy(ckpt, views=v)
-            print(f"{head:10s} head, {args.threads} threads, {v} view(s): {chunks_per_second(p, args.chunks):7.0f} "
-                  f"chunks/s ({cfg.chunk} actions predicted, {cfg.execute} executed)   (target >= 50)")
+        for k in sorted({1, args.ensemble}):
+            nets = [TrainedPolicy(PolicyNet(cfg, 4 * len(cfg.objects)), cfg, {}, []) for _ in range(k)]
+            blob = policy_bytes(TrainedPolicy(nets[0].net, cfg, {}, [], members=nets[1:]))
+            ckpt = torch.load(io.BytesIO(blob), weights_only=True)
+            for v in views:
+                p = Policy(ckpt, views=v)
+                print(f"{head:10s} head, {args.threads} threads, {k} member(s), {v} view(s): "
+                      f"{chunks_per_second(p, args.chunks):7.0f} chunks/s ({cfg.chunk} actions predicted, "
+                      f"{cfg.execute} executed)   (target >= 50)")
 
 
 if __name__ == "__main__":

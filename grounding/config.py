@@ -33,7 +33,7 @@ class TrainConfig:
 DEFAULT_VIEWS = 8
 
 
-#: how far apart the seeds of one recipe's candidates are (:meth:`PolicyConfig.candidate_seeds`)
+#: how far apart the seeds of one recipe's members and candidates are (:meth:`PolicyConfig.member_seeds`)
 SEED_STRIDE = 10000
 
 
@@ -54,7 +54,9 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
-    steps: int = 24000  # at 12000 the training loss was still falling; 24000 take ~11 min on 2 cores
+    #: per member (:attr:`ensemble`): two members of 12000 steps did better on long tasks than one
+    #: of 24000 in the same time (README, benchmarks); together about 24 minutes on 2 cores
+    steps: int = 12000
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3
@@ -108,11 +110,21 @@ class PolicyConfig:
     #: selection by validation rollouts may): a long-horizon policy's success depends on its seed
     #: far more than on its checkpoint. 1: one training, of :attr:`seed`
     select_seeds: int = 1
+    #: members of the policy: it is trained this many times, each :attr:`steps` steps, with the
+    #: seeds :meth:`member_seeds`, and acts on the mean of their chunks. Each seed's policy has its
+    #: own (task, scene) combinations where it fails every retry the same way, and they seldom
+    #: coincide across seeds: two members fill each other's gaps. 1: one network
+    ensemble: int = 2
+
+    def member_seeds(self) -> list[int]:
+        """The training seeds of the :attr:`ensemble` members: :attr:`seed` first, then
+        ``seed + SEED_STRIDE * m`` (apart from other recipe seeds' while seeds stay below the stride)."""
+        return [self.seed + SEED_STRIDE * m for m in range(max(1, self.ensemble))]
 
     def candidate_seeds(self) -> list[int]:
-        """The training seeds of the :attr:`select_seeds` candidates: :attr:`seed` first, then
-        ``seed + 10000 j`` (apart from other recipe seeds' candidates while seeds stay below 10000)."""
-        return [self.seed + SEED_STRIDE * j for j in range(max(1, self.select_seeds))]
+        """The seeds of the :attr:`select_seeds` candidates: :attr:`seed` first, then ``SEED_STRIDE``
+        apart per member (a candidate's members take the seeds from its own, :meth:`member_seeds`)."""
+        return [self.seed + SEED_STRIDE * max(1, self.ensemble) * j for j in range(max(1, self.select_seeds))]
 
     def rolls_out(self) -> bool:
         """Whether training ends with selection rollouts (several checkpoints or candidates)."""

@@ -22,6 +22,9 @@ class DemoProfile:
     predictor_steps: int = 1500
     reach_steps: int = 3000
     policy_steps: int = 8000
+    #: one network, not the recipe's ensemble of two (which doubles the policy's training time):
+    #: the demo shows the pipeline at work, the benchmarks measure the recipe
+    policy_ensemble: int = 1
     trials: int = 3
     workers: int = 2
 
@@ -107,8 +110,9 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
                              encodings=["graph", "factored"]))])
     for module, steps in (("predictor", profile.predictor_steps), ("reachability", profile.reach_steps),
                           ("policy", profile.policy_steps)):
+        extra = {"ensemble": profile.policy_ensemble} if module == "policy" else {}
         stage(f"train {module}", run.model_path(module).exists(),
-              [("train", dict(run=r, what=[module], steps=steps))])
+              [("train", dict(run=r, what=[module], steps=steps, **extra))])
 
     def plans() -> None:
         for name in tasks:

@@ -6,7 +6,7 @@
     heads           the action heads (regression, flow matching)
     data            PolicyData and the input helpers (gripper close-ups, boxes, robot ids)
     modeling        PolicyNet and Policy (inference)
-    training        train_policy, TrainedPolicy, policy_bytes
+    training        train_policy, train_ensemble, train_candidates, TrainedPolicy, policy_bytes
 """
 
 from sim.lazy import lazy_exports
@@ -27,6 +27,8 @@ _EXPORTS = {
     "gripper_crop": "grounding.policy.data",
     "policy_bytes": "grounding.policy.training",
     "robot_ids": "sim.layout",
+    "train_candidates": "grounding.policy.training",
+    "train_ensemble": "grounding.policy.training",
     "train_policy": "grounding.policy.training",
 }
 __getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -84,9 +84,13 @@ class Policy:
         # the action bounds it was trained with
         self.high = np.asarray(cfg.action_high or _legacy_action_high(), dtype=float)
         box_dim = int(ckpt["box_dim"]) // 2
-        self.net = PolicyNet(cfg, box_dim)
-        self.net.load_state_dict(ckpt["state_dict"])
-        self.net.eval()
+        # an ensemble's members (PolicyConfig.ensemble) act on the mean of their chunks
+        self.nets = []
+        for state in [ckpt["state_dict"], *ckpt.get("members", [])]:
+            net = PolicyNet(cfg, box_dim)
+            net.load_state_dict(state)
+            self.nets.append(net.eval())
+        self.net = self.nets[0]
         self.gen = torch.Generator().manual_seed(seed)
         self.view_gen = torch.Generator().manual_seed(seed + 1)
         self._grip: float | None = None  # the gripper command held (gripper_hold > 0)
@@ -134,17 +138,21 @@ class Policy:
 
     def chunk(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
               box_goal: np.ndarray, crop: np.ndarray | None = None) -> np.ndarray:
-        """The raw predicted chunk (chunk, 7), de-normalized."""
+        """The raw predicted chunk (chunk, 7), de-normalized: the mean over the ensemble's members
+        of each one's mean over its views (views drawn afresh for every member)."""
         if self.net.crop_encoder is not None and crop is None:
             raise ValueError("this policy needs the gripper close-up (Policy.crop) of the observation")
         def vec(v):  # one row per view
             return torch.from_numpy(np.asarray(v, np.float32)[None]).repeat(self.views, 1)
 
+        chunks = []
         with torch.no_grad():
-            c = self.net.condition(self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
-                                   vec(proprio), vec(box_obs), vec(box_goal),
-                                   self._views(to_tensor(crop[None])) if crop is not None else None)
-            chunk = self.net.sample(c, self.gen).mean(0).numpy().reshape(self.cfg.chunk, 7)
+            for net in self.nets:
+                c = net.condition(self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
+                                  vec(proprio), vec(box_obs), vec(box_goal),
+                                  self._views(to_tensor(crop[None])) if crop is not None else None)
+                chunks.append(net.sample(c, self.gen).mean(0))
+        chunk = torch.stack(chunks).mean(0).numpy().reshape(self.cfg.chunk, 7)
         out = np.clip(chunk, -1, 1) * self.high
         if self.cfg.action_space == "position":
             out[:, :3] = chunk[:, :3] * PolicyData.POSITION_SCALE

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -52,6 +52,13 @@ class TrainedPolicy:
     losses: list[float]
     #: step -> the weights then, for the checkpoints of ``cfg.selection_steps()`` (the last included)
     snapshots: dict = None
+    #: the ensemble's further members (``cfg.ensemble`` > 1), each a TrainedPolicy of its own seed
+    members: list = field(default_factory=list)
+
+    @property
+    def nets(self) -> list[PolicyNet]:
+        """Every member's network, this one's first."""
+        return [self.net] + [m.net for m in self.members]
 
 
 def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
@@ -98,11 +105,61 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     return TrainedPolicy(net, cfg, metrics, losses, snapshots or None)
 
 
+def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
+    """The policy of ``cfg``: one :func:`train_policy` per seed of ``cfg.member_seeds()``, the
+    first holding the others as :attr:`TrainedPolicy.members` (its config the recipe's, with its own
+    seed). ``progress(name, step, steps, loss)`` counts the steps of all members in turn. Metrics:
+    the sum of the members' training times, each member's seed, time and held-out error (on its own
+    held-out episodes: the members split the play data by their seeds) and their mean."""
+    trained, done = [], [0]
+
+    def counted(name, step, n, loss):
+        if progress:
+            progress(name, done[0] + step, n * len(seeds), loss)
+
+    seeds = cfg.member_seeds()
+    for s in seeds:
+        trained.append(train_policy(data, replace(cfg, seed=s), counted))
+        done[0] += cfg.steps
+    first = trained[0]
+    if len(trained) == 1:
+        return first
+    members = [{"seed": m.cfg.seed, "train_s": m.metrics["train_s"], "val_mae": m.metrics.get("val_mae")}
+               for m in trained]
+    maes = [m["val_mae"] for m in members if m["val_mae"] is not None]
+    metrics = {**first.metrics, "train_s": sum(m["train_s"] for m in members), "members": members}
+    if maes:
+        metrics["val_mae"] = float(np.mean(maes))
+    return TrainedPolicy(first.net, first.cfg, metrics, first.losses, first.snapshots, trained[1:])
+
+
+def train_candidates(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> list[TrainedPolicy]:
+    """The ``cfg.select_seeds`` candidates of the recipe (:func:`train_ensemble` each, from the
+    seeds of ``cfg.candidate_seeds()``), which selection by validation rollouts then compares;
+    ``progress`` counts the steps of all of them."""
+    seeds = cfg.candidate_seeds()
+    per = cfg.steps * max(1, cfg.ensemble)
+    out, done = [], [0]
+
+    def counted(name, step, n, loss):
+        if progress:
+            progress(name, done[0] + step, per * len(seeds), loss)
+
+    for s in seeds:
+        out.append(train_ensemble(data, replace(cfg, seed=s), counted))
+        done[0] += per
+    return out
+
+
 def policy_bytes(tp: TrainedPolicy, step: int | None = None) -> bytes:
-    """The checkpoint of ``tp`` (``step``: of its snapshot after that many steps)."""
+    """The checkpoint of ``tp`` (``step``: of its snapshot after that many steps, every member's):
+    the first member's weights as ``state_dict``, the others' as ``members``."""
+    def weights(t: TrainedPolicy):
+        return t.net.state_dict() if step is None else t.snapshots[step]
+
     buf = io.BytesIO()
-    state = tp.net.state_dict() if step is None else tp.snapshots[step]
-    torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": state,
+    torch.save({"kind": "policy", "config": asdict(tp.cfg), "state_dict": weights(tp),
+                "members": [weights(m) for m in tp.members],
                 "box_dim": 2 * tp.net.box_dim,
                 "metrics": tp.metrics,
                 "losses": tp.losses}, buf)

@@ -216,3 +216,32 @@ def test_gripper_hold_changes_the_command_only_past_the_margin():
     assert set(np.abs(p.act(*args)[:, 6])) == {1.0}
     p.reseed(0)
     assert {abs(a[6]) for a in p.actions(*args, eef_now=lambda: np.zeros(3))} == {1.0}
+
+
+def test_policy_ensemble_acts_on_the_mean_of_its_members():
+    """A checkpoint with members (PolicyConfig.ensemble): each chunk is the mean of the members'
+    chunks, each member seeing the views it would see alone; one without members is one network."""
+    from dataclasses import asdict
+
+    from grounding.policy import Policy, PolicyConfig, PolicyNet
+
+    torch.manual_seed(0)
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=16, ensemble=2)
+    nets = [PolicyNet(cfg, 12), PolicyNet(cfg, 12)]
+    alone = [Policy({"config": asdict(cfg), "state_dict": n.state_dict(), "box_dim": 24}, views=1) for n in nets]
+    both = Policy({"config": asdict(cfg), "state_dict": nets[0].state_dict(), "members": [nets[1].state_dict()],
+                   "box_dim": 24}, views=1)
+    assert len(both.nets) == 2 and len(alone[0].nets) == 1
+    rng = np.random.default_rng(1)
+    obs, goal = rng.integers(0, 255, (2, 32, 32, 3)).astype(np.uint8)
+    crop = rng.integers(0, 255, (16, 16, 3)).astype(np.uint8)
+    args = (obs, goal, rng.normal(size=9), rng.random(12), rng.random(12), crop)
+    a, b = (p.chunk(*args) for p in alone)
+    assert not np.allclose(a, b)
+    # the members' predictions are averaged before the bounds clip them: compare the positions (never
+    # clipped) and the other commands where neither member reaches its bound
+    high = np.asarray(both.high)
+    inside = (np.abs(a) < 0.999 * high) & (np.abs(b) < 0.999 * high)
+    inside[:, :3] = True
+    assert inside[:, 3:].any()
+    assert np.allclose(both.chunk(*args)[inside], ((a + b) / 2)[inside], atol=1e-5)

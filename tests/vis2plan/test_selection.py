@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow
 
 def test_selection_steps():
     assert PolicyConfig(steps=40, select=2).selection_steps() == [30, 40]
-    assert PolicyConfig(seed=2, select_seeds=3).candidate_seeds() == [2, 10002, 20002]
+    assert PolicyConfig(seed=2, select_seeds=3, ensemble=1).candidate_seeds() == [2, 10002, 20002]
     assert not PolicyConfig(select=1).rolls_out() and PolicyConfig(select_seeds=2).rolls_out()
     assert PolicyConfig(steps=24000, select=4).selection_steps() == [15000, 18000, 21000, 24000]
     assert PolicyConfig(steps=40, select=0).selection_steps() == [40]
@@ -89,6 +89,7 @@ def test_train_select_seeds_compares_candidates(small_symbols, tmp_path, capsys)
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
     assert main(["train", str(run), "--what", "predictor,reachability", "--steps", "200", "--batch", "128"]) == 0
     assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", "3", "--select-seeds", "2",
+                 "--ensemble", "1",
                  "--select-trials", "1", "--select-tasks", "turn_on_stove", "--workers", "1"]) == 0
     out = capsys.readouterr().out
     assert "seed 3 step 40" in out and "seed 10003 step 40" in out
@@ -104,6 +105,7 @@ def test_train_select_seeds_compares_candidates(small_symbols, tmp_path, capsys)
     assert (rd.models / LAST_POLICY).exists() == (sel["chosen_seed"] != 3)
     policy = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     # the kept weights are those of the chosen seed's training alone
-    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", str(sel["chosen_seed"])]) == 0
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", str(sel["chosen_seed"]),
+                 "--ensemble", "1"]) == 0
     alone = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     assert all(np.array_equal(policy[k].numpy(), alone[k].numpy()) for k in alone)

@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
                    help=f"comma-separated modules to train (default {','.join(MODULES)})")
     p.add_argument("--steps", type=positive_int,
                    help=f"training steps of each module (default predictor {d.predictor_steps}, "
-                        f"reachability {d.reach_steps}, policy {dp.steps})")
+                        f"reachability {d.reach_steps}, policy {dp.steps} per member of its --ensemble)")
     p.add_argument("--head", choices=sorted(POLICY_HEADS), default=dp.head,
                    help=f"the policy's action head (default {dp.head})")
     p.add_argument("--keep-robot-in-goals", action="store_true",
@@ -56,9 +56,15 @@ def add_parser(sub) -> None:
                         "benchmarks use 0)")
     p.add_argument("--select-seeds", type=positive_int, default=dp.select_seeds, metavar="K",
                    help="candidates the selection compares: the policy trained K times, each --steps steps, with "
-                        "seeds S, S+10000, ... (S: --seed), and the best checkpoint of them all kept (default "
+                        "seeds S, S+10000, ... (S: --seed; S, S+10000 E, ... with --ensemble E, whose members take "
+                        "the seeds between), and the best checkpoint of them all kept (default "
                         f"{dp.select_seeds}; a long-horizon policy's success depends more on its seed than on its "
                         "checkpoint)")
+    p.add_argument("--ensemble", type=positive_int, default=dp.ensemble, metavar="K",
+                   help="members of the policy: it is trained K times, each --steps steps, with seeds S, S+10000, "
+                        "... (S: --seed), and acts on the mean of their action chunks (default "
+                        f"{dp.ensemble}; each seed's policy fails its own few task and scene combinations, "
+                        "retry after retry, and two members seldom share them)")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
     add_executor_args(p, 2, "selection rollouts")
@@ -88,7 +94,7 @@ def run(args) -> int:
     store = ctx.frame_store(quiet=False)
     metrics = run.read_metrics()
     curves = {}
-    from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_policy
+    from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_candidates
 
     from sim.world import world_settings
 
@@ -98,7 +104,8 @@ def run(args) -> int:
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
                         crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
                         select_tasks=args.select_tasks, select_seed=args.select_seed,
-                        select_seeds=args.select_seeds, **world_settings(ctx.world_name, "policy"))
+                        select_seeds=args.select_seeds, ensemble=args.ensemble,
+                        **world_settings(ctx.world_name, "policy"))
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable
 
@@ -108,12 +115,10 @@ def run(args) -> int:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:
         total = {"predictor": cfg.predictor_steps, "reachability": cfg.reach_steps,
-                 "policy": pcfg.steps * pcfg.select_seeds}[what]
+                 "policy": pcfg.steps * pcfg.select_seeds * pcfg.ensemble}[what]
         with tqdm(total=total, desc=what, unit="step", file=sys.stderr) as bar:
-            done = [0]  # steps of the candidates trained before this one
-
-            def progress(name, step, n, loss):
-                bar.update(done[0] + step - bar.n)
+            def progress(name, step, n, loss):  # the policy's steps count every member and candidate
+                bar.update(step - bar.n)
                 bar.set_postfix(loss=f"{loss:.4f}")
 
             if what == "predictor":
@@ -127,10 +132,7 @@ def run(args) -> int:
                 crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
                 data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop,
                                        wrist_camera=pcfg.wrist_camera)
-                candidates = []
-                for seed in pcfg.candidate_seeds():
-                    candidates.append(train_policy(data, replace(pcfg, seed=seed), progress))
-                    done[0] += pcfg.steps
+                candidates = train_candidates(data, pcfg, progress)
                 # with what training filled in (the world's action bounds), the recipe's own seed
                 pcfg = replace(candidates[0].cfg, seed=pcfg.seed)
                 tr, chosen, last = candidates[0], None, None
@@ -158,7 +160,9 @@ def run(args) -> int:
         m = tr.metrics
         if what == "policy":
             print(f"policy ({pcfg.head} head): held-out mean absolute error of the executed actions "
-                  f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's) ({m['train_s']:.0f} s)")
+                  f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's"
+                  + (f"; the mean over {len(m['members'])} members, each on its own held-out episodes"
+                     if "members" in m else "") + f") ({m['train_s']:.0f} s)")
             if "selection" in m:
                 sel = m["selection"]
                 several = len(set(sel["seeds"])) > 1

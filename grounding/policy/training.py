@@ -55,11 +55,6 @@ class TrainedPolicy:
     #: the ensemble's further members (``cfg.ensemble`` > 1), each a TrainedPolicy of its own seed
     members: list = field(default_factory=list)
 
-    @property
-    def nets(self) -> list[PolicyNet]:
-        """Every member's network, this one's first."""
-        return [self.net] + [m.net for m in self.members]
-
 
 def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
     """The policy trained on ``data``; its config (in the checkpoint) records the action bounds used."""
@@ -111,13 +106,13 @@ def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | Non
     seed). ``progress(name, step, steps, loss)`` counts the steps of all members in turn. Metrics:
     the sum of the members' training times, each member's seed, time and held-out error (on its own
     held-out episodes: the members split the play data by their seeds) and their mean."""
+    seeds = cfg.member_seeds()
     trained, done = [], [0]
 
     def counted(name, step, n, loss):
         if progress:
             progress(name, done[0] + step, n * len(seeds), loss)
 
-    seeds = cfg.member_seeds()
     for s in seeds:
         trained.append(train_policy(data, replace(cfg, seed=s), counted))
         done[0] += cfg.steps

@@ -100,22 +100,29 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     return TrainedPolicy(net, cfg, metrics, losses, snapshots or None)
 
 
+def _in_turn(seeds: list[int], per: int, progress: Callable | None, train: Callable) -> list[TrainedPolicy]:
+    """``train(seed, progress)`` for each seed in turn, ``progress`` counting the ``per`` steps of
+    each after those of the ones before."""
+    out, done = [], [0]
+
+    def counted(name, step, n, loss):
+        if progress:
+            progress(name, done[0] + step, per * len(seeds), loss)
+
+    for s in seeds:
+        out.append(train(s, counted))
+        done[0] += per
+    return out
+
+
 def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
     """The policy of ``cfg``: one :func:`train_policy` per seed of ``cfg.member_seeds()``, the
     first holding the others as :attr:`TrainedPolicy.members` (its config the recipe's, with its own
     seed). ``progress(name, step, steps, loss)`` counts the steps of all members in turn. Metrics:
     the sum of the members' training times, each member's seed, time and held-out error (on its own
     held-out episodes: the members split the play data by their seeds) and their mean."""
-    seeds = cfg.member_seeds()
-    trained, done = [], [0]
-
-    def counted(name, step, n, loss):
-        if progress:
-            progress(name, done[0] + step, n * len(seeds), loss)
-
-    for s in seeds:
-        trained.append(train_policy(data, replace(cfg, seed=s), counted))
-        done[0] += cfg.steps
+    trained = _in_turn(cfg.member_seeds(), cfg.steps, progress,
+                       lambda s, p: train_policy(data, replace(cfg, seed=s), p))
     first = trained[0]
     if len(trained) == 1:
         return first
@@ -132,18 +139,8 @@ def train_candidates(data: PolicyData, cfg: PolicyConfig, progress: Callable | N
     """The ``cfg.select_seeds`` candidates of the recipe (:func:`train_ensemble` each, from the
     seeds of ``cfg.candidate_seeds()``), which selection by validation rollouts then compares;
     ``progress`` counts the steps of all of them."""
-    seeds = cfg.candidate_seeds()
-    per = cfg.steps * max(1, cfg.ensemble)
-    out, done = [], [0]
-
-    def counted(name, step, n, loss):
-        if progress:
-            progress(name, done[0] + step, per * len(seeds), loss)
-
-    for s in seeds:
-        out.append(train_ensemble(data, replace(cfg, seed=s), counted))
-        done[0] += per
-    return out
+    return _in_turn(cfg.candidate_seeds(), cfg.steps * max(1, cfg.ensemble), progress,
+                    lambda s, p: train_ensemble(data, replace(cfg, seed=s), p))
 
 
 def policy_bytes(tp: TrainedPolicy, step: int | None = None) -> bytes:

@@ -80,9 +80,10 @@ def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
     own = policy_settings(run_path)
     if own is None:
         return
+    how = ("seed", "threads", "member_workers")  # how it was run, not what was trained
+
     def same(a: dict, b: dict) -> bool:
-        return {k: v for k, v in a.items() if k not in ("seed", "threads")} == \
-            {k: v for k, v in b.items() if k not in ("seed", "threads")}
+        return {k: v for k, v in a.items() if k not in how} == {k: v for k, v in b.items() if k not in how}
     graph = RunDir(run_path).graph_path
     for s, d in dirs.items():
         theirs = policy_settings(d)
@@ -109,7 +110,7 @@ def seed_run(run_path: Path, seed: int) -> Path:
 
 
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
-RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble")
+RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers")
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:

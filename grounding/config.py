@@ -54,8 +54,8 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
-    #: per member (:attr:`ensemble`): two members of 12000 steps did better on long tasks than one
-    #: of 24000 in the same time (README, benchmarks); together about 24 minutes on 2 cores
+    #: per member (:attr:`ensemble`): three members of 12000 steps, side by side, took about 28
+    #: minutes on 2 cores and did better on long tasks than two (README, benchmarks)
     steps: int = 12000
     batch: int = 128
     lr: float = 1e-3
@@ -113,8 +113,14 @@ class PolicyConfig:
     #: members of the policy: it is trained this many times, each :attr:`steps` steps, with the
     #: seeds :meth:`member_seeds`, and acts on the mean of their chunks. Each seed's policy has its
     #: own (task, scene) combinations where it fails every retry the same way, and they seldom
-    #: coincide across seeds: two members fill each other's gaps. 1: one network
-    ensemble: int = 2
+    #: coincide across seeds: the members fill each other's gaps. 1: one network
+    ensemble: int = 3
+    #: members trained side by side, this many at a time (0: all of them), each with one thread
+    #: (forked from the process holding the play data, which OpenMP allows only for one-thread
+    #: children): on 2 cores two side by side ran at 21.6 steps/s together and three at 21.2, one
+    #: with both threads at 16-18. 1: in turn, each with :attr:`threads` threads. A member's weights
+    #: depend on its seed and its thread count only
+    member_workers: int = 0
 
     def member_seeds(self) -> list[int]:
         """The training seeds of the :attr:`ensemble` members: :attr:`seed` first, then

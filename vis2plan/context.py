@@ -134,6 +134,16 @@ class RunContext:
                                                      progress=lambda k, n: bar.update(1), robot_ids=ids)
         return self.__dict__[key]
 
+    def policy_data(self, cfg, quiet: bool = True):
+        """The policy's training data for its config ``cfg`` (a :class:`~grounding.config.PolicyConfig`):
+        the frames, the robot-free goals, the close-ups, proprioception and boxes."""
+        from grounding.policy import PolicyData
+
+        goals = self.frame_store(quiet, robot_free=True) if cfg.robot_free_goals else None
+        crop = (cfg.crop_window, cfg.crop_size) if cfg.crop_size else None
+        return PolicyData.load(self.play, self.frame_store(quiet), cfg.objects, self.graph, goal_store=goals,
+                               crop=crop, wrist_camera=cfg.wrist_camera)
+
     def grounder(self, quiet: bool = True):
         """Stage 3's grounder: symbolic plans to dataset images by beam search on R."""
         from grounding import Grounder

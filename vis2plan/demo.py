@@ -22,7 +22,7 @@ class DemoProfile:
     predictor_steps: int = 1500
     reach_steps: int = 3000
     policy_steps: int = 8000
-    #: one network, not the recipe's ensemble of two (which doubles the policy's training time):
+    #: one network, not the recipe's ensemble of three (which triples the policy's training time):
     #: the demo shows the pipeline at work, the benchmarks measure the recipe
     policy_ensemble: int = 1
     trials: int = 3

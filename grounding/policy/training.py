@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import io
+import multiprocessing as mp
+import queue
 import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Callable
@@ -115,14 +117,64 @@ def _in_turn(seeds: list[int], per: int, progress: Callable | None, train: Calla
     return out
 
 
+#: what forked member trainings inherit (the play data is not copied): set just before the fork
+_FORKED: dict = {}
+
+
+def _member(job):
+    """One member's training in a forked worker, its progress sent to the parent."""
+    i, cfg = job
+    q = _FORKED["queue"]
+    tp = train_policy(_FORKED["data"], replace(cfg, threads=1), lambda name, step, n, loss: q.put((i, step, loss)))
+    return tp.net.state_dict(), tp.cfg, tp.metrics, tp.losses, tp.snapshots
+
+
+def _side_by_side(data: PolicyData, cfgs: list[PolicyConfig], workers: int,
+                  progress: Callable | None) -> list[TrainedPolicy]:
+    """:func:`train_policy` of each config, ``workers`` at a time in forked processes of one thread
+    each; ``progress`` counts the steps of all of them together."""
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    _FORKED.update(data=data, queue=q)
+    done, loss = [0] * len(cfgs), float("nan")
+    try:
+        with ctx.Pool(workers) as pool:
+            result = pool.map_async(_member, list(enumerate(cfgs)), chunksize=1)
+            while not result.ready():
+                try:
+                    i, step, loss = q.get(timeout=0.5)
+                except queue.Empty:
+                    continue
+                done[i] = step
+                if progress:
+                    progress("policy", sum(done), sum(c.steps for c in cfgs), loss)
+            out = result.get()
+    finally:
+        _FORKED.clear()
+    trained = []
+    for cfg, (state, mcfg, metrics, losses, snapshots) in zip(cfgs, out):
+        net = PolicyNet(mcfg, data.boxes.shape[1])
+        net.load_state_dict(state)
+        net.eval()
+        trained.append(TrainedPolicy(net, replace(mcfg, threads=cfg.threads), metrics, losses, snapshots))
+    if progress:
+        progress("policy", sum(c.steps for c in cfgs), sum(c.steps for c in cfgs), loss)
+    return trained
+
+
 def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
     """The policy of ``cfg``: one :func:`train_policy` per seed of ``cfg.member_seeds()``, the
     first holding the others as :attr:`TrainedPolicy.members` (its config the recipe's, with its own
-    seed). ``progress(name, step, steps, loss)`` counts the steps of all members in turn. Metrics:
+    seed), side by side (:attr:`PolicyConfig.member_workers`) or in turn. ``progress(name, step,
+    steps, loss)`` counts the steps of all members together. Metrics:
     the sum of the members' training times, each member's seed, time and held-out error (on its own
     held-out episodes: the members split the play data by their seeds) and their mean."""
-    trained = _in_turn(cfg.member_seeds(), cfg.steps, progress,
-                       lambda s, p: train_policy(data, replace(cfg, seed=s), p))
+    seeds = cfg.member_seeds()
+    workers = len(seeds) if cfg.member_workers == 0 else min(cfg.member_workers, len(seeds))
+    if workers > 1:
+        trained = _side_by_side(data, [replace(cfg, seed=s) for s in seeds], workers, progress)
+    else:
+        trained = _in_turn(seeds, cfg.steps, progress, lambda s, p: train_policy(data, replace(cfg, seed=s), p))
     first = trained[0]
     if len(trained) == 1:
         return first

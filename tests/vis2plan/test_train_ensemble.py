@@ -44,9 +44,17 @@ def test_train_ensemble_members_are_their_seeds_trained_alone(small_symbols, tmp
     def same(a, b):
         return all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
 
+    # in turn, each with the one thread it had side by side: the same weights
+    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--seed", "3", "--ensemble", "2",
+                 "--member-workers", "1", "--threads", "1"]) == 0
+    turn = torch.load(rd.model_path("policy"), weights_only=True)
+    assert same(turn["state_dict"], ckpt["state_dict"]) and same(turn["members"][0], ckpt["members"][0])
+    assert rd.config()["train_policy"]["member_workers"] == 1
+
     for seed, state in ((3, ckpt["state_dict"]), (10003, ckpt["members"][0])):
+        # side by side (the default --member-workers 2), each member had one thread
         assert main(["train", str(run), "--what", "policy", "--steps", "30", "--seed", str(seed),
-                     "--ensemble", "1"]) == 0
+                     "--ensemble", "1", "--threads", "1"]) == 0
         alone = torch.load(rd.model_path("policy"), weights_only=True)
         assert alone["members"] == [] and same(state, alone["state_dict"])
     assert not same(ckpt["state_dict"], ckpt["members"][0])

@@ -64,7 +64,11 @@ def add_parser(sub) -> None:
                    help="members of the policy: it is trained K times, each --steps steps, with seeds S, S+10000, "
                         "... (S: --seed), and acts on the mean of their action chunks (default "
                         f"{dp.ensemble}; each seed's policy fails its own few task and scene combinations, "
-                        "retry after retry, and two members seldom share them)")
+                        "retry after retry, and the members seldom share them)")
+    p.add_argument("--member-workers", type=nonneg_int, default=dp.member_workers, metavar="N",
+                   help="ensemble members trained side by side, N at a time, one thread each (default "
+                        f"{dp.member_workers}: all of them; on 2 cores three side by side trained about 1.3 times "
+                        "faster than one after the other with both threads); 1: in turn, each with --threads")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
     add_executor_args(p, 2, "selection rollouts")
@@ -86,7 +90,7 @@ def run(args) -> int:
     unknown = [w for w in args.what if w not in MODULES]
     if unknown:
         raise RunError(f"unknown module {unknown[0]!r} for --what; modules are {', '.join(MODULES)}")
-    run, graph, play = ctx.run, ctx.graph, ctx.play
+    run, graph = ctx.run, ctx.graph
     batch = {"batch": args.batch} if args.batch else {}
     cfg = TrainConfig(seed=args.seed, threads=args.threads, **batch)
     if args.steps:
@@ -94,7 +98,7 @@ def run(args) -> int:
     store = ctx.frame_store(quiet=False)
     metrics = run.read_metrics()
     curves = {}
-    from grounding.policy import PolicyConfig, PolicyData, policy_bytes, train_candidates
+    from grounding.policy import PolicyConfig, policy_bytes, train_candidates
 
     from sim.world import world_settings
 
@@ -105,6 +109,7 @@ def run(args) -> int:
                         crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
                         select_tasks=args.select_tasks, select_seed=args.select_seed,
                         select_seeds=args.select_seeds, ensemble=args.ensemble,
+                        member_workers=args.member_workers,
                         **world_settings(ctx.world_name, "policy"))
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable
@@ -128,10 +133,7 @@ def run(args) -> int:
                 tr = train_reachability(store, cfg, progress)
                 blob = save_bytes("reachability", tr, cfg)
             else:
-                goals = ctx.frame_store(quiet=False, robot_free=True) if pcfg.robot_free_goals else None
-                crop = (pcfg.crop_window, pcfg.crop_size) if pcfg.crop_size else None
-                data = PolicyData.load(play, store, pcfg.objects, graph, goal_store=goals, crop=crop,
-                                       wrist_camera=pcfg.wrist_camera)
+                data = ctx.policy_data(pcfg, quiet=False)
                 candidates = train_candidates(data, pcfg, progress)
                 # with what training filled in (the world's action bounds), the recipe's own seed
                 pcfg = replace(candidates[0].cfg, seed=pcfg.seed)

@@ -166,11 +166,12 @@ def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | Non
     """The policy of ``cfg``: one :func:`train_policy` per seed of ``cfg.member_seeds()``, the
     first holding the others as :attr:`TrainedPolicy.members` (its config the recipe's, with its own
     seed), side by side (:attr:`PolicyConfig.member_workers`) or in turn. ``progress(name, step,
-    steps, loss)`` counts the steps of all members together. Metrics:
-    the sum of the members' training times, each member's seed, time and held-out error (on its own
+    steps, loss)`` counts the steps of all members together. Metrics: the wall-clock time of
+    training them all, each member's seed, own time and held-out error (on its own
     held-out episodes: the members split the play data by their seeds) and their mean."""
     seeds = cfg.member_seeds()
     workers = len(seeds) if cfg.member_workers == 0 else min(cfg.member_workers, len(seeds))
+    t0 = time.perf_counter()
     if workers > 1:
         trained = _side_by_side(data, [replace(cfg, seed=s) for s in seeds], workers, progress)
     else:
@@ -181,7 +182,8 @@ def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | Non
     members = [{"seed": m.cfg.seed, "train_s": m.metrics["train_s"], "val_mae": m.metrics.get("val_mae")}
                for m in trained]
     maes = [m["val_mae"] for m in members if m["val_mae"] is not None]
-    metrics = {**first.metrics, "train_s": sum(m["train_s"] for m in members), "members": members}
+    # the recipe's time is the wall clock's: side by side, less than the sum of the members' own
+    metrics = {**first.metrics, "train_s": time.perf_counter() - t0, "members": members}
     if maes:
         metrics["val_mae"] = float(np.mean(maes))
     return TrainedPolicy(first.net, first.cfg, metrics, first.losses, first.snapshots, trained[1:])

@@ -35,7 +35,7 @@ def test_train_ensemble_members_are_their_seeds_trained_alone(small_symbols, tmp
     assert "the mean over 2 members" in capsys.readouterr().out
     m = rd.read_metrics()["policy"]
     assert [x["seed"] for x in m["members"]] == [3, 10003]
-    assert m["train_s"] == pytest.approx(sum(x["train_s"] for x in m["members"]))
+    assert m["train_s"] >= max(x["train_s"] for x in m["members"])  # the wall clock's, side by side
     assert m["val_mae"] == pytest.approx(np.mean([x["val_mae"] for x in m["members"]]))
     assert rd.config()["train_policy"]["ensemble"] == 2 and rd.config()["train_policy"]["seed"] == 3
     ckpt = torch.load(rd.model_path("policy"), weights_only=True)

@@ -47,6 +47,7 @@ def test_interrupted_demo_continues_and_the_report_loads_in_chromium(tmp_path):
             break
     rest, _ = p.communicate(timeout=120)
     assert p.returncode != 0, "".join(seen) + rest  # it was interrupted
+    assert re.search(r"\[demo\] expected total: about \d+ min", "".join(seen)), "".join(seen)
     assert not (run / "models" / "reachability.pt").exists()
     p = _demo(run)
     out, _ = p.communicate(timeout=900)
@@ -57,6 +58,10 @@ def test_interrupted_demo_continues_and_the_report_loads_in_chromium(tmp_path):
     for title in ("Dataset", "Stable states", "Object-state clusters", "Symbolic graph", "PDDL", "Planner comparison",
                   "Learned modules", "Visual plans", "Success rates", "Timings"):
         assert f">{title}</h2>" in html, title
+    # the quick settings say what they can show, and the privileged oracle stands beside the policy
+    success = html[html.index('<section id="success">'):]
+    assert "Quick demo settings" in success and "<th>oracle (privileged)</th>" in success
+    assert (run / "eval" / "results_vis2plan_astar_oracle.json").exists()
     srcs = re.findall(r'<img src="([^"]+)"', html)
     assert len(srcs) >= 10 and all((run / s).exists() for s in srcs)
 

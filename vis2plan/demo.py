@@ -16,6 +16,8 @@ from vis2plan.rundir import DOMAIN, PLAY, RunDir, RunError, plan_files
 
 @dataclass(frozen=True)
 class DemoProfile:
+    #: the profile's name (PROFILES); the report words its notice on what the figures can show by it
+    name: str = "default"
     world: str = "kitchen"  # a registered world (sim.world.WORLDS)
     episodes: int = 40
     seed: int = 0
@@ -30,9 +32,50 @@ class DemoProfile:
 
 
 PROFILES = {
-    "default": DemoProfile(),  # about 15 minutes on 2 cores
-    "quick": DemoProfile(episodes=10, predictor_steps=400, reach_steps=800, policy_steps=1200, trials=1),
+    "default": DemoProfile(),  # 21 minutes on the README's 2-core machine (quick: 6)
+    "quick": DemoProfile(name="quick", episodes=10, predictor_steps=400, reach_steps=800, policy_steps=1200, trials=1),
 }
+
+#: seconds a stage takes, as fixed + per_unit x its units (see :func:`stage_units`): least squares
+#: over the stages' times of three demos run one after the other on the machine the README names
+#: (2-core AMD EPYC, otherwise idle, 2026-12-21): `--quick` (355 s in all), `--quick --episodes 20
+#: --steps 1000 --trials 2` (450 s) and `make demo` (1264 s). Scaled by the predictor's speed, it put
+#: each of the three totals within 11% of what it took (+11%, -9%, +3%).
+STAGE_COSTS = {
+    "train predictor": (-0.66, 0.0643),  # per training step
+    "train reachability": (11.8, 0.0965),
+    "train policy": (34.1, 0.0687),
+    "visual plans": (11.2, 0.0532),  # per play episode: the dataset images a plan searches
+    "oracle eval (privileged)": (6.84, 1.22),  # per trial and worker
+    "closed-loop eval": (17.5, 2.57),
+    "report": (0.1, 0.0),
+}
+
+
+def stage_units(profile: DemoProfile, n_tasks: int) -> dict[str, float]:
+    """What each stage's time grows with: training steps (members trained side by side share the
+    cores), play episodes (the dataset images a visual plan searches) and trials per worker."""
+    trials = profile.trials * n_tasks / max(1, profile.workers)
+    return {"train predictor": profile.predictor_steps, "train reachability": profile.reach_steps,
+            "train policy": profile.policy_steps * profile.policy_ensemble, "visual plans": profile.episodes,
+            "oracle eval (privileged)": trials, "closed-loop eval": trials, "report": 1}
+
+
+def expected_total(profile: DemoProfile, n_tasks: int, timings: dict) -> tuple[float, float, float]:
+    """``(total, left, speed)``: the demo's expected seconds in all and still to go, once the
+    predictor has trained. The stages that ran count as they took; the rest as :data:`STAGE_COSTS`
+    says, scaled by this machine's speed: the predictor's measured time against its estimate."""
+    units = stage_units(profile, n_tasks)
+
+    def cost(name: str) -> float:
+        fixed, per_unit = STAGE_COSTS[name]
+        return fixed + per_unit * units[name]
+
+    speed = cost("train predictor") / max(timings["train predictor"]["seconds"], 1e-3)
+    left = sum(cost(n) for n in STAGE_COSTS if timings.get(n, {}).get("status") != "ran") / speed
+    done = sum(v.get("seconds", 0.0) for v in timings.values() if v.get("status") == "ran")
+    return done + left, left, speed
+
 
 def export_task(tasks: dict) -> str:
     """The task whose goal the PDDL files are exported for: the world's first long one (the
@@ -113,6 +156,10 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
         extra = {"ensemble": profile.policy_ensemble} if module == "policy" else {}
         stage(f"train {module}", run.model_path(module).exists(),
               [("train", dict(run=r, what=[module], steps=steps, **extra))])
+        if module == "predictor" and timings[f"train {module}"]["status"] == "ran":
+            total, left, speed = expected_total(profile, len(tasks), timings)
+            say(f"[demo] expected total: about {total / 60:.0f} min, {left / 60:.0f} min from now (this machine "
+                f"trained the predictor at {speed:.2f}x the speed of the README's, where the stages were timed)")
 
     def plans() -> None:
         for name in tasks:
@@ -127,8 +174,14 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
 
     stage("visual plans", all(plan_files(run.task_dir(n), "vis2plan")[1].exists() for n in tasks), plans)
     ev = EvalConfig()
+    # privileged and labelled as such: the scripted controller follows the same visual plans, so the
+    # report shows whether the planning side works even where a small policy fails (run first, so
+    # that config.toml's [eval] keeps the learned evaluation's settings)
+    stage("oracle eval (privileged)", run.eval_results(ev.method, ev.planner, "oracle")[0].exists(),
+          [("eval", dict(run=r, tasks="short,long", trials=profile.trials, policy="oracle",
+                         workers=profile.workers))])
     stage("closed-loop eval", run.eval_results(ev.method, ev.planner, ev.controller)[0].exists(),
-          [("eval", dict(run=r, tasks="short,long", trials=profile.trials))])
+          [("eval", dict(run=r, tasks="short,long", trials=profile.trials, workers=profile.workers))])
     t0 = time.perf_counter()
     report = build_report(run)
     timings["report"] = {"seconds": round(time.perf_counter() - t0, 2), "status": "ran"}

@@ -28,7 +28,7 @@ section{padding:8px 32px 24px;border-bottom:1px solid #ddd;background:#fff;margi
 h2{color:#23395d;font-size:20px}img{max-width:100%;border:1px solid #ccc;margin:6px 0}
 table{border-collapse:collapse;font-size:13px;margin:8px 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}
 th{background:#eef}pre{background:#f4f4f4;padding:10px;overflow:auto;max-height:420px;font-size:12px}
-.note{color:#666;font-size:13px}.ok{color:#1a7f37;font-weight:600}.bad{color:#b42318;font-weight:600}
+.note{color:#666;font-size:13px}.notice{background:#fff8e1;border-left:4px solid #e0a800;padding:8px 12px}.ok{color:#1a7f37;font-weight:600}.bad{color:#b42318;font-weight:600}
 .grid{display:flex;flex-wrap:wrap;gap:10px}.grid figure{margin:0;max-width:48%}figcaption{font-size:12px;color:#555}
 """
 
@@ -99,6 +99,58 @@ def _libero_table(results: list) -> str:
             + _table(rows, ["task", "horizon", *cols, *(f"paper {p}" for p in PAPER_TABLE)]))
 
 
+#: the report's words for the privileged controller, wherever its figures are shown
+ORACLE_LABEL = "oracle (PRIVILEGED: a scripted controller that reads the simulator's states; diagnosis only)"
+
+
+def _demo_notice(demo: dict) -> str:
+    """What the demo's settings can and cannot show, above its success figures."""
+    trials = demo.get("trials", "?")
+    settings = (f"{demo.get('episodes', '?')} play episodes; C {demo.get('predictor_steps', '?')}, R "
+                f"{demo.get('reach_steps', '?')} and the policy {demo.get('policy_steps', '?')} training steps "
+                f"({demo.get('policy_ensemble', 1)} network(s)); {trials} trial(s) per task")
+    if demo.get("name") == "quick":
+        body = ("<b>Quick demo settings</b> (<code>vis2plan demo --quick</code>): " + html.escape(settings) + ". "
+                "They show that every stage runs and what it writes, in minutes. They cannot show how well the method "
+                "succeeds: a policy trained this briefly on this little play is not expected to reach its goals, so "
+                "learned success rates near 0 here say nothing about the method, and with one trial per task every "
+                "figure is 0 or 1. The oracle row beside it follows the same visual plans with a privileged scripted "
+                "controller: where it succeeds, the symbols, planner and subgoal images work and the failures are the "
+                "small policy's. For figures that measure the method, run <code>make demo</code> (a larger recipe) or "
+                "the benchmarks (<code>benchmarks/policy_seeds.py</code>: the full recipe, 20 trials per task, over "
+                "training seeds; the README's Benchmarks section gives their figures).")
+    else:
+        from grounding.config import PolicyConfig
+
+        recipe = PolicyConfig()
+        body = ("<b>Demo settings</b>: " + html.escape(settings) + ". A smaller recipe than the benchmarks' (120 "
+                f"play episodes, an ensemble of {recipe.ensemble} policies of {recipe.steps} steps, 20 trials per "
+                f"task over three training seeds): with {html.escape(str(trials))} trial(s) per task each figure moves in steps of "
+                f"1/{html.escape(str(trials))}, and one training seed is not the recipe's mean. The oracle row "
+                "(privileged) shows the planning side on its own.")
+    return f'<p class="notice">{body}</p>'
+
+
+def _side_by_side(read: list) -> str:
+    """Learned and oracle success per task in one table, for each method and planner evaluated with both."""
+    out = ""
+    for (method, planner) in dict.fromkeys((r.method, r.planner) for r in read):
+        learned = [r for r in read if (r.method, r.planner) == (method, planner) and not r.policy.startswith("oracle")]
+        oracle = [r for r in read if (r.method, r.planner) == (method, planner) and r.policy.startswith("oracle")]
+        if not (learned and oracle):
+            continue
+        o = {t["name"]: t for t in oracle[0].tasks}
+        rows = [{"task": t["name"], "horizon": t.get("horizon"), "trials": t.get("trials"),
+                 "learned policy": t.get("success_rate"), "oracle (privileged)": o.get(t["name"], {}).get("success_rate"),
+                 "learned subgoals": t.get("subgoal_rate"),
+                 "oracle subgoals": o.get(t["name"], {}).get("subgoal_rate")} for t in learned[0].tasks]
+        out += (f"<h3>{html.escape(str(method))}, planner {html.escape(str(planner))}: the learned policy beside the "
+                f"{html.escape(ORACLE_LABEL)}</h3>"
+                + _table(rows, ["task", "horizon", "trials", "learned policy", "oracle (privileged)", "learned subgoals",
+                                "oracle subgoals"]))
+    return out
+
+
 def build_report(run: RunDir) -> Path:
     """Write ``RUN/report.html`` from whatever the run directory holds."""
     cfg = run.config()
@@ -125,6 +177,12 @@ def build_report(run: RunDir) -> Path:
                 f"{s.get('robot_weight', 1)} &times; robot stillness, smoothed (&sigma; = {s.get('sigma')}), peaks "
                 f"(prominence &ge; {s.get('min_prominence')}, at least {s.get('nms_window')} frames apart) are the "
                 "keyframes.</p>")
+        if cfg.get("demo", {}).get("name") == "quick":
+            body += ('<p class="notice">Keyframes come from each episode\'s own S<sub>t</sub>: the quick settings\' '
+                     "fewer episodes do not change them (the README's demo section shows the same episodes giving the "
+                     "same keyframes at 10 and at 40 episodes). Where the play moves on from a scene without pausing, "
+                     "S<sub>t</sub> has no peak there and that scene gets no keyframe: a limit of the stable-state "
+                     "rule, not of the quick settings.</p>")
         body += "".join(_img(run, f"symbols/{c}", c) for c in curves)
         sections.append(("stable", "Stable states", body))
 
@@ -214,12 +272,16 @@ def build_report(run: RunDir) -> Path:
     results = run.eval_files()
     if results:
         body = "<p>Closed loop in the run's simulated world; success by the simulator's predicates.</p>"
+        if demo:
+            body += _demo_notice(demo)
         read = [(f, r) for f in results if (r := _safe(lambda: run.read_eval(f))) is not None]
         libero = [r for _, r in read if r.world == "libero"]
         if libero:
             body += _libero_table(libero)
+        body += _side_by_side([r for _, r in read])
         for f, r in read:
-            body += (f"<h3>{html.escape(str(r.method))}, {html.escape(str(r.policy))} policy, "
+            policy = ORACLE_LABEL if str(r.policy).startswith("oracle") else f"{r.policy} policy"
+            body += (f"<h3>{html.escape(str(r.method))}, {html.escape(policy)}, "
                      f"planner {html.escape(str(r.planner))}</h3>")
             body += _table(r.tasks, ["name", "horizon", "trials", "success_rate", "subgoal_rate", "mean_steps"])
             sheet = run.rollouts_of(f)

@@ -11,11 +11,14 @@ def add_parser(sub) -> None:
     p = sub.add_parser("demo", help="run the whole pipeline and write RUN/report.html",
                        description="Generate play data, symbolize, export PDDL, compare A* with the PDDL planners, "
                                    "train the predictor, reachability network and policy, make visual plans for the "
-                                   "paper's tasks, evaluate closed loop, and write RUN/report.html. About 15 minutes "
-                                   "on 2 cores (--quick: under 5). Stages whose outputs RUN already holds are reused, "
-                                   "so a rerun after an interruption continues.")
+                                   "paper's tasks, evaluate closed loop (the learned policy, and beside it the "
+                                   "privileged oracle controller, labelled as such), and write RUN/report.html. 21 "
+                                   "minutes on the README's 2-core machine (--quick: 6); the demo prints its expected "
+                                   "total once the predictor has trained. Stages whose outputs RUN already holds are "
+                                   "reused, so a rerun after an interruption continues.")
     p.add_argument("--out", default="runs/demo", metavar="RUN", help="run directory (default runs/demo)")
-    p.add_argument("--quick", action="store_true", help="smaller settings: 10 episodes, short training, 1 trial")
+    p.add_argument("--quick", action="store_true", help="smaller settings: 10 episodes, short training, 1 trial: shows every stage at work, not how "
+                        "well the method succeeds (its report says so)")
     p.add_argument("--episodes", type=positive_int, help="override the profile's number of episodes")
     p.add_argument("--steps", type=positive_int, help="override every module's training steps")
     p.add_argument("--trials", type=positive_int, help="override the trials per task")

@@ -79,7 +79,7 @@ def _libero_table(results: list) -> str:
     """This run's LIBERO success per task (each eval setting a column) beside the paper's Table 1."""
     from sim.libero.tasks import PAPER_TABLE, TASKS, paper_average
 
-    cols = {f"{r.method} ({'oracle' if r.policy.startswith('oracle') else r.policy}, {r.planner})":
+    cols = {f"{r.method} ({'oracle' if r.is_oracle else r.policy}, {r.planner})":
             {t["name"]: t["success_rate"] for t in r.tasks} for r in results}
     rows = []
     for task in TASKS.values():
@@ -135,8 +135,8 @@ def _side_by_side(read: list) -> str:
     """Learned and oracle success per task in one table, for each method and planner evaluated with both."""
     out = ""
     for (method, planner) in dict.fromkeys((r.method, r.planner) for r in read):
-        learned = [r for r in read if (r.method, r.planner) == (method, planner) and not r.policy.startswith("oracle")]
-        oracle = [r for r in read if (r.method, r.planner) == (method, planner) and r.policy.startswith("oracle")]
+        learned = [r for r in read if (r.method, r.planner) == (method, planner) and not r.is_oracle]
+        oracle = [r for r in read if (r.method, r.planner) == (method, planner) and r.is_oracle]
         if not (learned and oracle):
             continue
         o = {t["name"]: t for t in oracle[0].tasks}
@@ -177,7 +177,7 @@ def build_report(run: RunDir) -> Path:
                 f"{s.get('robot_weight', 1)} &times; robot stillness, smoothed (&sigma; = {s.get('sigma')}), peaks "
                 f"(prominence &ge; {s.get('min_prominence')}, at least {s.get('nms_window')} frames apart) are the "
                 "keyframes.</p>")
-        if cfg.get("demo", {}).get("name") == "quick":
+        if demo.get("name") == "quick":
             body += ('<p class="notice">Keyframes come from each episode\'s own S<sub>t</sub>: the quick settings\' '
                      "fewer episodes do not change them (the README's demo section shows the same episodes giving the "
                      "same keyframes at 10 and at 40 episodes). Where the play moves on from a scene without pausing, "
@@ -280,7 +280,7 @@ def build_report(run: RunDir) -> Path:
             body += _libero_table(libero)
         body += _side_by_side([r for _, r in read])
         for f, r in read:
-            policy = ORACLE_LABEL if str(r.policy).startswith("oracle") else f"{r.policy} policy"
+            policy = ORACLE_LABEL if r.is_oracle else f"{r.policy} policy"
             body += (f"<h3>{html.escape(str(r.method))}, {html.escape(policy)}, "
                      f"planner {html.escape(str(r.planner))}</h3>")
             body += _table(r.tasks, ["name", "horizon", "trials", "success_rate", "subgoal_rate", "mean_steps"])

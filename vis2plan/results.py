@@ -55,6 +55,11 @@ class EvalResults:
             raise ResultsError(f"{what}: 'tasks' is not a list of rows")
         return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
+    @property
+    def is_oracle(self) -> bool:
+        """Whether the privileged scripted controller, not the learned policy, acted."""
+        return str(self.policy).startswith("oracle")
+
     def horizon_means(self) -> dict[str, float]:
         """Mean success rate per horizon (short, long) over the tasks evaluated."""
         out = {}

@@ -17,7 +17,8 @@ def add_parser(sub) -> None:
                                    "total once the predictor has trained. Stages whose outputs RUN already holds are "
                                    "reused, so a rerun after an interruption continues.")
     p.add_argument("--out", default="runs/demo", metavar="RUN", help="run directory (default runs/demo)")
-    p.add_argument("--quick", action="store_true", help="smaller settings: 10 episodes, short training, 1 trial: shows every stage at work, not how "
+    p.add_argument("--quick", action="store_true",
+                   help="smaller settings: 10 episodes, short training, 1 trial: shows every stage at work, not how "
                         "well the method succeeds (its report says so)")
     p.add_argument("--episodes", type=positive_int, help="override the profile's number of episodes")
     p.add_argument("--steps", type=positive_int, help="override every module's training steps")

@@ -35,7 +35,9 @@ def default_run(world: str = "kitchen") -> str:
 
 
 def trained_run(path: str = DEFAULT_RUN, episodes: int | None = None, seed: int | None = None,
-                world: str = "kitchen") -> RunDir:
+                world: str = "kitchen", policy: bool = True) -> RunDir:
+    """The run at ``path``, what it lacks made (play data, symbols, C and R, and the policy unless
+    ``policy`` is False)."""
     default, n, s = BENCH_RUNS[world]
     episodes = n if episodes is None else episodes
     seed = s if seed is None else seed
@@ -61,7 +63,9 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int | None = None, seed: int 
         objects = list(world_class(world).task_objects)
         assert run_command("symbolize", play=str(play), objects=objects, out=str(run)) == 0
     if not rd.model_path("reachability").exists() or not rd.model_path("predictor").exists():
-        assert run_command("train", run=str(run)) == 0
+        assert run_command("train", run=str(run), **({} if policy else {"what": ["predictor", "reachability"]})) == 0
+    elif policy and not rd.model_path("policy").exists():
+        assert run_command("train", run=str(run), what=["policy"]) == 0
     return rd
 
 
@@ -98,7 +102,11 @@ def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
 
 def seed_run(run_path: Path, seed: int) -> Path:
     """RUN/policy-seeds/seed-S: links to everything of RUN but the policy."""
-    d = run_path / "policy-seeds" / f"seed-{seed}"
+    return linked_run(run_path, run_path / "policy-seeds" / f"seed-{seed}")
+
+
+def linked_run(run_path: Path, d: Path) -> Path:
+    """A run folder ``d`` that links to everything of RUN but the policy (a copy of its settings)."""
     (d / "models").mkdir(parents=True, exist_ok=True)
     for name in SHARED:
         src, dst = run_path / name, d / name
@@ -110,7 +118,8 @@ def seed_run(run_path: Path, seed: int) -> Path:
 
 
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
-RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers")
+RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
+          "encoder", "encoder_steps", "encoder_seed", "feature_views")
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:

@@ -36,6 +36,9 @@ DEFAULT_VIEWS = 8
 #: how far apart the seeds of one recipe's members and candidates are (:meth:`PolicyConfig.member_seeds`)
 SEED_STRIDE = 10000
 
+#: ``PolicyConfig.encoder``: how the ensemble's members get their image features
+POLICY_ENCODERS = ("frozen", "end-to-end")
+
 
 @dataclass
 class PolicyConfig:
@@ -54,8 +57,22 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
-    #: per member (:attr:`ensemble`): three members of 12000 steps, side by side, took about 28
-    #: minutes on 2 cores and did better on long tasks than two (README, benchmarks)
+    #: how the members get their image features. "frozen": one encoder, trained end to end by
+    #: behaviour cloning for :attr:`encoder_steps` steps with the seed :attr:`encoder_seed` (the
+    #: recipe's own loss, goals and augmentation), then frozen; the features of every frame in
+    #: :attr:`feature_views` views (the first as it is, the others randomly shifted as in training)
+    #: are computed once, and each member trains only its trunk and head on them, :attr:`steps`
+    #: steps. "end-to-end": each member trains its own encoder for all its :attr:`steps` (three
+    #: members of 12000 steps took about 28 minutes on 2 cores)
+    encoder: str = "end-to-end"
+    encoder_steps: int = 8000
+    #: the frozen encoder's training seed, the same whatever :attr:`seed` is: the encoder is trained
+    #: once per run and play data (and kept in the run's cache), like C and R, and the training
+    #: seeds vary the members; -1: each training seed's own encoder
+    encoder_seed: int = 0
+    feature_views: int = 3
+    #: per member (:attr:`ensemble`): its trunk's and head's steps on the frozen features, or
+    #: (``encoder="end-to-end"``) its whole network's
     steps: int = 12000
     batch: int = 128
     lr: float = 1e-3
@@ -121,6 +138,11 @@ class PolicyConfig:
     #: with both threads at 16-18. 1: in turn, each with :attr:`threads` threads. A member's weights
     #: depend on its seed and its thread count only
     member_workers: int = 0
+
+    def training_steps(self) -> int:
+        """Optimizer steps of the whole recipe: every candidate's encoder (``frozen``) and members."""
+        encoder = self.encoder_steps if self.encoder == "frozen" else 0
+        return (encoder + self.steps * max(1, self.ensemble)) * max(1, self.select_seeds)
 
     def member_seeds(self) -> list[int]:
         """The training seeds of the :attr:`ensemble` members: :attr:`seed` first, then

@@ -51,14 +51,31 @@ class PolicyNet(nn.Module):
         self.act_dim = a
         self.head = make_head(cfg, 256, a)
 
-    def condition(self, obs, goal, proprio, box_obs, box_goal, crop=None) -> torch.Tensor:
+    @property
+    def feature_dims(self) -> tuple[int, int, int]:
+        """The widths of :meth:`encode`'s parts: the observation's, the goal's, the close-up's."""
         if self.encoder is None:
-            return self.trunk(torch.cat([proprio, box_obs, box_goal], 1))
+            return 0, 0, 0
+        return self.encoder.dim, self.encoder.dim, self.crop_encoder.dim if self.crop_encoder is not None else 0
+
+    def encode(self, obs, goal, crop=None) -> torch.Tensor | None:
+        """The images' features (n, sum of :attr:`feature_dims`): observation, goal, close-up
+        (None for a policy without images)."""
+        if self.encoder is None:
+            return None
         f = self.encoder(torch.cat([obs, goal]))
         parts = [f[: len(obs)], f[len(obs):]]
         if self.crop_encoder is not None:
             parts.append(self.crop_encoder(crop))
-        return self.trunk(torch.cat(parts + [proprio, box_obs, box_goal], 1))
+        return torch.cat(parts, 1)
+
+    def condition_from(self, features, proprio, box_obs, box_goal) -> torch.Tensor:
+        """The trunk's condition from :meth:`encode`'s features (None: no images) and the vectors."""
+        parts = ([] if features is None else [features]) + [proprio, box_obs, box_goal]
+        return self.trunk(torch.cat(parts, 1))
+
+    def condition(self, obs, goal, proprio, box_obs, box_goal, crop=None) -> torch.Tensor:
+        return self.condition_from(self.encode(obs, goal, crop), proprio, box_obs, box_goal)
 
     def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
         return self.head.loss(c, target, gen)
@@ -79,7 +96,8 @@ class Policy:
         self.views = int(views)
         # checkpoints from before robot-free goals were trained on goals with the robot in them (and
         # had no crop or keypoints): what a checkpoint does not say is what it was trained without
-        cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, **ckpt["config"]})
+        cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, "encoder": "end-to-end",
+                              **ckpt["config"]})
         self.cfg = cfg
         # the action bounds it was trained with
         self.high = np.asarray(cfg.action_high or _legacy_action_high(), dtype=float)
@@ -139,18 +157,24 @@ class Policy:
     def chunk(self, obs64: np.ndarray, goal64: np.ndarray, proprio: np.ndarray, box_obs: np.ndarray,
               box_goal: np.ndarray, crop: np.ndarray | None = None) -> np.ndarray:
         """The raw predicted chunk (chunk, 7), de-normalized: the mean over the ensemble's members
-        of each one's mean over its views (views drawn afresh for every member)."""
+        of each one's mean over its views (views drawn afresh for every member, or once for all
+        when they share a frozen encoder)."""
         if self.net.crop_encoder is not None and crop is None:
             raise ValueError("this policy needs the gripper close-up (Policy.crop) of the observation")
         def vec(v):  # one row per view
             return torch.from_numpy(np.asarray(v, np.float32)[None]).repeat(self.views, 1)
 
+        def images():  # the views drawn afresh
+            return (self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
+                    self._views(to_tensor(crop[None])) if crop is not None else None)
+
         chunks = []
         with torch.no_grad():
+            # members that share one frozen encoder (the "frozen" recipe) see the same features
+            shared = self.net.encode(*images()) if self.cfg.encoder == "frozen" else None
             for net in self.nets:
-                c = net.condition(self._views(to_tensor(obs64[None])), self._views(to_tensor(goal64[None])),
-                                  vec(proprio), vec(box_obs), vec(box_goal),
-                                  self._views(to_tensor(crop[None])) if crop is not None else None)
+                f = shared if self.cfg.encoder == "frozen" else net.encode(*images())
+                c = net.condition_from(f, vec(proprio), vec(box_obs), vec(box_goal))
                 chunks.append(net.sample(c, self.gen).mean(0))
         chunk = torch.stack(chunks).mean(0).numpy().reshape(self.cfg.chunk, 7)
         out = np.clip(chunk, -1, 1) * self.high

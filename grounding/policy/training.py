@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import io
+import json
+import os
 import multiprocessing as mp
 import queue
 import time
 from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -14,9 +19,14 @@ import torch
 
 from grounding.data import split_episodes
 from grounding.nets import fit, one_cycle, shifted
+from grounding.config import POLICY_ENCODERS
 from grounding.policy.configuration import PolicyConfig
 from grounding.policy.data import PolicyData
 from grounding.policy.modeling import PolicyNet
+
+#: the policy package's code, in the frozen encoder's cache key (a changed encoder or loss trains anew)
+_SOURCE = hashlib.sha1(b"".join(p.read_bytes() for p in sorted(Path(__file__).parent.glob("*.py")))
+                       + (Path(__file__).parents[1] / "nets.py").read_bytes()).hexdigest()
 
 
 def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
@@ -46,6 +56,73 @@ def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
             torch.from_numpy(data.boxes[goal]), crop)
 
 
+def _vectors(data: PolicyData, idx, goal):
+    """The non-image inputs of a batch: proprioception, the observation's and the goal's boxes."""
+    return (torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
+            torch.from_numpy(data.boxes[goal]))
+
+
+@dataclass
+class FeatureBank:
+    """A frozen encoder's features of every frame (``encoder="frozen"``), ``views`` of each: view 0
+    of the images as they are, the others randomly shifted as the training augmentation shifts them.
+    Stored as float16 (a third of a GB for 140 k frames and 4 views), used as float32."""
+
+    obs: np.ndarray  # (views, N, obs dim): the observation images
+    goal: np.ndarray  # (views, N, goal dim): the same frames as goals (the goal store's images)
+    crop: np.ndarray | None  # (views, N, close-up dim), None without close-ups
+    seconds: float = 0.0
+
+    @property
+    def views(self) -> int:
+        return self.obs.shape[0]
+
+    def features(self, idx: np.ndarray, goal: np.ndarray, rng: np.random.Generator | None) -> torch.Tensor:
+        """(n, dims) features of frames ``idx`` with goal frames ``goal``: each part's view drawn at
+        random per sample (``rng``), or view 0 (None: no augmentation)."""
+        n = len(idx)
+        views = rng.integers(0, self.views, (3, n)) if rng is not None else np.zeros((3, n), np.int64)
+        parts = [self.obs[views[0], idx], self.goal[views[1], goal]]
+        if self.crop is not None:
+            parts.append(self.crop[views[2], idx])
+        return torch.from_numpy(np.concatenate(parts, 1).astype(np.float32))
+
+
+def feature_bank(net: PolicyNet, data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None,
+                 batch: int = 512) -> FeatureBank:
+    """``net``'s image features of every frame of ``data`` in ``cfg.feature_views`` views (seeded by
+    ``cfg.seed``); ``progress("features", done, total, nan)`` per batch."""
+    torch.set_num_threads(cfg.threads)
+    gen = torch.Generator().manual_seed(cfg.seed + 1)
+    n, views = len(data.store.images), max(1, cfg.feature_views)
+    goals = (data.goal_store or data.store).images
+    d_obs, d_goal, d_crop = net.feature_dims
+    bank = FeatureBank(np.empty((views, n, d_obs), np.float16), np.empty((views, n, d_goal), np.float16),
+                       np.empty((views, n, d_crop), np.float16) if net.crop_encoder is not None else None)
+    t0, done, total = time.perf_counter(), 0, views * n
+    # channels-last copies: inference 1.6 times faster on the CPU (training is not)
+    enc, crop_enc = (copy.deepcopy(m).eval().to(memory_format=torch.channels_last) if m is not None else None
+                     for m in (net.encoder, net.crop_encoder))
+
+    def features(module, images, pad):
+        return module(shifted(images, pad, gen).contiguous(memory_format=torch.channels_last)).numpy()
+
+    with torch.inference_mode():
+        for v in range(views):
+            pad = cfg.shift if v else 0
+            for s in range(0, n, batch):
+                sl = slice(s, min(n, s + batch))
+                bank.obs[v, sl] = features(enc, data.store.images[sl], pad)
+                bank.goal[v, sl] = features(enc, goals[sl], pad)
+                if bank.crop is not None:
+                    bank.crop[v, sl] = features(crop_enc, data.crops[sl], pad)
+                done += sl.stop - sl.start
+                if progress:
+                    progress("features", done, total, float("nan"))
+    bank.seconds = time.perf_counter() - t0
+    return bank
+
+
 @dataclass
 class TrainedPolicy:
     net: PolicyNet
@@ -58,8 +135,13 @@ class TrainedPolicy:
     members: list = field(default_factory=list)
 
 
-def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
-    """The policy trained on ``data``; its config (in the checkpoint) records the action bounds used."""
+def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None,
+                 bank: FeatureBank | None = None, encoder: dict | None = None) -> TrainedPolicy:
+    """The policy trained on ``data``; its config (in the checkpoint) records the action bounds used.
+
+    With ``bank`` (the features of a frozen encoder whose weights ``encoder`` holds) only the trunk
+    and the head train, on the bank's features; the network keeps the encoder's weights, so that the
+    checkpoint is a whole policy."""
     if data.action_high is not None and not cfg.action_high:
         cfg = replace(cfg, action_high=[float(v) for v in data.action_high])
     torch.set_num_threads(cfg.threads)
@@ -70,7 +152,17 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     train_eps, val_eps = split_episodes(len(store.episodes), cfg.val_fraction, cfg.seed)
     train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
     net = PolicyNet(cfg, data.boxes.shape[1])
-    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    params = list(net.parameters())
+    if bank is not None:
+        encoders = {k: v for k, v in encoder.items() if k.split(".")[0] in ("encoder", "crop_encoder")}
+        missing = net.load_state_dict(encoders, strict=False).missing_keys
+        if any(k.split(".")[0] in ("encoder", "crop_encoder") for k in missing):
+            raise ValueError("the frozen encoder's weights do not fit this policy's encoders")
+        params = list(net.trunk.parameters()) + list(net.head.parameters())
+        for module in (net.encoder, net.crop_encoder):
+            if module is not None:
+                module.requires_grad_(False)
+    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=1e-4)
     sched = one_cycle(opt, cfg.lr, cfg.steps, 0.05)
 
     keep = set(cfg.selection_steps()) if cfg.rolls_out() else set()
@@ -81,7 +173,8 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
             snapshots[step] = {k: v.detach().clone() for k, v in net.state_dict().items()}
         idx = rng.choice(train_idx, cfg.batch)
         goal, target = _sample(data, idx, cfg, rng)
-        c = net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True))
+        c = (net.condition_from(bank.features(idx, goal, rng), *_vectors(data, idx, goal)) if bank is not None
+             else net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True)))
         return net.loss(c, torch.from_numpy(target), gen)
 
     t0 = time.perf_counter()
@@ -94,7 +187,9 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
         idx = rng.choice(val_idx, min(1024, len(val_idx)), replace=False)
         goal, target = _sample(data, idx, cfg, rng)
         with torch.no_grad():
-            pred = net.sample(net.condition(*_batch_tensors(data, idx, goal, cfg, gen, False)), gen).numpy()
+            c = (net.condition_from(bank.features(idx, goal, None), *_vectors(data, idx, goal)) if bank is not None
+                 else net.condition(*_batch_tensors(data, idx, goal, cfg, gen, False)))
+            pred = net.sample(c, gen).numpy()
         k = cfg.execute * 7
         err = np.abs(pred[:, :k] - target[:, :k]).reshape(-1, cfg.execute, 7).mean((0, 1))
         metrics.update(val_mae_per_dim=[float(v) for v in err], val_mae=float(err.mean()),
@@ -108,7 +203,9 @@ def _in_turn(seeds: list[int], per: int, progress: Callable | None, train: Calla
     out, done = [], [0]
 
     def counted(name, step, n, loss):
-        if progress:
+        if progress and name == "features":  # not steps: passed on as it is
+            progress(name, step, n, loss)
+        elif progress:
             progress(name, done[0] + step, per * len(seeds), loss)
 
     for s in seeds:
@@ -125,18 +222,21 @@ def _member(job):
     """One member's training in a forked worker, its progress sent to the parent."""
     i, cfg = job
     q = _FORKED["queue"]
-    tp = train_policy(_FORKED["data"], replace(cfg, threads=1), lambda name, step, n, loss: q.put((i, step, loss)))
+    tp = train_policy(_FORKED["data"], replace(cfg, threads=1), lambda name, step, n, loss: q.put((i, step, loss)),
+                      _FORKED.get("bank"), _FORKED.get("encoder"))
     return tp.net.state_dict(), tp.cfg, tp.metrics, tp.losses, tp.snapshots
 
 
 def _side_by_side(data: PolicyData, cfgs: list[PolicyConfig], workers: int,
-                  progress: Callable | None) -> list[TrainedPolicy]:
+                  progress: Callable | None, bank: FeatureBank | None = None, encoder: dict | None = None,
+                  before: int = 0, total: int | None = None) -> list[TrainedPolicy]:
     """:func:`train_policy` of each config, ``workers`` at a time in forked processes of one thread
-    each; ``progress`` counts the steps of all of them together."""
+    each; ``progress`` counts the steps of all of them together (after ``before`` of ``total``)."""
     ctx = mp.get_context("fork")
     q = ctx.Queue()
-    _FORKED.update(data=data, queue=q)
+    _FORKED.update(data=data, queue=q, bank=bank, encoder=encoder)
     done, loss = [0] * len(cfgs), float("nan")
+    total = total or sum(c.steps for c in cfgs)
     try:
         with ctx.Pool(workers) as pool:
             result = pool.map_async(_member, list(enumerate(cfgs)), chunksize=1)
@@ -147,7 +247,7 @@ def _side_by_side(data: PolicyData, cfgs: list[PolicyConfig], workers: int,
                     continue
                 done[i] = step
                 if progress:
-                    progress("policy", sum(done), sum(c.steps for c in cfgs), loss)
+                    progress("policy", before + sum(done), total, loss)
             out = result.get()
     finally:
         _FORKED.clear()
@@ -158,43 +258,114 @@ def _side_by_side(data: PolicyData, cfgs: list[PolicyConfig], workers: int,
         net.eval()
         trained.append(TrainedPolicy(net, replace(mcfg, threads=cfg.threads), metrics, losses, snapshots))
     if progress:
-        progress("policy", sum(c.steps for c in cfgs), sum(c.steps for c in cfgs), loss)
+        progress("policy", before + sum(c.steps for c in cfgs), total, loss)
     return trained
 
 
-def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> TrainedPolicy:
+def encoder_config(cfg: PolicyConfig) -> PolicyConfig:
+    """The settings the frozen encoder of ``cfg`` is trained with (one end-to-end network)."""
+    seed = cfg.seed if cfg.encoder_seed < 0 else cfg.encoder_seed
+    return replace(cfg, steps=cfg.encoder_steps, seed=seed, encoder="end-to-end", ensemble=1, select=0,
+                   select_seeds=1, member_workers=0)
+
+
+def data_digest(data: PolicyData) -> str:
+    """A digest of every array the policy trains on (a few seconds for a benchmark run's)."""
+    h = hashlib.sha1()
+    goals = data.goal_store.images if data.goal_store is not None else None
+    for a in (data.store.offsets, data.store.images, goals, data.actions, data.proprio, data.boxes,
+              data.next_keyframe, data.crops, data.action_high):
+        h.update(b"-" if a is None else np.ascontiguousarray(a).data)
+    return h.hexdigest()
+
+
+def frozen_encoder(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None, total: int | None = None,
+                   cache: Path | None = None) -> tuple[dict, FeatureBank, dict]:
+    """(the frozen encoder's weights, its feature bank, what to record of it) for ``cfg``: trained
+    and computed, or read from ``cache`` (a folder) where an earlier training of the same data,
+    code and settings left them. ``progress`` counts the encoder's steps (of ``total``)."""
+    ecfg = encoder_config(cfg)
+    path = None
+    if cache is not None:
+        key = hashlib.sha1(json.dumps([data_digest(data), asdict(ecfg), cfg.feature_views, torch.__version__,
+                                       _SOURCE], sort_keys=True).encode()).hexdigest()[:16]
+        path = Path(cache) / f"policy-encoder-{key}.npz"
+        if path.exists():
+            with np.load(path) as z:
+                info = json.loads(str(z["info"]))
+                state = {k: torch.from_numpy(z["w/" + k]) for k in info["keys"]}
+                bank = FeatureBank(z["obs"], z["goal"], z["crop"] if "crop" in z.files else None)
+            if progress:
+                progress("policy", cfg.encoder_steps, total or cfg.encoder_steps, float("nan"))
+            return state, bank, {**info["record"], "cached": True}
+    enc = train_policy(data, ecfg, lambda name, step, n, loss: progress and progress("policy", step, total or n, loss))
+    bank = feature_bank(enc.net, data, replace(cfg, seed=ecfg.seed), progress)
+    state = enc.net.state_dict()
+    record = {"steps": cfg.encoder_steps, "seed": ecfg.seed, "train_s": enc.metrics["train_s"],
+              "val_mae": enc.metrics.get("val_mae"), "features_s": bank.seconds, "feature_views": bank.views}
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        arrays = {"obs": bank.obs, "goal": bank.goal, **({"crop": bank.crop} if bank.crop is not None else {}),
+                  **{"w/" + k: v.numpy() for k, v in state.items()},
+                  "info": np.array(json.dumps({"keys": list(state), "record": record}))}
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    return state, bank, {**record, "cached": False}
+
+
+def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None,
+                   cache: Path | None = None) -> TrainedPolicy:
     """The policy of ``cfg``: one :func:`train_policy` per seed of ``cfg.member_seeds()``, the
     first holding the others as :attr:`TrainedPolicy.members` (its config the recipe's, with its own
     seed), side by side (:attr:`PolicyConfig.member_workers`) or in turn. ``progress(name, step,
     steps, loss)`` counts the steps of all members together. Metrics: the wall-clock time of
     training them all, each member's seed, own time and held-out error (on its own
-    held-out episodes: the members split the play data by their seeds) and their mean."""
+    held-out episodes: the members split the play data by their seeds) and their mean.
+
+    ``encoder="frozen"``: the members train on one frozen encoder's features (:func:`frozen_encoder`,
+    kept in and read from the folder ``cache`` where given)."""
+    if cfg.encoder not in POLICY_ENCODERS:
+        raise ValueError(f"unknown policy encoder {cfg.encoder!r}; use {' or '.join(POLICY_ENCODERS)}")
     seeds = cfg.member_seeds()
     workers = len(seeds) if cfg.member_workers == 0 else min(cfg.member_workers, len(seeds))
     t0 = time.perf_counter()
+    bank, encoder, before, extra = None, None, 0, {}
+    total = cfg.training_steps() // max(1, cfg.select_seeds)
+    if cfg.encoder == "frozen":
+        encoder, bank, extra["encoder"] = frozen_encoder(data, cfg, progress, total, cache)
+        before = cfg.encoder_steps
     if workers > 1:
-        trained = _side_by_side(data, [replace(cfg, seed=s) for s in seeds], workers, progress)
+        trained = _side_by_side(data, [replace(cfg, seed=s) for s in seeds], workers, progress, bank, encoder,
+                                before, total)
     else:
-        trained = _in_turn(seeds, cfg.steps, progress, lambda s, p: train_policy(data, replace(cfg, seed=s), p))
+        def counted(name, step, n, loss):
+            if progress:
+                progress(name, before + step, total, loss)
+
+        trained = _in_turn(seeds, cfg.steps, counted,
+                           lambda s, p: train_policy(data, replace(cfg, seed=s), p, bank, encoder))
     first = trained[0]
-    if len(trained) == 1:
+    if len(trained) == 1 and not extra:
         return first
     members = [{"seed": m.cfg.seed, "train_s": m.metrics["train_s"], "val_mae": m.metrics.get("val_mae")}
                for m in trained]
     maes = [m["val_mae"] for m in members if m["val_mae"] is not None]
     # the recipe's time is the wall clock's: side by side, less than the sum of the members' own
-    metrics = {**first.metrics, "train_s": time.perf_counter() - t0, "members": members}
+    metrics = {**first.metrics, **extra, "train_s": time.perf_counter() - t0, "members": members}
     if maes:
         metrics["val_mae"] = float(np.mean(maes))
     return TrainedPolicy(first.net, first.cfg, metrics, first.losses, first.snapshots, trained[1:])
 
 
-def train_candidates(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None) -> list[TrainedPolicy]:
+def train_candidates(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None,
+                     cache: Path | None = None) -> list[TrainedPolicy]:
     """The ``cfg.select_seeds`` candidates of the recipe (:func:`train_ensemble` each, from the
     seeds of ``cfg.candidate_seeds()``), which selection by validation rollouts then compares;
     ``progress`` counts the steps of all of them."""
-    return _in_turn(cfg.candidate_seeds(), cfg.steps * max(1, cfg.ensemble), progress,
-                    lambda s, p: train_ensemble(data, replace(cfg, seed=s), p))
+    return _in_turn(cfg.candidate_seeds(), cfg.training_steps() // max(1, cfg.select_seeds), progress,
+                    lambda s, p: train_ensemble(data, replace(cfg, seed=s), p, cache))
 
 
 def policy_bytes(tp: TrainedPolicy, step: int | None = None) -> bytes:

@@ -11,7 +11,7 @@ MODULES = ("predictor", "reachability", "policy")
 
 
 def add_parser(sub) -> None:
-    from grounding.config import PolicyConfig, TrainConfig
+    from grounding.config import POLICY_ENCODERS, PolicyConfig, TrainConfig
     from grounding.policy.configuration import POLICY_HEADS
 
     d, dp = TrainConfig(), PolicyConfig()
@@ -29,6 +29,21 @@ def add_parser(sub) -> None:
                         f"reachability {d.reach_steps}, policy {dp.steps} per member of its --ensemble)")
     p.add_argument("--head", choices=sorted(POLICY_HEADS), default=dp.head,
                    help=f"the policy's action head (default {dp.head})")
+    p.add_argument("--encoder", choices=POLICY_ENCODERS, default=dp.encoder,
+                   help=f"how the policy's members get their image features (default {dp.encoder}): frozen, one "
+                        "encoder trained end to end by behaviour cloning for --encoder-steps, then frozen, its "
+                        "features of every frame cached in --feature-views views and each member's trunk and "
+                        "head trained --steps steps on them; end-to-end, each member its own encoder, trained "
+                        "for all its --steps (the recipe before, about 6 times slower)")
+    p.add_argument("--encoder-steps", type=positive_int, default=dp.encoder_steps, metavar="N",
+                   help=f"behaviour-cloning steps of the frozen encoder (default {dp.encoder_steps})")
+    p.add_argument("--encoder-seed", type=int, default=dp.encoder_seed, metavar="S",
+                   help=f"training seed of the frozen encoder (default {dp.encoder_seed}, whatever --seed is: the "
+                        "encoder is trained once per run and kept in its cache, and the seeds vary the members' "
+                        "heads; -1: each --seed its own encoder)")
+    p.add_argument("--feature-views", type=positive_int, default=dp.feature_views, metavar="V",
+                   help=f"views of every frame whose frozen features are cached: the image as it is and V-1 "
+                        f"randomly shifted (default {dp.feature_views})")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")
@@ -87,6 +102,8 @@ def run(args) -> int:
     from grounding import TrainConfig, loss_curves_png, save_bytes, train_predictor, train_reachability
     from vis2plan.rundir import LOSS_CURVES, METRICS, atomic_write
 
+    if args.encoder_seed < -1:
+        raise RunError(f"--encoder-seed must be a seed >= 0, or -1 for each --seed's own, not {args.encoder_seed}")
     unknown = [w for w in args.what if w not in MODULES]
     if unknown:
         raise RunError(f"unknown module {unknown[0]!r} for --what; modules are {', '.join(MODULES)}")
@@ -109,7 +126,9 @@ def run(args) -> int:
                         crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
                         select_tasks=args.select_tasks, select_seed=args.select_seed,
                         select_seeds=args.select_seeds, ensemble=args.ensemble,
-                        member_workers=args.member_workers,
+                        member_workers=args.member_workers, encoder=args.encoder,
+                        encoder_steps=args.encoder_steps, feature_views=args.feature_views,
+                        encoder_seed=args.encoder_seed,
                         **world_settings(ctx.world_name, "policy"))
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable
@@ -120,9 +139,12 @@ def run(args) -> int:
         pcfg = replace(pcfg, steps=args.steps)
     for what in args.what:
         total = {"predictor": cfg.predictor_steps, "reachability": cfg.reach_steps,
-                 "policy": pcfg.steps * pcfg.select_seeds * pcfg.ensemble}[what]
+                 "policy": pcfg.training_steps()}[what]
         with tqdm(total=total, desc=what, unit="step", file=sys.stderr) as bar:
-            def progress(name, step, n, loss):  # the policy's steps count every member and candidate
+            def progress(name, step, n, loss):  # the policy's steps count every encoder, member and candidate
+                if name == "features":  # the frozen encoder's features of every frame, between steps
+                    bar.set_postfix_str(f"features {step / n:.0%}")
+                    return
                 bar.update(step - bar.n)
                 bar.set_postfix(loss=f"{loss:.4f}")
 
@@ -134,7 +156,7 @@ def run(args) -> int:
                 blob = save_bytes("reachability", tr, cfg)
             else:
                 data = ctx.policy_data(pcfg, quiet=False)
-                candidates = train_candidates(data, pcfg, progress)
+                candidates = train_candidates(data, pcfg, progress, run.cache)
                 # with what training filled in (the world's action bounds), the recipe's own seed
                 pcfg = replace(candidates[0].cfg, seed=pcfg.seed)
                 tr, chosen, last = candidates[0], None, None
@@ -165,6 +187,11 @@ def run(args) -> int:
                   f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's"
                   + (f"; the mean over {len(m['members'])} members, each on its own held-out episodes"
                      if "members" in m else "") + f") ({m['train_s']:.0f} s)")
+            if "encoder" in m:
+                e = m["encoder"]
+                print(f"  frozen encoder (seed {e['seed']}): {e['steps']} behaviour-cloning steps ({e['train_s']:.0f} s), "
+                      f"features of every frame in {e['feature_views']} views ({e['features_s']:.0f} s)"
+                      + (", both from the run's cache (trained once per run and data)" if e["cached"] else ""))
             if "selection" in m:
                 sel = m["selection"]
                 several = len(set(sel["seeds"])) > 1

@@ -48,6 +48,7 @@ from executor import make_executor
 from success import evaluate_table, row_settings
 from vis2plan.cache import digest, entry, file_digest, source_digest, store
 from vis2plan.context import RunContext
+from vis2plan.rundir import RunDir
 
 ROW = "vis2plan-astar"
 #: settings the A/B sets itself (each training's seed and threads, what is trained)
@@ -102,7 +103,7 @@ def policy_code() -> str:
 
 def training(run: Path, recipe: dict, argv: list[str], seed: int, threads: int, code: str) -> Path:
     """The cache entry of the policy of ``recipe`` with ``seed`` on ``run`` (trained where missing)."""
-    key = digest({"play": file_digest(run / "play.h5"), "graph": file_digest(run / "symbols" / "graph.json"),
+    key = digest({"play": file_digest(RunDir(run).play_path()), "graph": file_digest(run / "symbols" / "graph.json"),
                   "recipe": recipe, "seed": seed, "code": code})
     out = entry("policies", key)
     if (out / "policy.pt").exists():

@@ -37,7 +37,7 @@ DEFAULT_VIEWS = 8
 SEED_STRIDE = 10000
 
 #: ``PolicyConfig.encoder``: how the ensemble's members get their image features
-POLICY_ENCODERS = ("frozen", "end-to-end")
+POLICY_ENCODERS = ("frozen", "finetune", "end-to-end")
 
 
 @dataclass
@@ -57,13 +57,19 @@ class PolicyConfig:
     #: share of training goals that are the next keyframe (the end of the transition under way),
     #: which is what Vis2Plan gives the policy as a subgoal; the rest are H frames ahead
     keyframe_goals: float = 0.7
+    #: share of those keyframe goals replaced by a keyframe of the same node from any episode (the
+    #: kind of subgoal image Vis2Plan's grounding picks: a dataset image of the node, seldom the
+    #: episode's own future); 0: always the episode's own next keyframe
+    cross_episode_goals: float = 0.0
     #: how the members get their image features. "frozen": one encoder, trained end to end by
     #: behaviour cloning for :attr:`encoder_steps` steps with the seed :attr:`encoder_seed` (the
     #: recipe's own loss, goals and augmentation), then frozen; the features of every frame in
     #: :attr:`feature_views` views (the first as it is, the others randomly shifted as in training)
     #: are computed once, and each member trains only its trunk and head on them, :attr:`steps`
-    #: steps. "end-to-end": each member trains its own encoder for all its :attr:`steps` (three
-    #: members of 12000 steps took about 28 minutes on 2 cores)
+    #: steps. "finetune": the members start from that encoder (their trunks and heads fresh) and
+    #: train all of it, :attr:`steps` steps each. "end-to-end": each member trains its own encoder
+    #: from scratch for all its :attr:`steps` (three members of 12000 steps took about 28 minutes
+    #: on 2 cores)
     encoder: str = "end-to-end"
     encoder_steps: int = 8000
     #: the frozen encoder's training seed, the same whatever :attr:`seed` is: the encoder is trained
@@ -141,7 +147,7 @@ class PolicyConfig:
 
     def training_steps(self) -> int:
         """Optimizer steps of the whole recipe: every candidate's encoder (``frozen``) and members."""
-        encoder = self.encoder_steps if self.encoder == "frozen" else 0
+        encoder = self.encoder_steps if self.encoder in ("frozen", "finetune") else 0
         return (encoder + self.steps * max(1, self.ensemble)) * max(1, self.select_seeds)
 
     def member_seeds(self) -> list[int]:

@@ -73,6 +73,10 @@ class PolicyData:
     goal_store: FrameStore | None = None  # goal images (the robot painted out); None: ``store``
     crops: np.ndarray | None = None  # (N, crop, crop, 3) close-ups of the gripper
     action_high: np.ndarray | None = None  # (7,) the world's action bounds the actions were scaled by
+    #: (N,) the graph node of each frame's next keyframe (-1: none), and each node's keyframes' frame
+    #: indices (node index -> sorted array), for goals from other episodes
+    next_node: np.ndarray | None = None
+    node_frames: list | None = None
 
     POSITION_SCALE = 0.3  # m: normalizes future end-effector displacements
 
@@ -102,18 +106,24 @@ class PolicyData:
                     crops.append(np.stack([gripper_crop(im, m, robot, *crop) for im, m in zip(rgb, seg)]))
             if progress:
                 progress(k + 1, len(play.episodes))
-        nxt = None
+        nxt = next_node = node_frames = None
         if graph is not None:
             nxt = np.repeat(store.offsets[1:] - 1, np.diff(store.offsets))  # default: the episode's end
-            by_ep: dict[str, list[int]] = {}
+            next_node = np.full(len(nxt), -1, np.int64)
+            index = {n.id: i for i, n in enumerate(graph.nodes)}
+            frames: list[list[int]] = [[] for _ in graph.nodes]
+            by_ep: dict[str, list[tuple[int, int]]] = {}
             for k in graph.keyframes:
-                by_ep.setdefault(k.episode, []).append(k.t)
+                by_ep.setdefault(k.episode, []).append((k.t, index[k.node]))
             for e, ep in enumerate(store.episodes):
                 base = int(store.offsets[e])
-                ts = sorted(by_ep.get(ep, []))
                 prev = 0
-                for t in ts:
+                for t, node in sorted(by_ep.get(ep, [])):
                     nxt[base + prev: base + t] = base + t  # frames before keyframe t aim at it
+                    next_node[base + prev: base + t] = node
+                    frames[node].append(base + t)
                     prev = t
+            node_frames = [np.asarray(sorted(f), np.int64) for f in frames]
         return cls(store, np.concatenate(acts).astype(np.float32), np.concatenate(props).astype(np.float32),
-                   np.concatenate(boxes), nxt, goal_store, np.concatenate(crops) if crops else None, high)
+                   np.concatenate(boxes), nxt, goal_store, np.concatenate(crops) if crops else None, high,
+                   next_node, node_frames)

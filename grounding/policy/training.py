@@ -38,6 +38,13 @@ def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random
     if data.next_keyframe is not None and cfg.keyframe_goals > 0:
         use = rng.random(len(idx)) < cfg.keyframe_goals
         goal = np.where(use, data.next_keyframe[idx], goal)
+        if cfg.cross_episode_goals > 0 and data.next_node is not None:
+            # the same node's keyframe from any episode: a subgoal image as the grounding picks one
+            node = data.next_node[idx]
+            swap = use & (node >= 0) & (rng.random(len(idx)) < cfg.cross_episode_goals)
+            for i in np.nonzero(swap)[0]:
+                frames = data.node_frames[node[i]]
+                goal[i] = frames[rng.integers(len(frames))]
     steps = np.minimum(idx[:, None] + np.arange(cfg.chunk)[None], end[:, None])  # repeat the last action at the end
     chunk = data.actions[steps].copy()  # (n, chunk, 7)
     if cfg.action_space == "position":
@@ -153,11 +160,12 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
     net = PolicyNet(cfg, data.boxes.shape[1])
     params = list(net.parameters())
-    if bank is not None:
+    if encoder is not None:  # a pretrained encoder: frozen (with its ``bank``) or fine-tuned
         encoders = {k: v for k, v in encoder.items() if k.split(".")[0] in ("encoder", "crop_encoder")}
         missing = net.load_state_dict(encoders, strict=False).missing_keys
         if any(k.split(".")[0] in ("encoder", "crop_encoder") for k in missing):
-            raise ValueError("the frozen encoder's weights do not fit this policy's encoders")
+            raise ValueError("the pretrained encoder's weights do not fit this policy's encoders")
+    if bank is not None:
         params = list(net.trunk.parameters()) + list(net.head.parameters())
         for module in (net.encoder, net.crop_encoder):
             if module is not None:
@@ -333,9 +341,11 @@ def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | Non
     t0 = time.perf_counter()
     bank, encoder, before, extra = None, None, 0, {}
     total = cfg.training_steps() // max(1, cfg.select_seeds)
-    if cfg.encoder == "frozen":
+    if cfg.encoder in ("frozen", "finetune"):
         encoder, bank, extra["encoder"] = frozen_encoder(data, cfg, progress, total, cache)
         before = cfg.encoder_steps
+        if cfg.encoder == "finetune":  # the members start from it and train it on with their heads
+            bank = None
     if workers > 1:
         trained = _side_by_side(data, [replace(cfg, seed=s) for s in seeds], workers, progress, bank, encoder,
                                 before, total)

@@ -110,3 +110,36 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     again = torch.load(rd.model_path("policy"), weights_only=True)
     assert all(torch.equal(first["state_dict"][k], again["state_dict"][k]) for k in first["state_dict"])
     assert asdict(PolicyConfig(**{**rec, "objects": list(rec["objects"])})).keys() == asdict(PolicyConfig()).keys()
+
+
+def test_finetune_members_start_from_the_encoder_and_train_it_on(tiny_data):
+    from grounding.policy import train_ensemble
+    from grounding.policy.training import frozen_encoder
+
+    data, cfg = tiny_data
+    cfg = replace(cfg, encoder="finetune")
+    enc = frozen_encoder(data, cfg)[0]
+    tp = train_ensemble(data, cfg)
+    assert tp.metrics["encoder"]["steps"] == 20 and cfg.training_steps() == 20 + 2 * 20
+    states = [tp.net.state_dict(), tp.members[0].net.state_dict()]
+    key = "encoder.fc.0.weight"
+    # trained on from the same start, each member its own way
+    assert not torch.equal(states[0][key], enc[key]) and not torch.equal(states[0][key], states[1][key])
+    assert (states[0][key] - enc[key]).abs().mean() < (enc[key]).abs().mean()
+    again = train_ensemble(data, cfg)
+    assert torch.equal(again.net.state_dict()[key], states[0][key])  # deterministic given the seeds
+
+
+def test_cross_episode_goals_are_keyframes_of_the_same_node(tiny_data):
+    from grounding.policy.training import _sample
+
+    data, cfg = tiny_data
+    idx = np.nonzero(data.next_node >= 0)[0]
+    rng = np.random.default_rng(0)
+    own, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0), rng)
+    assert np.array_equal(own, data.next_keyframe[idx])
+    cross, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=1.0), rng)
+    for i, g in zip(idx, cross):
+        assert g in data.node_frames[data.next_node[i]]  # a keyframe of the node the frame is heading to
+    ep = data.store.episode_of()
+    assert (ep[cross] != ep[idx]).any()  # and from other episodes too

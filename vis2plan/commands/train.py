@@ -33,8 +33,9 @@ def add_parser(sub) -> None:
                    help=f"how the policy's members get their image features (default {dp.encoder}): frozen, one "
                         "encoder trained end to end by behaviour cloning for --encoder-steps, then frozen, its "
                         "features of every frame cached in --feature-views views and each member's trunk and "
-                        "head trained --steps steps on them; end-to-end, each member its own encoder, trained "
-                        "for all its --steps (the recipe before, about 6 times slower)")
+                        "head trained --steps steps on them; finetune, the members start from that encoder "
+                        "(fresh trunks and heads) and train all of it --steps steps; end-to-end, each member its "
+                        "own encoder from scratch, trained for all its --steps")
     p.add_argument("--encoder-steps", type=positive_int, default=dp.encoder_steps, metavar="N",
                    help=f"behaviour-cloning steps of the frozen encoder (default {dp.encoder_steps})")
     p.add_argument("--encoder-seed", type=int, default=dp.encoder_seed, metavar="S",
@@ -44,6 +45,10 @@ def add_parser(sub) -> None:
     p.add_argument("--feature-views", type=positive_int, default=dp.feature_views, metavar="V",
                    help=f"views of every frame whose frozen features are cached: the image as it is and V-1 "
                         f"randomly shifted (default {dp.feature_views})")
+    p.add_argument("--cross-episode-goals", type=float, default=dp.cross_episode_goals, metavar="P",
+                   help="share of the policy's keyframe goals replaced by a keyframe of the same graph node from "
+                        "any episode, as the subgoal images Vis2Plan grounds its plans in are (default "
+                        f"{dp.cross_episode_goals}: the episode's own next keyframe)")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")
@@ -102,6 +107,8 @@ def run(args) -> int:
     from grounding import TrainConfig, loss_curves_png, save_bytes, train_predictor, train_reachability
     from vis2plan.rundir import LOSS_CURVES, METRICS, atomic_write
 
+    if not 0.0 <= args.cross_episode_goals <= 1.0:
+        raise RunError(f"--cross-episode-goals is a share between 0 and 1, not {args.cross_episode_goals}")
     if args.encoder_seed < -1:
         raise RunError(f"--encoder-seed must be a seed >= 0, or -1 for each --seed's own, not {args.encoder_seed}")
     unknown = [w for w in args.what if w not in MODULES]
@@ -128,7 +135,7 @@ def run(args) -> int:
                         select_seeds=args.select_seeds, ensemble=args.ensemble,
                         member_workers=args.member_workers, encoder=args.encoder,
                         encoder_steps=args.encoder_steps, feature_views=args.feature_views,
-                        encoder_seed=args.encoder_seed,
+                        encoder_seed=args.encoder_seed, cross_episode_goals=args.cross_episode_goals,
                         **world_settings(ctx.world_name, "policy"))
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable

@@ -35,9 +35,9 @@ def default_run(world: str = "kitchen") -> str:
 
 
 def trained_run(path: str = DEFAULT_RUN, episodes: int | None = None, seed: int | None = None,
-                world: str = "kitchen", policy: bool = True) -> RunDir:
+                world: str = "kitchen", policy: bool = True, workers: int = 2) -> RunDir:
     """The run at ``path``, what it lacks made (play data, symbols, C and R, and the policy unless
-    ``policy`` is False)."""
+    ``policy`` is False; the play recorded by ``workers`` processes)."""
     default, n, s = BENCH_RUNS[world]
     episodes = n if episodes is None else episodes
     seed = s if seed is None else seed
@@ -47,7 +47,7 @@ def trained_run(path: str = DEFAULT_RUN, episodes: int | None = None, seed: int 
         # a run directory before anything is in it: symbolize refuses a folder of other files
         RunDir(run, create=True).update_config("benchmark", {"play_episodes": episodes, "play_seed": seed,
                                                              "world": world})
-        assert run_command("play", world=world, episodes=episodes, seed=seed, workers=2, out=str(play)) == 0
+        assert run_command("play", world=world, episodes=episodes, seed=seed, workers=workers, out=str(play)) == 0
     elif run == Path(default):
         from sim import PlayData
 
@@ -119,7 +119,8 @@ def linked_run(run_path: Path, d: Path) -> Path:
 
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
 RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
-          "encoder", "encoder_steps", "encoder_seed", "feature_views", "cross_episode_goals")
+          "encoder", "encoder_steps", "encoder_seed", "feature_views", "frozen_convs",
+          "cross_episode_goals")
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:

@@ -52,7 +52,7 @@ from vis2plan.rundir import RunDir
 
 ROW = "vis2plan-astar"
 #: settings the A/B sets itself (each training's seed and threads, what is trained)
-OWN = ("run", "what", "seed", "threads", "workers", "ray", "func", "command")
+OWN = ("run", "what", "seed", "threads", "device", "workers", "ray", "func", "command")
 HORIZONS = ("short", "long")
 
 
@@ -85,12 +85,13 @@ def run_code() -> str:
                                  "vis2plan/commands/symbolize.py"), asdict(TrainConfig())])
 
 
-def play_run(seed: int, episodes: int) -> Path:
-    """The run of play seed ``seed`` (made in the cache where missing, its policy left out)."""
+def play_run(seed: int, episodes: int, workers: int = 2) -> Path:
+    """The run of play seed ``seed`` (made in the cache where missing, its policy left out; the play
+    recorded by ``workers`` processes, which the data do not depend on)."""
     path = entry("runs", f"kitchen-{seed}-{episodes}ep-{run_code()[:12]}")
     if not (path / "models" / "reachability.pt").exists():
         print(f"making the run of play seed {seed} ({episodes} episodes) in {path}", flush=True)
-    trained_run(str(path), episodes=episodes, seed=seed, policy=False)
+    trained_run(str(path), episodes=episodes, seed=seed, policy=False, workers=workers)
     return path
 
 
@@ -101,10 +102,12 @@ def policy_code() -> str:
                                  "vis2plan/commands/train.py", "vis2plan/selection.py"), torch.__version__])
 
 
-def training(run: Path, recipe: dict, argv: list[str], seed: int, threads: int, code: str) -> Path:
-    """The cache entry of the policy of ``recipe`` with ``seed`` on ``run`` (trained where missing)."""
+def training(run: Path, recipe: dict, argv: list[str], seed: int, threads: int, code: str,
+             device: str = "cpu") -> Path:
+    """The cache entry of the policy of ``recipe`` with ``seed`` on ``run`` (trained where missing,
+    on ``device``, which the weights depend on and the key therefore covers)."""
     key = digest({"play": file_digest(RunDir(run).play_path()), "graph": file_digest(run / "symbols" / "graph.json"),
-                  "recipe": recipe, "seed": seed, "code": code})
+                  "recipe": recipe, "seed": seed, "code": code, **({"device": device} if device != "cpu" else {})})
     out = entry("policies", key)
     if (out / "policy.pt").exists():
         return out
@@ -112,7 +115,7 @@ def training(run: Path, recipe: dict, argv: list[str], seed: int, threads: int, 
     (work / "models" / "policy.pt").unlink(missing_ok=True)
     print(f"  training seed {seed} of {shlex.join(argv) or 'the default recipe'} on {run.name} "
           f"(log: {work / 'train.log'})", flush=True)
-    s, rc, dt = train_seed((seed, str(work), str(threads), argv))
+    s, rc, dt = train_seed((seed, str(work), str(threads), [*argv, *(["--device", device] if device != "cpu" else [])]))
     if rc != 0:
         raise SystemExit(f"training seed {seed} failed; see {work / 'train.log'}")
     metrics = json.loads((work / "models" / "metrics.json").read_text()).get("policy", {})
@@ -157,10 +160,19 @@ def main() -> None:
                     help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                     help="torch threads of each training (default: the machine's cores)")
+    ap.add_argument("--device", default="cpu",
+                    help="where the policies train (default cpu; cuda on a machine with a GPU: with --workers 16 "
+                         "a whole A/B in one call there, the trials on the CPU's cores)")
     ap.add_argument("--json", default=None, metavar="FILE", help="write the figures and the settings as JSON")
     args = ap.parse_args()
     if args.trials < 1 or args.episodes < 1 or args.threads < 1:
         ap.error("--trials, --episodes and --threads must be at least 1")
+    from grounding.policy.training import check_device
+
+    try:
+        check_device(args.device)
+    except ValueError as e:
+        raise SystemExit(f"--device: {e}") from None
     argv_a, recipe_a = parse_recipe(args.a, "--a")
     argv_b, recipe_b = parse_recipe(args.b, "--b")
     if recipe_a == recipe_b:
@@ -178,10 +190,10 @@ def main() -> None:
         play_seeds = list(runs)
     else:
         play_seeds = parse_seeds(args.play_seeds, "--play-seeds")
-        runs = {p: play_run(p, args.episodes) for p in play_seeds}
+        runs = {p: play_run(p, args.episodes, args.workers or 2) for p in play_seeds}
     pcode, ecode = policy_code(), source_digest("sim", "symbolize", "grounding", "planners", "pddl_out", "vis2plan")
     recipes = {"A": (argv_a, recipe_a), "B": (argv_b, recipe_b)}
-    policies = {(p, r, s): training(runs[p], rec, argv, s, args.threads, pcode)
+    policies = {(p, r, s): training(runs[p], rec, argv, s, args.threads, pcode, args.device)
                 for p in play_seeds for r, (argv, rec) in recipes.items() for s in seeds}
     tasks = RunContext(runs[play_seeds[0]]).tasks(args.tasks)
 
@@ -230,6 +242,7 @@ def main() -> None:
                                 cwd=Path(__file__).parent).stdout.strip()
         out = {"command": [sys.executable, *sys.argv], "a": argv_a, "b": argv_b, "seeds": seeds,
                "play_seeds": play_seeds, "episodes": args.episodes, "trials": args.trials, "tasks": args.tasks,
+               "device": args.device,
                "machine": {"cpus": os.cpu_count(), "platform": platform.platform()}, "commit": commit,
                "pairs": [{"play_seed": p, "seed": s, "A": avg[p, "A", s], "B": avg[p, "B", s],
                           "train_s": {"A": train_s[p, "A", s], "B": train_s[p, "B", s]}} for p, s in pairs],

@@ -77,6 +77,11 @@ class PolicyConfig:
     #: seeds vary the members; -1: each training seed's own encoder
     encoder_seed: int = 0
     feature_views: int = 3
+    #: "frozen": how much of the encoder is shared and frozen. 4: all of it (its four convolutions
+    #: and its linear layer), the members train their trunks and heads on its features; 1-3: its
+    #: first convolutions only, the members train the remaining ones and the linear layer (their
+    #: own, from their seeds) on the cached maps, which keep where things are
+    frozen_convs: int = 4
     #: per member (:attr:`ensemble`): its trunk's and head's steps on the frozen features, or
     #: (``encoder="end-to-end"``) its whole network's
     steps: int = 12000
@@ -86,6 +91,9 @@ class PolicyConfig:
     val_fraction: float = 0.15
     seed: int = 0
     threads: int = 2
+    #: where the policy trains: "cpu", or "cuda" on a machine with a GPU (members then train in
+    #: turn on it; the checkpoint and inference stay on the CPU). Weights depend on it
+    device: str = "cpu"
     objects: list[str] = field(default_factory=list)  # the graph's, set at training
     use_images: bool = True  # False: proprioception and object boxes only (an ablation)
     #: "position": the chunk is the end effector's future positions relative to now (plus rotation

@@ -142,7 +142,7 @@ class RunContext:
         goals = self.frame_store(quiet, robot_free=True) if cfg.robot_free_goals else None
         crop = (cfg.crop_window, cfg.crop_size) if cfg.crop_size else None
         return PolicyData.load(self.play, self.frame_store(quiet), cfg.objects, self.graph, goal_store=goals,
-                               crop=crop, wrist_camera=cfg.wrist_camera)
+                               crop=crop, wrist_camera=cfg.wrist_camera, cache_dir=self.run.cache)
 
     def grounder(self, quiet: bool = True):
         """Stage 3's grounder: symbolic plans to dataset images by beam search on R."""

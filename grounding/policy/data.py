@@ -4,13 +4,21 @@ that make the same inputs from a live image."""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
 
 from grounding.data import FrameStore
 from sim.layout import robot_ids
+
+
+#: this module's code, in the cached inputs' names (a changed crop or box rule makes them anew)
+_CODE = hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:12]
 
 
 def action_high(play) -> np.ndarray:
@@ -83,19 +91,30 @@ class PolicyData:
     @classmethod
     def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None,
              goal_store: FrameStore | None = None, crop: tuple[int, int] | None = None,
-             wrist_camera: str = "") -> "PolicyData":
+             wrist_camera: str = "", cache_dir: Path | None = None) -> "PolicyData":
         """``crop``: (window, size) of the gripper close-ups, None for none; ``wrist_camera``: the
-        play stream whose images (at the crop's size) are the close-ups instead."""
+        play stream whose images (at the crop's size) are the close-ups instead. The boxes and the
+        close-ups (most of the time it takes) are kept in ``cache_dir`` where given, named by the
+        play file and the settings, as the frame store is."""
         ids = [play.segmentation_ids[o] for o in objects]
         robot = robot_ids(play.segmentation_ids)
         acts, props, boxes, crops = [], [], [], []
         high = action_high(play)
+        spec = {"path": str(Path(play.path).resolve()), "mtime": os.stat(play.path).st_mtime_ns,
+                "n": int(store.offsets[-1]), "ids": [int(i) for i in ids], "robot": sorted(int(i) for i in robot),
+                "crop": list(crop) if crop else None, "wrist": wrist_camera if crop else "", "code": _CODE}
+        key = hashlib.sha1(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:12]
+        path = Path(cache_dir) / f"policy-inputs_{key}.npz" if cache_dir else None
+        cached = None
+        if path is not None and path.exists():
+            with np.load(path) as z:
+                cached = {k: z[k] for k in z.files}
         for k, ep in enumerate(play.episodes):
             acts.append(play.actions(ep) / high)
             p = play.proprio(ep)
             props.append(np.concatenate([p["eef_pos"], p["eef_quat"], p["gripper_qpos"]], 1))
             T = play.num_samples(ep)
-            for s in range(0, T, 256):
+            for s in range(0, T, 256) if cached is None else ():
                 seg = play.segmentation(ep, slice(s, s + 256))
                 boxes.append(boxes_from_segmentation(seg, ids))
                 if crop and wrist_camera:
@@ -106,6 +125,14 @@ class PolicyData:
                     crops.append(np.stack([gripper_crop(im, m, robot, *crop) for im, m in zip(rgb, seg)]))
             if progress:
                 progress(k + 1, len(play.episodes))
+        if cached is not None:
+            boxes, crops = [cached["boxes"]], [cached["crops"]] if "crops" in cached else []
+        elif path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            with open(tmp, "wb") as f:
+                np.savez(f, boxes=np.concatenate(boxes), **({"crops": np.concatenate(crops)} if crops else {}))
+            os.replace(tmp, path)
         nxt = next_node = node_frames = None
         if graph is not None:
             nxt = np.repeat(store.offsets[1:] - 1, np.diff(store.offsets))  # default: the episode's end

@@ -39,7 +39,7 @@ class FlowHead(nn.Sequential):
 
     @staticmethod
     def _time_embedding(tau: torch.Tensor) -> torch.Tensor:
-        freqs = torch.arange(8, dtype=torch.float32) + 1.0
+        freqs = torch.arange(8, dtype=torch.float32, device=tau.device) + 1.0
         ang = tau[:, None] * freqs[None] * np.pi
         return torch.cat([torch.sin(ang), torch.cos(ang)], 1)
 
@@ -48,15 +48,16 @@ class FlowHead(nn.Sequential):
 
     def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
         n = len(c)
-        x0 = torch.randn(n, self.act_dim, generator=gen)
-        tau = torch.rand(n, generator=gen)
+        # drawn on the CPU's generator whatever the device: the same noise for the same seed
+        x0 = torch.randn(n, self.act_dim, generator=gen).to(c.device)
+        tau = torch.rand(n, generator=gen).to(c.device)
         xt = (1 - tau[:, None]) * x0 + tau[:, None] * target
         return F.mse_loss(self.velocity(c, xt, tau), target - x0)
 
     def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        x = torch.randn(len(c), self.act_dim, generator=gen)
+        x = torch.randn(len(c), self.act_dim, generator=gen).to(c.device)
         for i in range(self.steps):
-            tau = torch.full((len(c),), i / self.steps)
+            tau = torch.full((len(c),), i / self.steps, device=c.device)
             x = x + self.velocity(c, x, tau) / self.steps
         return x
 

@@ -36,6 +36,30 @@ def _legacy_action_high() -> list[float]:
     return list(world_class("kitchen").action_high)
 
 
+# ---------------------------------------------------------------- a ConvEncoder split in two
+# (the frozen recipe shares an encoder's first convolutions and lets each member train the rest)
+def lower(enc: ConvEncoder, x: torch.Tensor, convs: int) -> torch.Tensor:
+    """``enc``'s map after its first ``convs`` (1-3) convolutions and their ReLUs, flattened."""
+    if enc.keypoints is not None:
+        raise ValueError("an encoder with keypoints cannot be split between its convolutions")
+    return enc.conv[:2 * convs](x).flatten(1)
+
+
+def upper(enc: ConvEncoder, h: torch.Tensor, convs: int) -> torch.Tensor:
+    """``enc``'s features from :func:`lower`'s flattened map: its remaining convolutions and its linear layer."""
+    return enc.fc(enc.conv[2 * convs:](h.unflatten(1, map_shape(enc, convs))))
+
+
+def map_shape(enc: ConvEncoder, convs: int) -> tuple[int, int, int]:
+    """(channels, height, width) of ``enc``'s map after its first ``convs`` convolutions."""
+    c = enc.conv[2 * (convs - 1)].out_channels
+    size = enc.input_size  # set by PolicyNet
+    for i in range(convs):
+        conv = enc.conv[2 * i]
+        size = (size + 2 * conv.padding[0] - conv.kernel_size[0]) // conv.stride[0] + 1
+    return c, size, size
+
+
 class PolicyNet(nn.Module):
     def __init__(self, cfg: PolicyConfig, box_dim: int):
         super().__init__()
@@ -44,6 +68,9 @@ class PolicyNet(nn.Module):
         k = cfg.keypoints
         self.encoder = ConvEncoder(cfg.image_size, cfg.width, 128, k) if cfg.use_images else None
         self.crop_encoder = ConvEncoder(cfg.crop_size, cfg.width, 64, k) if cfg.use_images and cfg.crop_size else None
+        for enc, size in ((self.encoder, cfg.image_size), (self.crop_encoder, cfg.crop_size)):
+            if enc is not None:
+                enc.input_size = size  # where map_shape starts from
         cond_in = ((128 * 2 if cfg.use_images else 0) + (64 if self.crop_encoder is not None else 0)
                    + PROPRIO_DIM + 2 * box_dim)
         self.trunk = nn.Sequential(nn.Linear(cond_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU())
@@ -51,22 +78,42 @@ class PolicyNet(nn.Module):
         self.act_dim = a
         self.head = make_head(cfg, 256, a)
 
-    @property
-    def feature_dims(self) -> tuple[int, int, int]:
-        """The widths of :meth:`encode`'s parts: the observation's, the goal's, the close-up's."""
+    def feature_dims(self, convs: int = 4) -> tuple[int, int, int]:
+        """The widths of :meth:`encode`'s parts (the observation's, the goal's, the close-up's):
+        the encoders' features (``convs`` 4), or their flattened maps after ``convs`` convolutions."""
         if self.encoder is None:
             return 0, 0, 0
-        return self.encoder.dim, self.encoder.dim, self.crop_encoder.dim if self.crop_encoder is not None else 0
 
-    def encode(self, obs, goal, crop=None) -> torch.Tensor | None:
-        """The images' features (n, sum of :attr:`feature_dims`): observation, goal, close-up
-        (None for a policy without images)."""
+        def width(enc):
+            return 0 if enc is None else enc.dim if convs >= 4 else int(np.prod(map_shape(enc, convs)))
+
+        return width(self.encoder), width(self.encoder), width(self.crop_encoder)
+
+    def encode(self, obs, goal, crop=None, convs: int = 4) -> torch.Tensor | None:
+        """The images' features (n, sum of :meth:`feature_dims`): observation, goal, close-up
+        (None for a policy without images); ``convs`` < 4: each encoder's flattened map after its
+        first ``convs`` convolutions instead, which :meth:`finish` turns into the features."""
         if self.encoder is None:
             return None
-        f = self.encoder(torch.cat([obs, goal]))
+
+        def run(enc, x):
+            return enc(x) if convs >= 4 else lower(enc, x, convs)
+
+        f = run(self.encoder, torch.cat([obs, goal]))
         parts = [f[: len(obs)], f[len(obs):]]
         if self.crop_encoder is not None:
-            parts.append(self.crop_encoder(crop))
+            parts.append(run(self.crop_encoder, crop))
+        return torch.cat(parts, 1)
+
+    def finish(self, maps: torch.Tensor | None, convs: int) -> torch.Tensor | None:
+        """:meth:`encode`'s features from its output with the same ``convs`` (4: as they are)."""
+        if maps is None or convs >= 4:
+            return maps
+        d_obs, d_goal, _ = self.feature_dims(convs)
+        f = upper(self.encoder, torch.cat([maps[:, :d_obs], maps[:, d_obs:d_obs + d_goal]]), convs)
+        parts = [f[: len(maps)], f[len(maps):]]
+        if self.crop_encoder is not None:
+            parts.append(upper(self.crop_encoder, maps[:, d_obs + d_goal:], convs))
         return torch.cat(parts, 1)
 
     def condition_from(self, features, proprio, box_obs, box_goal) -> torch.Tensor:
@@ -97,7 +144,7 @@ class Policy:
         # checkpoints from before robot-free goals were trained on goals with the robot in them (and
         # had no crop or keypoints): what a checkpoint does not say is what it was trained without
         cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, "encoder": "end-to-end",
-                              **ckpt["config"]})
+                              "frozen_convs": 4, **ckpt["config"]})
         self.cfg = cfg
         # the action bounds it was trained with
         self.high = np.asarray(cfg.action_high or _legacy_action_high(), dtype=float)
@@ -169,11 +216,14 @@ class Policy:
                     self._views(to_tensor(crop[None])) if crop is not None else None)
 
         chunks = []
+        frozen = self.cfg.encoder == "frozen"
+        convs = self.cfg.frozen_convs
         with torch.no_grad():
-            # members that share one frozen encoder (the "frozen" recipe) see the same features
-            shared = self.net.encode(*images()) if self.cfg.encoder == "frozen" else None
+            # members that share one frozen encoder (or its first convolutions: the "frozen"
+            # recipe) see the same features of it
+            shared = self.net.encode(*images(), convs=convs) if frozen else None
             for net in self.nets:
-                f = shared if self.cfg.encoder == "frozen" else net.encode(*images())
+                f = net.finish(shared, convs) if frozen else net.encode(*images())
                 c = net.condition_from(f, vec(proprio), vec(box_obs), vec(box_goal))
                 chunks.append(net.sample(c, self.gen).mean(0))
         chunk = torch.stack(chunks).mean(0).numpy().reshape(self.cfg.chunk, 7)

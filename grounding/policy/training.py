@@ -22,10 +22,12 @@ from grounding.nets import fit, one_cycle, shifted
 from grounding.config import POLICY_ENCODERS
 from grounding.policy.configuration import PolicyConfig
 from grounding.policy.data import PolicyData
-from grounding.policy.modeling import PolicyNet
+from grounding.policy.modeling import PolicyNet, lower
 
-#: the policy package's code, in the frozen encoder's cache key (a changed encoder or loss trains anew)
-_SOURCE = hashlib.sha1(b"".join(p.read_bytes() for p in sorted(Path(__file__).parent.glob("*.py")))
+#: the code that trains the pretrained encoder, in its cache key (a changed network, loss or
+#: sampling trains anew; the inputs' making need not be here: the key covers the arrays themselves)
+_SOURCE = hashlib.sha1(b"".join((Path(__file__).parent / f).read_bytes()
+                                for f in ("training.py", "modeling.py", "heads.py", "configuration.py"))
                        + (Path(__file__).parents[1] / "nets.py").read_bytes()).hexdigest()
 
 
@@ -59,14 +61,33 @@ def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
     obs = shifted(data.store.images[idx], pad, gen)
     g = shifted((data.goal_store or data.store).images[goal], pad, gen)
     crop = shifted(data.crops[idx], pad, gen) if data.crops is not None else None
-    return (obs, g, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
-            torch.from_numpy(data.boxes[goal]), crop)
+    return _on(cfg, obs, g, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
+               torch.from_numpy(data.boxes[goal]), crop)
 
 
-def _vectors(data: PolicyData, idx, goal):
+def _vectors(data: PolicyData, idx, goal, cfg: PolicyConfig):
     """The non-image inputs of a batch: proprioception, the observation's and the goal's boxes."""
-    return (torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
-            torch.from_numpy(data.boxes[goal]))
+    return _on(cfg, torch.from_numpy(data.proprio[idx]), torch.from_numpy(data.boxes[idx]),
+               torch.from_numpy(data.boxes[goal]))
+
+
+def _on(cfg: PolicyConfig, *tensors):
+    """``tensors`` on the training's device (as they are on the CPU; None stays None)."""
+    if cfg.device == "cpu":
+        return tensors
+    return tuple(None if t is None else t.to(cfg.device, non_blocking=True) for t in tensors)
+
+
+def check_device(device: str) -> None:
+    """A ValueError that names the problem unless torch can train on ``device`` here."""
+    try:
+        dev = torch.device(device)
+    except RuntimeError:
+        raise ValueError(f"unknown device {device!r}; use cpu or cuda") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {device!r} asked for, but torch sees no CUDA GPU on this machine")
+    if dev.type not in ("cpu", "cuda"):
+        raise ValueError(f"unknown device {device!r}; use cpu or cuda")
 
 
 @dataclass
@@ -101,18 +122,19 @@ def feature_bank(net: PolicyNet, data: PolicyData, cfg: PolicyConfig, progress: 
     ``cfg.seed``); ``progress("features", done, total, nan)`` per batch."""
     torch.set_num_threads(cfg.threads)
     gen = torch.Generator().manual_seed(cfg.seed + 1)
-    n, views = len(data.store.images), max(1, cfg.feature_views)
+    n, views, convs = len(data.store.images), max(1, cfg.feature_views), cfg.frozen_convs
     goals = (data.goal_store or data.store).images
-    d_obs, d_goal, d_crop = net.feature_dims
+    d_obs, d_goal, d_crop = net.feature_dims(convs)
     bank = FeatureBank(np.empty((views, n, d_obs), np.float16), np.empty((views, n, d_goal), np.float16),
                        np.empty((views, n, d_crop), np.float16) if net.crop_encoder is not None else None)
     t0, done, total = time.perf_counter(), 0, views * n
     # channels-last copies: inference 1.6 times faster on the CPU (training is not)
-    enc, crop_enc = (copy.deepcopy(m).eval().to(memory_format=torch.channels_last) if m is not None else None
-                     for m in (net.encoder, net.crop_encoder))
+    enc, crop_enc = (copy.deepcopy(m).eval().to(cfg.device, memory_format=torch.channels_last)
+                     if m is not None else None for m in (net.encoder, net.crop_encoder))
 
     def features(module, images, pad):
-        return module(shifted(images, pad, gen).contiguous(memory_format=torch.channels_last)).numpy()
+        x = shifted(images, pad, gen).to(cfg.device).contiguous(memory_format=torch.channels_last)
+        return (module(x) if convs >= 4 else lower(module, x, convs)).cpu().numpy()
 
     with torch.inference_mode():
         for v in range(views):
@@ -142,6 +164,15 @@ class TrainedPolicy:
     members: list = field(default_factory=list)
 
 
+def _shared(key: str, convs: int) -> bool:
+    """Whether the weight ``key`` of a PolicyNet is part of the pretrained encoder that a member
+    takes (``convs`` 4: all of both image encoders; fewer: their first ``convs`` convolutions)."""
+    parts = key.split(".")
+    if parts[0] not in ("encoder", "crop_encoder"):
+        return False
+    return convs >= 4 or (parts[1] == "conv" and int(parts[2]) < 2 * convs)
+
+
 def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None,
                  bank: FeatureBank | None = None, encoder: dict | None = None) -> TrainedPolicy:
     """The policy trained on ``data``; its config (in the checkpoint) records the action bounds used.
@@ -160,16 +191,19 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
     net = PolicyNet(cfg, data.boxes.shape[1])
     params = list(net.parameters())
+    # with a bank: how much of the encoders it stands for (the rest is this network's own to train)
+    convs = cfg.frozen_convs if bank is not None else 4
     if encoder is not None:  # a pretrained encoder: frozen (with its ``bank``) or fine-tuned
-        encoders = {k: v for k, v in encoder.items() if k.split(".")[0] in ("encoder", "crop_encoder")}
-        missing = net.load_state_dict(encoders, strict=False).missing_keys
-        if any(k.split(".")[0] in ("encoder", "crop_encoder") for k in missing):
+        wanted = [k for k in net.state_dict() if _shared(k, convs)]
+        if any(k not in encoder for k in wanted):
             raise ValueError("the pretrained encoder's weights do not fit this policy's encoders")
+        net.load_state_dict({k: encoder[k] for k in wanted}, strict=False)
+    net.to(cfg.device)
     if bank is not None:
-        params = list(net.trunk.parameters()) + list(net.head.parameters())
         for module in (net.encoder, net.crop_encoder):
             if module is not None:
-                module.requires_grad_(False)
+                (module if convs >= 4 else module.conv[:2 * convs]).requires_grad_(False)
+        params = [p for p in net.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=1e-4)
     sched = one_cycle(opt, cfg.lr, cfg.steps, 0.05)
 
@@ -178,31 +212,35 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
 
     def batch_loss(step):
         if step in keep:  # the weights after ``step`` steps, before this one changes them
-            snapshots[step] = {k: v.detach().clone() for k, v in net.state_dict().items()}
+            snapshots[step] = {k: v.detach().to("cpu", copy=True) for k, v in net.state_dict().items()}
         idx = rng.choice(train_idx, cfg.batch)
         goal, target = _sample(data, idx, cfg, rng)
-        c = (net.condition_from(bank.features(idx, goal, rng), *_vectors(data, idx, goal)) if bank is not None
+        c = (net.condition_from(net.finish(*_on(cfg, bank.features(idx, goal, rng)), convs),
+                                *_vectors(data, idx, goal, cfg))
+             if bank is not None
              else net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True)))
-        return net.loss(c, torch.from_numpy(target), gen)
+        return net.loss(c, *_on(cfg, torch.from_numpy(target)), gen)
 
     t0 = time.perf_counter()
     losses = fit(net, opt, sched, cfg.steps, batch_loss, "policy", progress)
     if keep:
-        snapshots[cfg.steps] = {k: v.detach().clone() for k, v in net.state_dict().items()}
+        snapshots[cfg.steps] = {k: v.detach().to("cpu", copy=True) for k, v in net.state_dict().items()}
     metrics = {"train_s": time.perf_counter() - t0}
     if len(val_eps):  # held-out action error of the first executed actions
         val_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in val_eps])
         idx = rng.choice(val_idx, min(1024, len(val_idx)), replace=False)
         goal, target = _sample(data, idx, cfg, rng)
         with torch.no_grad():
-            c = (net.condition_from(bank.features(idx, goal, None), *_vectors(data, idx, goal)) if bank is not None
+            c = (net.condition_from(net.finish(*_on(cfg, bank.features(idx, goal, None)), convs),
+                                    *_vectors(data, idx, goal, cfg))
+                 if bank is not None
                  else net.condition(*_batch_tensors(data, idx, goal, cfg, gen, False)))
-            pred = net.sample(c, gen).numpy()
+            pred = net.sample(c, gen).cpu().numpy()
         k = cfg.execute * 7
         err = np.abs(pred[:, :k] - target[:, :k]).reshape(-1, cfg.execute, 7).mean((0, 1))
         metrics.update(val_mae_per_dim=[float(v) for v in err], val_mae=float(err.mean()),
                        val_episodes=[store.episodes[e] for e in val_eps])
-    return TrainedPolicy(net, cfg, metrics, losses, snapshots or None)
+    return TrainedPolicy(net.cpu(), cfg, metrics, losses, snapshots or None)
 
 
 def _in_turn(seeds: list[int], per: int, progress: Callable | None, train: Callable) -> list[TrainedPolicy]:
@@ -271,10 +309,13 @@ def _side_by_side(data: PolicyData, cfgs: list[PolicyConfig], workers: int,
 
 
 def encoder_config(cfg: PolicyConfig) -> PolicyConfig:
-    """The settings the frozen encoder of ``cfg`` is trained with (one end-to-end network)."""
+    """The settings the frozen encoder of ``cfg`` is trained with (one end-to-end network); what
+    only the members or the feature bank use is set to its default, so that recipes differing in
+    those alone share one encoder."""
     seed = cfg.seed if cfg.encoder_seed < 0 else cfg.encoder_seed
+    d = PolicyConfig()
     return replace(cfg, steps=cfg.encoder_steps, seed=seed, encoder="end-to-end", ensemble=1, select=0,
-                   select_seeds=1, member_workers=0)
+                   select_seeds=1, member_workers=0, feature_views=d.feature_views, frozen_convs=d.frozen_convs)
 
 
 def data_digest(data: PolicyData) -> str:
@@ -287,40 +328,68 @@ def data_digest(data: PolicyData) -> str:
     return h.hexdigest()
 
 
-def frozen_encoder(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None, total: int | None = None,
-                   cache: Path | None = None) -> tuple[dict, FeatureBank, dict]:
-    """(the frozen encoder's weights, its feature bank, what to record of it) for ``cfg``: trained
-    and computed, or read from ``cache`` (a folder) where an earlier training of the same data,
-    code and settings left them. ``progress`` counts the encoder's steps (of ``total``)."""
-    ecfg = encoder_config(cfg)
-    path = None
-    if cache is not None:
-        key = hashlib.sha1(json.dumps([data_digest(data), asdict(ecfg), cfg.feature_views, torch.__version__,
-                                       _SOURCE], sort_keys=True).encode()).hexdigest()[:16]
-        path = Path(cache) / f"policy-encoder-{key}.npz"
-        if path.exists():
-            with np.load(path) as z:
-                info = json.loads(str(z["info"]))
-                state = {k: torch.from_numpy(z["w/" + k]) for k in info["keys"]}
-                bank = FeatureBank(z["obs"], z["goal"], z["crop"] if "crop" in z.files else None)
-            if progress:
-                progress("policy", cfg.encoder_steps, total or cfg.encoder_steps, float("nan"))
-            return state, bank, {**info["record"], "cached": True}
-    enc = train_policy(data, ecfg, lambda name, step, n, loss: progress and progress("policy", step, total or n, loss))
-    bank = feature_bank(enc.net, data, replace(cfg, seed=ecfg.seed), progress)
-    state = enc.net.state_dict()
-    record = {"steps": cfg.encoder_steps, "seed": ecfg.seed, "train_s": enc.metrics["train_s"],
-              "val_mae": enc.metrics.get("val_mae"), "features_s": bank.seconds, "feature_views": bank.views}
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        arrays = {"obs": bank.obs, "goal": bank.goal, **({"crop": bank.crop} if bank.crop is not None else {}),
-                  **{"w/" + k: v.numpy() for k, v in state.items()},
-                  "info": np.array(json.dumps({"keys": list(state), "record": record}))}
+def _key(*parts) -> str:
+    return hashlib.sha1(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _save(path: Path, arrays: dict) -> None:
+    """``arrays`` in ``path`` (an .npz), whole or not at all."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    try:
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
         os.replace(tmp, path)
-    return state, bank, {**record, "cached": False}
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def frozen_encoder(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None, total: int | None = None,
+                   cache: Path | None = None, features: bool = True) -> tuple[dict, FeatureBank | None, dict]:
+    """(the pretrained encoder's weights, its feature bank, what to record of it) for ``cfg``:
+    trained and computed, or read from ``cache`` (a folder) where an earlier training of the same
+    data, code and settings left them: the weights in ``policy-encoder-<digest>.npz``, the bank
+    (its views and where it ends, :attr:`PolicyConfig.frozen_convs`) in ``policy-features-<digest>.npz``.
+    ``features=False``: no bank (the fine-tuned recipe needs the weights only). ``progress`` counts
+    the encoder's steps (of ``total``)."""
+    ecfg = encoder_config(cfg)
+    wkey = _key(data_digest(data), asdict(ecfg), torch.__version__, _SOURCE)
+    wpath = Path(cache) / f"policy-encoder-{wkey}.npz" if cache is not None else None
+    bpath = (Path(cache) / f"policy-features-{_key(wkey, cfg.feature_views, cfg.frozen_convs)}.npz"
+             if cache is not None else None)
+    cached = wpath is not None and wpath.exists()
+    if cached:
+        with np.load(wpath) as z:
+            info = json.loads(str(z["info"]))
+            state = {k: torch.from_numpy(z["w/" + k]) for k in info["keys"]}
+        record = info["record"]
+        if progress:
+            progress("policy", cfg.encoder_steps, total or cfg.encoder_steps, float("nan"))
+    else:
+        enc = train_policy(data, ecfg, lambda name, step, n, loss: progress and progress("policy", step, total or n, loss))
+        state = enc.net.state_dict()
+        record = {"steps": cfg.encoder_steps, "seed": ecfg.seed, "train_s": enc.metrics["train_s"],
+                  "val_mae": enc.metrics.get("val_mae")}
+        if wpath is not None:
+            _save(wpath, {**{"w/" + k: v.numpy() for k, v in state.items()},
+                          "info": np.array(json.dumps({"keys": list(state), "record": record}))})
+    record = {**record, "cached": cached}
+    if not features:
+        return state, None, record
+    if bpath is not None and bpath.exists():
+        with np.load(bpath) as z:
+            bank = FeatureBank(z["obs"], z["goal"], z["crop"] if "crop" in z.files else None, float(z["seconds"]))
+        cached_bank = True
+    else:
+        net = PolicyNet(ecfg, data.boxes.shape[1])
+        net.load_state_dict(state)
+        bank = feature_bank(net, data, replace(cfg, seed=ecfg.seed), progress)
+        cached_bank = False
+        if bpath is not None:
+            _save(bpath, {"obs": bank.obs, "goal": bank.goal, "seconds": np.array(bank.seconds),
+                          **({"crop": bank.crop} if bank.crop is not None else {})})
+    return state, bank, {**record, "features_s": bank.seconds, "feature_views": bank.views,
+                         "frozen_convs": cfg.frozen_convs, "features_cached": cached_bank}
 
 
 def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None,
@@ -336,16 +405,23 @@ def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | Non
     kept in and read from the folder ``cache`` where given)."""
     if cfg.encoder not in POLICY_ENCODERS:
         raise ValueError(f"unknown policy encoder {cfg.encoder!r}; use {' or '.join(POLICY_ENCODERS)}")
+    if cfg.encoder == "frozen" and cfg.frozen_convs not in (1, 2, 3, 4):
+        raise ValueError(f"frozen_convs counts the encoder's shared convolutions, 1 to 4, not {cfg.frozen_convs}")
+    if cfg.encoder == "frozen" and cfg.frozen_convs < 4 and cfg.keypoints:
+        raise ValueError("keypoints need the whole encoder frozen (frozen_convs 4) or none of it")
+    check_device(cfg.device)
     seeds = cfg.member_seeds()
     workers = len(seeds) if cfg.member_workers == 0 else min(cfg.member_workers, len(seeds))
+    if cfg.device != "cpu":  # one GPU: the members in turn on it (a forked process cannot use CUDA)
+        workers = 1
     t0 = time.perf_counter()
     bank, encoder, before, extra = None, None, 0, {}
     total = cfg.training_steps() // max(1, cfg.select_seeds)
     if cfg.encoder in ("frozen", "finetune"):
-        encoder, bank, extra["encoder"] = frozen_encoder(data, cfg, progress, total, cache)
+        # finetune: the members start from it and train it on with their heads (no features)
+        encoder, bank, extra["encoder"] = frozen_encoder(data, cfg, progress, total, cache,
+                                                         features=cfg.encoder == "frozen")
         before = cfg.encoder_steps
-        if cfg.encoder == "finetune":  # the members start from it and train it on with their heads
-            bank = None
     if workers > 1:
         trained = _side_by_side(data, [replace(cfg, seed=s) for s in seeds], workers, progress, bank, encoder,
                                 before, total)

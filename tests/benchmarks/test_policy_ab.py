@@ -25,7 +25,9 @@ def _ab(*args, cache):
 def test_bad_recipes_are_one_line(tmp_path):
     for args, says in (((["--b", "--steps 0"]), "--b '--steps 0'"), ((["--b", "--head nope"]), "--head"),
                        ((["--b", "--seed 3"]), "the A/B's to set"), ((["--b", ""]), "the same recipe"),
-                       ((["--b", "--steps 5", "--runs", str(tmp_path)]), "has no trained predictor")):
+                       ((["--b", "--steps 5", "--runs", str(tmp_path)]), "has no trained predictor"),
+                       ((["--b", "--steps 5", "--device", "tpu"]), "--device: unknown device 'tpu'"),
+                       ((["--b", "--device cpu"]), "the A/B's to set")):
         r = _ab(*args, cache=tmp_path / "cache")
         assert r.returncode != 0 and says in r.stderr, r.stderr
         assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -85,13 +85,56 @@ def test_frozen_encoder_is_cached_for_the_same_data_and_settings(tiny_data, tmp_
     changed = replace(data, actions=data.actions + 0.01)
     assert not frozen_encoder(changed, cfg, cache=tmp_path)[2]["cached"]
     assert len(list(tmp_path.glob("policy-encoder-*.npz"))) == 3
+    # the members' share of the encoder changes the features, not the encoder
+    rec3 = frozen_encoder(data, replace(cfg, frozen_convs=3), cache=tmp_path)[2]
+    assert rec3["cached"] and not rec3["features_cached"]
+    assert len(list(tmp_path.glob("policy-features-*.npz"))) == 4 and not list(tmp_path.glob("*.tmp"))
+
+
+def test_members_train_their_own_top_on_the_shared_convolutions(tiny_data):
+    from grounding.policy import Policy, policy_bytes, train_ensemble
+    from grounding.policy.training import frozen_encoder
+
+    data, cfg = tiny_data
+    cfg = replace(cfg, frozen_convs=3)
+    enc, bank, _ = frozen_encoder(data, cfg)
+    tp = train_ensemble(data, cfg)
+    states = [tp.net.state_dict(), tp.members[0].net.state_dict()]
+    for state in states:  # the first three convolutions the encoder's, the fourth and the linear layer not
+        for name in ("encoder", "crop_encoder"):
+            assert all(torch.equal(state[f"{name}.conv.{i}.weight"], enc[f"{name}.conv.{i}.weight"]) for i in (0, 2, 4))
+            assert not torch.equal(state[f"{name}.conv.6.weight"], enc[f"{name}.conv.6.weight"])
+    assert not torch.equal(states[0]["encoder.fc.0.weight"], states[1]["encoder.fc.0.weight"])
+    # the bank holds the maps after three convolutions (view 0: the images as they are)
+    net = tp.net
+    from grounding.policy.modeling import map_shape
+
+    assert bank.obs.shape[2] == int(np.prod(map_shape(net.encoder, 3)))
+    images = [torch.from_numpy(a[:5]).permute(0, 3, 1, 2).float() / 255 - 0.5
+              for a in (data.store.images, data.goal_store.images, data.crops)]
+    with torch.no_grad():
+        maps = net.encode(*images, convs=3)
+        assert np.allclose(bank.features(np.arange(5), np.arange(5), None).numpy(), maps.numpy(), atol=2e-2)
+        assert torch.allclose(net.finish(maps, 3), net.encode(*images), atol=1e-5)
+    # inference: the shared maps once for all members = each member on its own
+    ckpt = torch.load(__import__("io").BytesIO(policy_bytes(tp)), weights_only=True)
+    x = [data.store.images[3], data.goal_store.images[9], data.proprio[3], data.boxes[3], data.boxes[9],
+         data.crops[3]]
+    apart = Policy({**ckpt, "config": {**ckpt["config"], "encoder": "end-to-end"}}, views=1)
+    assert np.allclose(Policy(ckpt, views=1).chunk(*x), apart.chunk(*x), atol=1e-5)
+    again = train_ensemble(data, cfg)
+    assert torch.equal(again.net.state_dict()["encoder.fc.0.weight"], states[0]["encoder.fc.0.weight"])
 
 
 def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     run = tmp_path / "run"
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
     for bad, says in ((["--encoder", "nope"], "--encoder"), (["--steps", "0"], "--steps"),
-                      (["--head", "nope"], "--head"), (["--encoder-seed", "-2"], "--encoder-seed")):
+                      (["--head", "nope"], "--head"), (["--encoder-seed", "-2"], "--encoder-seed"),
+                      (["--frozen-convs", "5"], "--frozen-convs"),
+                      (["--encoder", "frozen", "--frozen-convs", "2", "--keypoints", "4"], "--keypoints"),
+                      (["--device", "tpu"], "unknown device"),
+                      *([(["--device", "cuda"], "no CUDA GPU")] if not torch.cuda.is_available() else [])):
         assert main(["train", str(run), "--what", "policy", *bad]) == 2
         err = capsys.readouterr().err
         assert says in err and "Traceback" not in err
@@ -100,13 +143,13 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
             "--feature-views", "2", "--ensemble", "2", "--threads", "1"]
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert "frozen encoder (seed 0): 20 behaviour-cloning steps" in out and "cache" not in out.split("frozen")[1]
+    assert "pretrained encoder (seed 0): 20 behaviour-cloning steps" in out and "cache" not in out.split("pretrained")[1]
     rd = RunDir(run)
     first = torch.load(rd.model_path("policy"), weights_only=True)
     rec = rd.config()["train_policy"]
     assert rec["encoder"] == "frozen" and rec["encoder_steps"] == 20 and rec["feature_views"] == 2
     assert main(args) == 0  # again: the encoder from the run's cache, the same policy
-    assert "from the run's cache" in capsys.readouterr().out
+    assert capsys.readouterr().out.count("from the run cache") == 2  # the encoder and its features
     again = torch.load(rd.model_path("policy"), weights_only=True)
     assert all(torch.equal(first["state_dict"][k], again["state_dict"][k]) for k in first["state_dict"])
     assert asdict(PolicyConfig(**{**rec, "objects": list(rec["objects"])})).keys() == asdict(PolicyConfig()).keys()
@@ -143,3 +186,27 @@ def test_cross_episode_goals_are_keyframes_of_the_same_node(tiny_data):
         assert g in data.node_frames[data.next_node[i]]  # a keyframe of the node the frame is heading to
     ep = data.store.episode_of()
     assert (ep[cross] != ep[idx]).any()  # and from other episodes too
+
+
+def test_policy_inputs_are_cached_with_the_run(small_symbols, tmp_path, monkeypatch):
+    """The boxes and close-ups (most of the loading time) are read back from the run's cache,
+    the same arrays, with no close-up computed again; other crop settings make their own."""
+    import grounding.policy.data as pdata
+    from grounding.policy import PolicyData
+
+    ctx = RunContext(small_symbols)
+    store, objects = ctx.frame_store(), list(ctx.graph.objects)
+    first = PolicyData.load(ctx.play, store, objects, ctx.graph, crop=(40, 32), cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("policy-inputs_*.npz"))) == 1
+
+    def no_crop(*a, **k):
+        raise AssertionError("a close-up computed again")
+
+    monkeypatch.setattr(pdata, "gripper_crop", no_crop)
+    again = PolicyData.load(ctx.play, store, objects, ctx.graph, crop=(40, 32), cache_dir=tmp_path)
+    for name in ("actions", "proprio", "boxes", "crops", "next_keyframe"):
+        assert np.array_equal(getattr(first, name), getattr(again, name)), name
+    monkeypatch.undo()
+    other = PolicyData.load(ctx.play, store, objects, ctx.graph, crop=(30, 24), cache_dir=tmp_path)
+    assert other.crops.shape[1:3] == (24, 24) and len(list(tmp_path.glob("policy-inputs_*.npz"))) == 2
+    assert not list(tmp_path.glob("*.tmp"))

@@ -45,6 +45,14 @@ def add_parser(sub) -> None:
     p.add_argument("--feature-views", type=positive_int, default=dp.feature_views, metavar="V",
                    help=f"views of every frame whose frozen features are cached: the image as it is and V-1 "
                         f"randomly shifted (default {dp.feature_views})")
+    p.add_argument("--frozen-convs", type=int, choices=(1, 2, 3, 4), default=dp.frozen_convs, metavar="K",
+                   help=f"with --encoder frozen: how much of the encoder is shared and frozen (default "
+                        f"{dp.frozen_convs}): 4, all of it, the members train their trunks and heads on its "
+                        "features; 1-3, its first K convolutions, the members train their own remaining ones "
+                        "(and linear layers) on the cached maps")
+    p.add_argument("--device", default=dp.device, metavar="DEVICE",
+                   help=f"where the policy trains (default {dp.device}; cuda on a machine with a GPU, the members "
+                        "then in turn on it; the checkpoint and inference stay on the CPU)")
     p.add_argument("--cross-episode-goals", type=float, default=dp.cross_episode_goals, metavar="P",
                    help="share of the policy's keyframe goals replaced by a keyframe of the same graph node from "
                         "any episode, as the subgoal images Vis2Plan grounds its plans in are (default "
@@ -109,6 +117,15 @@ def run(args) -> int:
 
     if not 0.0 <= args.cross_episode_goals <= 1.0:
         raise RunError(f"--cross-episode-goals is a share between 0 and 1, not {args.cross_episode_goals}")
+    if args.encoder == "frozen" and args.frozen_convs < 4 and args.keypoints:
+        raise RunError("--keypoints needs --frozen-convs 4 (the whole encoder frozen) or another --encoder")
+    if "policy" in args.what:
+        from grounding.policy.training import check_device
+
+        try:
+            check_device(args.device)
+        except ValueError as e:
+            raise RunError(f"--device: {e}") from None
     if args.encoder_seed < -1:
         raise RunError(f"--encoder-seed must be a seed >= 0, or -1 for each --seed's own, not {args.encoder_seed}")
     unknown = [w for w in args.what if w not in MODULES]
@@ -135,7 +152,7 @@ def run(args) -> int:
                         select_seeds=args.select_seeds, ensemble=args.ensemble,
                         member_workers=args.member_workers, encoder=args.encoder,
                         encoder_steps=args.encoder_steps, feature_views=args.feature_views,
-                        encoder_seed=args.encoder_seed, cross_episode_goals=args.cross_episode_goals,
+                        frozen_convs=args.frozen_convs, device=args.device, encoder_seed=args.encoder_seed, cross_episode_goals=args.cross_episode_goals,
                         **world_settings(ctx.world_name, "policy"))
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable
@@ -196,9 +213,12 @@ def run(args) -> int:
                      if "members" in m else "") + f") ({m['train_s']:.0f} s)")
             if "encoder" in m:
                 e = m["encoder"]
-                print(f"  frozen encoder (seed {e['seed']}): {e['steps']} behaviour-cloning steps ({e['train_s']:.0f} s), "
-                      f"features of every frame in {e['feature_views']} views ({e['features_s']:.0f} s)"
-                      + (", both from the run's cache (trained once per run and data)" if e["cached"] else ""))
+                shared = ("" if e.get("frozen_convs", 4) >= 4 else
+                          f" (its first {e['frozen_convs']} convolutions shared, the rest each member's)")
+                print(f"  pretrained encoder (seed {e['seed']}): {e['steps']} behaviour-cloning steps "
+                      f"({e['train_s']:.0f} s{', from the run cache' if e['cached'] else ''})"
+                      + (f", features of every frame in {e['feature_views']} views{shared} ({e['features_s']:.0f} s"
+                         f"{', from the run cache' if e['features_cached'] else ''})" if "features_s" in e else ""))
             if "selection" in m:
                 sel = m["selection"]
                 several = len(set(sel["seeds"])) > 1

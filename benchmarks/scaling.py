@@ -59,7 +59,7 @@ def small_run() -> Path:
     if not run.model_path("reachability").exists():
         assert run_command("train", run=str(RUN), what=["predictor", "reachability"], steps=400) == 0
     if not run.model_path("policy").exists():
-        assert run_command("train", run=str(RUN), what=["policy"], steps=300) == 0
+        assert run_command("train", run=str(RUN), what=["policy"], steps=300, encoder_steps=300) == 0
     return RUN
 
 

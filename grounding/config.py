@@ -68,23 +68,25 @@ class PolicyConfig:
     #: are computed once, and each member trains only its trunk and head on them, :attr:`steps`
     #: steps. "finetune": the members start from that encoder (their trunks and heads fresh) and
     #: train all of it, :attr:`steps` steps each. "end-to-end": each member trains its own encoder
-    #: from scratch for all its :attr:`steps` (three members of 12000 steps took about 28 minutes
-    #: on 2 cores)
-    encoder: str = "end-to-end"
+    #: from scratch for all its :attr:`steps` (the recipe until frozen matched it: three members of
+    #: 12000 steps, about 28 minutes on 2 cores, against about 5.5 per training seed frozen)
+    encoder: str = "frozen"
     encoder_steps: int = 8000
     #: the frozen encoder's training seed, the same whatever :attr:`seed` is: the encoder is trained
     #: once per run and play data (and kept in the run's cache), like C and R, and the training
     #: seeds vary the members; -1: each training seed's own encoder
     encoder_seed: int = 0
-    feature_views: int = 3
+    #: 8 views held long-horizon success where 3 lost it (the members see as many shifted views of
+    #: each frame as a few passes over the data would draw)
+    feature_views: int = 8
     #: "frozen": how much of the encoder is shared and frozen. 4: all of it (its four convolutions
     #: and its linear layer), the members train their trunks and heads on its features; 1-3: its
     #: first convolutions only, the members train the remaining ones and the linear layer (their
     #: own, from their seeds) on the cached maps, which keep where things are
     frozen_convs: int = 4
     #: per member (:attr:`ensemble`): its trunk's and head's steps on the frozen features, or
-    #: (``encoder="end-to-end"``) its whole network's
-    steps: int = 12000
+    #: (``encoder="end-to-end"``) its whole network's (that recipe was measured with 12000)
+    steps: int = 20000
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3

@@ -12,6 +12,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO, Callable
 
 import cv2
 import numpy as np
@@ -38,6 +39,21 @@ def remove_robot(rgb: np.ndarray, seg: np.ndarray, robot_ids: list[int]) -> np.n
         return rgb
     mask = cv2.dilate(mask, np.ones((3, 3), np.uint8))  # anti-aliased edges belong to the robot too
     return cv2.inpaint(np.ascontiguousarray(rgb), mask, 3, cv2.INPAINT_TELEA)
+
+
+def write_whole(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """``write(file)`` into ``path``, whole or not at all: into a temporary file beside it, renamed
+    into place, so that a failure (a full disk, an interruption) leaves neither a half-written
+    cache entry nor the temporary file. The caches of the grounding's arrays are written this way."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 @dataclass
@@ -98,10 +114,7 @@ class FrameStore:
             if progress:
                 progress(k + 1, len(episodes))
         if cache is not None:
-            cache.parent.mkdir(parents=True, exist_ok=True)
-            tmp = cache.with_suffix(".tmp.npy")
-            np.save(tmp, images)
-            os.replace(tmp, cache)
+            write_whole(cache, lambda f: np.save(f, images))
         return cls(episodes, offsets, images, size)
 
 

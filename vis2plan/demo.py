@@ -22,10 +22,13 @@ class DemoProfile:
     episodes: int = 40
     seed: int = 0
     predictor_steps: int = 1500
-    reach_steps: int = 3000
-    policy_steps: int = 8000
-    #: one network, not the recipe's ensemble of three (which triples the policy's training time):
-    #: the demo shows the pipeline at work, the benchmarks measure the recipe
+    reach_steps: int = 2000
+    #: the policy as the recipe trains it (a frozen encoder, then heads on its cached features), but
+    #: smaller: fewer encoder and head steps, fewer cached views and one network, not the recipe's
+    #: ensemble of three. The demo shows the pipeline at work; the benchmarks measure the recipe
+    policy_encoder_steps: int = 2000
+    policy_steps: int = 6000
+    policy_views: int = 4
     policy_ensemble: int = 1
     trials: int = 3
     workers: int = 2
@@ -33,7 +36,8 @@ class DemoProfile:
 
 PROFILES = {
     "default": DemoProfile(),  # 21 minutes on the README's 2-core machine (quick: 6)
-    "quick": DemoProfile(name="quick", episodes=10, predictor_steps=400, reach_steps=800, policy_steps=1200, trials=1),
+    "quick": DemoProfile(name="quick", episodes=10, predictor_steps=400, reach_steps=800, policy_encoder_steps=400,
+                         policy_steps=1200, trials=1),
 }
 
 #: seconds a stage takes, as fixed + per_unit x its units (see :func:`stage_units`): least squares
@@ -44,6 +48,8 @@ PROFILES = {
 STAGE_COSTS = {
     "train predictor": (-0.66, 0.0643),  # per training step
     "train reachability": (11.8, 0.0965),
+    # per end-to-end step of the encoder, a head step counted as HEAD_STEP of one (measured on the
+    # recipe's policy: 8000 encoder steps in 614 s; heads 0.008 s a step, 2 threads)
     "train policy": (34.1, 0.0687),
     "visual plans": (11.2, 0.0532),  # per play episode: the dataset images a plan searches
     "oracle eval (privileged)": (6.84, 1.22),  # per trial and worker
@@ -52,12 +58,17 @@ STAGE_COSTS = {
 }
 
 
+#: a head step's cost on the frozen features, in end-to-end steps
+HEAD_STEP = 0.12
+
+
 def stage_units(profile: DemoProfile, n_tasks: int) -> dict[str, float]:
     """What each stage's time grows with: training steps (members trained side by side share the
     cores), play episodes (the dataset images a visual plan searches) and trials per worker."""
     trials = profile.trials * n_tasks / max(1, profile.workers)
     return {"train predictor": profile.predictor_steps, "train reachability": profile.reach_steps,
-            "train policy": profile.policy_steps * profile.policy_ensemble, "visual plans": profile.episodes,
+            "train policy": profile.policy_encoder_steps + HEAD_STEP * profile.policy_steps * profile.policy_ensemble,
+            "visual plans": profile.episodes,
             "oracle eval (privileged)": trials, "closed-loop eval": trials, "report": 1}
 
 
@@ -153,7 +164,8 @@ def run_demo(out: str | Path, profile: DemoProfile, say: Callable[[str], None] =
                              encodings=["graph", "factored"]))])
     for module, steps in (("predictor", profile.predictor_steps), ("reachability", profile.reach_steps),
                           ("policy", profile.policy_steps)):
-        extra = {"ensemble": profile.policy_ensemble} if module == "policy" else {}
+        extra = (dict(ensemble=profile.policy_ensemble, encoder_steps=profile.policy_encoder_steps,
+                      feature_views=profile.policy_views) if module == "policy" else {})
         stage(f"train {module}", run.model_path(module).exists(),
               [("train", dict(run=r, what=[module], steps=steps, **extra))])
         if module == "predictor" and timings[f"train {module}"]["status"] == "ran":

@@ -108,7 +108,9 @@ def _demo_notice(demo: dict) -> str:
     trials = demo.get("trials", "?")
     settings = (f"{demo.get('episodes', '?')} play episodes; C {demo.get('predictor_steps', '?')}, R "
                 f"{demo.get('reach_steps', '?')} and the policy {demo.get('policy_steps', '?')} training steps "
-                f"({demo.get('policy_ensemble', 1)} network(s)); {trials} trial(s) per task")
+                f"({demo.get('policy_ensemble', 1)} network(s)"
+                + (f", on an encoder of {demo['policy_encoder_steps']} steps" if "policy_encoder_steps" in demo else "")
+                + f"); {trials} trial(s) per task")
     if demo.get("name") == "quick":
         body = ("<b>Quick demo settings</b> (<code>vis2plan demo --quick</code>): " + html.escape(settings) + ". "
                 "They show that every stage runs and what it writes, in minutes. They cannot show how well the method "
@@ -124,7 +126,8 @@ def _demo_notice(demo: dict) -> str:
 
         recipe = PolicyConfig()
         body = ("<b>Demo settings</b>: " + html.escape(settings) + ". A smaller recipe than the benchmarks' (120 "
-                f"play episodes, an ensemble of {recipe.ensemble} policies of {recipe.steps} steps, 20 trials per "
+                f"play episodes, an encoder of {recipe.encoder_steps} steps under an ensemble of {recipe.ensemble} "
+                f"heads of {recipe.steps} steps on {recipe.feature_views} cached views, 20 trials per "
                 f"task over three training seeds): with {html.escape(str(trials))} trial(s) per task each figure moves in steps of "
                 f"1/{html.escape(str(trials))}, and one training seed is not the recipe's mean. The oracle row "
                 "(privileged) shows the planning side on its own.")

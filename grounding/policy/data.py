@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from grounding.data import FrameStore
+from grounding.data import FrameStore, write_whole
 from sim.layout import robot_ids
 
 
@@ -128,11 +128,8 @@ class PolicyData:
         if cached is not None:
             boxes, crops = [cached["boxes"]], [cached["crops"]] if "crops" in cached else []
         elif path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            with open(tmp, "wb") as f:
-                np.savez(f, boxes=np.concatenate(boxes), **({"crops": np.concatenate(crops)} if crops else {}))
-            os.replace(tmp, path)
+            arrays = {"boxes": np.concatenate(boxes), **({"crops": np.concatenate(crops)} if crops else {})}
+            write_whole(path, lambda f: np.savez(f, **arrays))
         nxt = next_node = node_frames = None
         if graph is not None:
             nxt = np.repeat(store.offsets[1:] - 1, np.diff(store.offsets))  # default: the episode's end

@@ -6,7 +6,6 @@ import copy
 import hashlib
 import io
 import json
-import os
 import multiprocessing as mp
 import queue
 import time
@@ -17,7 +16,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from grounding.data import split_episodes
+from grounding.data import split_episodes, write_whole
 from grounding.nets import fit, one_cycle, shifted
 from grounding.config import POLICY_ENCODERS
 from grounding.policy.configuration import PolicyConfig
@@ -313,9 +312,9 @@ def encoder_config(cfg: PolicyConfig) -> PolicyConfig:
     only the members or the feature bank use is set to its default, so that recipes differing in
     those alone share one encoder."""
     seed = cfg.seed if cfg.encoder_seed < 0 else cfg.encoder_seed
-    d = PolicyConfig()
+    # fixed values, not the defaults: a new default must not rename every encoder in the caches
     return replace(cfg, steps=cfg.encoder_steps, seed=seed, encoder="end-to-end", ensemble=1, select=0,
-                   select_seeds=1, member_workers=0, feature_views=d.feature_views, frozen_convs=d.frozen_convs)
+                   select_seeds=1, member_workers=0, feature_views=1, frozen_convs=4)
 
 
 def data_digest(data: PolicyData) -> str:
@@ -334,14 +333,7 @@ def _key(*parts) -> str:
 
 def _save(path: Path, arrays: dict) -> None:
     """``arrays`` in ``path`` (an .npz), whole or not at all."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_whole(path, lambda f: np.savez(f, **arrays))
 
 
 def frozen_encoder(data: PolicyData, cfg: PolicyConfig, progress: Callable | None = None, total: int | None = None,

@@ -65,7 +65,7 @@ def test_play_symbolize_eval_identical_to_local(ray_cluster, tmp_path, capsys):
 
     run = str(runs["local"])
     assert main(["train", run, "--what", "predictor,reachability", "--steps", "200", "--batch", "128"]) == 0
-    assert main(["train", run, "--what", "policy", "--steps", "40"]) == 0
+    assert main(["train", run, "--what", "policy", "--steps", "40", "--encoder-steps", "20"]) == 0
     capsys.readouterr()
     results = {}
     for name, how in (("local", ["--workers", "1"]), ("ray", ray)):

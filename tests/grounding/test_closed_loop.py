@@ -22,7 +22,7 @@ def run_with_policy(small_symbols):
     if not run.model_path("predictor").exists():
         assert main(["train", str(run.path), "--what", "predictor,reachability", "--steps", "300",
                      "--batch", "128"]) == 0
-    assert main(["train", str(run.path), "--what", "policy", "--steps", "60"]) == 0
+    assert main(["train", str(run.path), "--what", "policy", "--steps", "60", "--encoder-steps", "30"]) == 0
     return run
 
 

@@ -1,5 +1,6 @@
 """The policy's selection by validation rollouts (vis2plan train --select): checkpoints kept during
-training, rolled out from validation states the benchmarks never use, the best kept, recorded."""
+training, rolled out from validation states the benchmarks never use, the best kept, recorded.
+On the end-to-end encoder, whose checkpoints hold whole networks of their own."""
 
 import shutil
 
@@ -32,14 +33,14 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
     run = tmp_path / "run"
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
     # bad input first: no C and R to roll out with, a task that does not exist; nothing trained
-    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2"]) == 2
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--encoder", "end-to-end", "--select", "2"]) == 2
     assert "train predictor and reachability first" in capsys.readouterr().err
-    assert main(["train", str(run), "--what", "predictor,reachability,policy", "--steps", "40", "--select", "2",
+    assert main(["train", str(run), "--what", "predictor,reachability,policy", "--steps", "40", "--encoder", "end-to-end", "--select", "2",
                  "--select-tasks", "nope"]) == 2
     assert not RunDir(run).model_path("predictor").exists()
 
     assert main(["train", str(run), "--what", "predictor,reachability", "--steps", "200", "--batch", "128"]) == 0
-    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2", "--select-trials", "1",
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--encoder", "end-to-end", "--select", "2", "--select-trials", "1",
                  "--select-tasks", "turn_on_stove,bowl_on_shelf", "--workers", "1"]) == 0
     out = capsys.readouterr().out
     assert "selection by 1 validation rollouts" in out and "kept step" in out
@@ -59,7 +60,7 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
     # which is also the last checkpoint kept beside an earlier choice (and no stale one is left)
     policy = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     beside = torch.load(kept_last, weights_only=True)["state_dict"] if kept_last.exists() else None
-    assert main(["train", str(run), "--what", "policy", "--steps", "40"]) == 0
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--encoder", "end-to-end"]) == 0
     last = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     same = all(np.array_equal(policy[k].numpy(), last[k].numpy()) for k in last)
     assert same == (sel["chosen"] == 40)
@@ -73,7 +74,7 @@ def test_train_select_rolls_out_and_keeps_the_best(small_symbols, tmp_path, caps
         return (0, 30), {**sel, "chosen": 30}
 
     monkeypatch.setattr(selection, "select_policy", earlier)
-    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--select", "2", "--select-trials", "1",
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--encoder", "end-to-end", "--select", "2", "--select-trials", "1",
                  "--select-tasks", "turn_on_stove", "--workers", "1"]) == 0
     beside = torch.load(kept_last, weights_only=True)["state_dict"]
     assert all(np.array_equal(beside[k].numpy(), last[k].numpy()) for k in last)
@@ -88,7 +89,7 @@ def test_train_select_seeds_compares_candidates(small_symbols, tmp_path, capsys)
     run = tmp_path / "run"
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
     assert main(["train", str(run), "--what", "predictor,reachability", "--steps", "200", "--batch", "128"]) == 0
-    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", "3", "--select-seeds", "2",
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--encoder", "end-to-end", "--seed", "3", "--select-seeds", "2",
                  "--ensemble", "1",
                  "--select-trials", "1", "--select-tasks", "turn_on_stove", "--workers", "1"]) == 0
     out = capsys.readouterr().out
@@ -105,7 +106,7 @@ def test_train_select_seeds_compares_candidates(small_symbols, tmp_path, capsys)
     assert (rd.models / LAST_POLICY).exists() == (sel["chosen_seed"] != 3)
     policy = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     # the kept weights are those of the chosen seed's training alone
-    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--seed", str(sel["chosen_seed"]),
+    assert main(["train", str(run), "--what", "policy", "--steps", "40", "--encoder", "end-to-end", "--seed", str(sel["chosen_seed"]),
                  "--ensemble", "1"]) == 0
     alone = torch.load(rd.model_path("policy"), weights_only=True)["state_dict"]
     assert all(np.array_equal(policy[k].numpy(), alone[k].numpy()) for k in alone)

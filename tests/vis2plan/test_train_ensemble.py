@@ -1,5 +1,7 @@
 """``vis2plan train --what policy --ensemble K``: K members, each the recipe's training with its own
-seed, in one checkpoint; the policy acts on the mean of their chunks (tests/grounding/test_units.py)."""
+seed, in one checkpoint; the policy acts on the mean of their chunks (tests/grounding/test_units.py).
+On the end-to-end encoder, where each member is a whole network of its own (the frozen one:
+tests/grounding/test_policy_frozen.py)."""
 
 import shutil
 
@@ -26,12 +28,12 @@ def test_member_and_candidate_seeds_never_meet():
 def test_train_ensemble_members_are_their_seeds_trained_alone(small_symbols, tmp_path, capsys):
     run = tmp_path / "run"
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
-    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--ensemble", "0"]) == 2
+    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--encoder", "end-to-end", "--ensemble", "0"]) == 2
     assert "--ensemble" in capsys.readouterr().err
     rd = RunDir(run)
     assert not rd.model_path("policy").exists()
 
-    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--seed", "3", "--ensemble", "2"]) == 0
+    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--encoder", "end-to-end", "--seed", "3", "--ensemble", "2"]) == 0
     assert "the mean over 2 members" in capsys.readouterr().out
     m = rd.read_metrics()["policy"]
     assert [x["seed"] for x in m["members"]] == [3, 10003]
@@ -45,7 +47,7 @@ def test_train_ensemble_members_are_their_seeds_trained_alone(small_symbols, tmp
         return all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
 
     # in turn, each with the one thread it had side by side: the same weights
-    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--seed", "3", "--ensemble", "2",
+    assert main(["train", str(run), "--what", "policy", "--steps", "30", "--encoder", "end-to-end", "--seed", "3", "--ensemble", "2",
                  "--member-workers", "1", "--threads", "1"]) == 0
     turn = torch.load(rd.model_path("policy"), weights_only=True)
     assert same(turn["state_dict"], ckpt["state_dict"]) and same(turn["members"][0], ckpt["members"][0])
@@ -53,7 +55,7 @@ def test_train_ensemble_members_are_their_seeds_trained_alone(small_symbols, tmp
 
     for seed, state in ((3, ckpt["state_dict"]), (10003, ckpt["members"][0])):
         # side by side (the default --member-workers 2), each member had one thread
-        assert main(["train", str(run), "--what", "policy", "--steps", "30", "--seed", str(seed),
+        assert main(["train", str(run), "--what", "policy", "--steps", "30", "--encoder", "end-to-end", "--seed", str(seed),
                      "--ensemble", "1", "--threads", "1"]) == 0
         alone = torch.load(rd.model_path("policy"), weights_only=True)
         assert alone["members"] == [] and same(state, alone["state_dict"])

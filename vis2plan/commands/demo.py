@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
                    help="smaller settings: 10 episodes, short training, 1 trial: shows every stage at work, not how "
                         "well the method succeeds (its report says so)")
     p.add_argument("--episodes", type=positive_int, help="override the profile's number of episodes")
-    p.add_argument("--steps", type=positive_int, help="override every module's training steps")
+    p.add_argument("--steps", type=positive_int,
+                   help="override every module's training steps (the policy's encoder's and heads' too)")
     p.add_argument("--trials", type=positive_int, help="override the trials per task")
     p.add_argument("--seed", type=nonneg_int, help="seed of the play data and the tasks' scenes")
     p.set_defaults(func=run)
@@ -32,7 +33,7 @@ def run(args) -> int:
 
     steps = args.steps
     profile = profile_from(args.quick, episodes=args.episodes, trials=args.trials, seed=args.seed,
-                           predictor_steps=steps, reach_steps=steps, policy_steps=steps)
+                           predictor_steps=steps, reach_steps=steps, policy_encoder_steps=steps, policy_steps=steps)
     t0 = time.perf_counter()
     report = run_demo(args.out, profile)
     print(f"demo finished in {time.perf_counter() - t0:.0f} s; open {report} in a browser")

@@ -125,7 +125,7 @@ def test_a_libero_run_trains_an_eye_in_hand_policy_and_reports_beside_the_paper(
     run = tmp_path / "run"
     assert main(["symbolize", str(libero_play), "--objects", "bowl,pan,stove", "--out", str(run), "--workers", "1",
                  "--plot-episodes", "0"]) == 0
-    assert main(["train", str(run), "--steps", "20", "--batch", "16"]) == 0
+    assert main(["train", str(run), "--steps", "20", "--encoder-steps", "20", "--batch", "16"]) == 0
     ctx = RunContext(run)
     policy = ctx.policy(views=1)
     assert policy.cfg.wrist_camera == "obs/robot0_eye_in_hand_image" and policy.cfg.position_gain == 40.0

@@ -35,7 +35,7 @@ class DemoProfile:
 
 
 PROFILES = {
-    "default": DemoProfile(),  # 21 minutes on the README's 2-core machine (quick: 6)
+    "default": DemoProfile(),  # 12 minutes (707 s) on the README's 2-core machine, 2026-12-22
     "quick": DemoProfile(name="quick", episodes=10, predictor_steps=400, reach_steps=800, policy_encoder_steps=400,
                          policy_steps=1200, trials=1),
 }
@@ -48,9 +48,10 @@ PROFILES = {
 STAGE_COSTS = {
     "train predictor": (-0.66, 0.0643),  # per training step
     "train reachability": (11.8, 0.0965),
-    # per end-to-end step of the encoder, a head step counted as HEAD_STEP of one (measured on the
-    # recipe's policy: 8000 encoder steps in 614 s; heads 0.008 s a step, 2 threads)
-    "train policy": (34.1, 0.0687),
+    # per end-to-end step of the encoder, a head step counted as HEAD_STEP of one (heads 0.008 s a
+    # step with 2 threads); the fixed part (data, the cached views' features) from `make demo` of
+    # 2026-12-22: 251 s on a machine 1.32 times as fast as the one these costs are in
+    "train policy": (144.0, 0.0687),
     "visual plans": (11.2, 0.0532),  # per play episode: the dataset images a plan searches
     "oracle eval (privileged)": (6.84, 1.22),  # per trial and worker
     "closed-loop eval": (17.5, 2.57),

@@ -12,8 +12,8 @@ def add_parser(sub) -> None:
                        description="Generate play data, symbolize, export PDDL, compare A* with the PDDL planners, "
                                    "train the predictor, reachability network and policy, make visual plans for the "
                                    "paper's tasks, evaluate closed loop (the learned policy, and beside it the "
-                                   "privileged oracle controller, labelled as such), and write RUN/report.html. 21 "
-                                   "minutes on the README's 2-core machine (--quick: 6); the demo prints its expected "
+                                   "privileged oracle controller, labelled as such), and write RUN/report.html. 12 "
+                                   "minutes on the README's 2-core machine (--quick: about 6); the demo prints its expected "
                                    "total once the predictor has trained. Stages whose outputs RUN already holds are "
                                    "reused, so a rerun after an interruption continues.")
     p.add_argument("--out", default="runs/demo", metavar="RUN", help="run directory (default runs/demo)")

@@ -210,7 +210,7 @@ def run(args) -> int:
             print(f"policy ({pcfg.head} head): held-out mean absolute error of the executed actions "
                   f"{m.get('val_mae', float('nan')):.3f} (normalized units, the last step's"
                   + (f"; the mean over {len(m['members'])} members, each on its own held-out episodes"
-                     if "members" in m else "") + f") ({m['train_s']:.0f} s)")
+                     if len(m.get("members", ())) > 1 else "") + f") ({m['train_s']:.0f} s)")
             if "encoder" in m:
                 e = m["encoder"]
                 shared = ("" if e.get("frozen_convs", 4) >= 4 else

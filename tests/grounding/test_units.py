@@ -245,3 +245,28 @@ def test_policy_ensemble_acts_on_the_mean_of_its_members():
     inside[:, :3] = True
     assert inside[:, 3:].any()
     assert np.allclose(both.chunk(*args)[inside], ((a + b) / 2)[inside], atol=1e-5)
+
+
+def test_write_whole_writes_all_or_nothing(tmp_path):
+    """A cache entry is renamed into place only once written: a write that fails leaves neither it
+    nor a temporary file, and an earlier entry stays as it was."""
+    import pytest
+
+    from grounding.data import write_whole
+
+    path = tmp_path / "sub" / "a.npz"
+    write_whole(path, lambda f: np.savez(f, x=np.arange(3)))
+    with np.load(path) as z:
+        assert z["x"].tolist() == [0, 1, 2]
+
+    def broken(f):
+        f.write(b"half")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError):
+        write_whole(path, broken)
+    with np.load(path) as z:
+        assert z["x"].tolist() == [0, 1, 2]
+    with pytest.raises(OSError):
+        write_whole(tmp_path / "b.npz", broken)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a.npz", "sub"]

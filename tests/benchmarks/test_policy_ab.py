@@ -41,7 +41,7 @@ def test_ab_pairs_seeds_and_reuses_the_cache(small_symbols, tmp_path):
     cache = tmp_path / "cache"
     common = ["--runs", str(run), "--seeds", "0,1", "--trials", "1", "--tasks", "turn_on_stove", "--workers", "1",
               "--threads", "1"]
-    a = "--steps 10 --ensemble 1"
+    a = "--steps 10 --ensemble 1 --encoder end-to-end"
     b = "--steps 10 --ensemble 1 --encoder frozen --encoder-steps 10 --feature-views 1"
     r = _ab("--a", a, "--b", b, *common, "--json", str(tmp_path / "ab.json"), cache=cache)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -53,7 +53,7 @@ def test_ab_pairs_seeds_and_reuses_the_cache(small_symbols, tmp_path):
     assert len(list((cache / "policies").iterdir())) == 4 and len(list((cache / "evals").iterdir())) == 4
 
     # a candidate against the cached baseline: only the candidate is trained and evaluated
-    r2 = _ab("--a", a, "--b", "--steps 11 --ensemble 1", *common, cache=cache)
+    r2 = _ab("--a", a, "--b", "--steps 11 --ensemble 1 --encoder end-to-end", *common, cache=cache)
     assert r2.returncode == 0, r2.stderr[-2000:]
     assert r2.stdout.count("training seed") == 2 and "evaluating 2 policies (2 evaluated before)" in r2.stdout
     line = next(ln for ln in r.stdout.splitlines() if ln.strip().startswith("0") and "." in ln)

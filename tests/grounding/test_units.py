@@ -226,7 +226,8 @@ def test_policy_ensemble_acts_on_the_mean_of_its_members():
     from grounding.policy import Policy, PolicyConfig, PolicyNet
 
     torch.manual_seed(0)
-    cfg = PolicyConfig(image_size=32, width=8, crop_size=16, ensemble=2)
+    # members with encoders of their own (frozen ones share the first's: tests/grounding/test_policy_frozen.py)
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=16, ensemble=2, encoder="end-to-end")
     nets = [PolicyNet(cfg, 12), PolicyNet(cfg, 12)]
     alone = [Policy({"config": asdict(cfg), "state_dict": n.state_dict(), "box_dim": 24}, views=1) for n in nets]
     both = Policy({"config": asdict(cfg), "state_dict": nets[0].state_dict(), "members": [nets[1].state_dict()],

@@ -69,7 +69,7 @@ class PolicyConfig:
     #: steps. "finetune": the members start from that encoder (their trunks and heads fresh) and
     #: train all of it, :attr:`steps` steps each. "end-to-end": each member trains its own encoder
     #: from scratch for all its :attr:`steps` (the recipe until frozen matched it: three members of
-    #: 12000 steps, about 28 minutes on 2 cores, against about 5.5 per training seed frozen)
+    #: 12000 steps, about 28 minutes on 2 cores, against about 5.5 minutes per training seed frozen)
     encoder: str = "frozen"
     encoder_steps: int = 8000
     #: the frozen encoder's training seed, the same whatever :attr:`seed` is: the encoder is trained

@@ -309,7 +309,7 @@ def _side_by_side(data: PolicyData, cfgs: list[PolicyConfig], workers: int,
 
 def encoder_config(cfg: PolicyConfig) -> PolicyConfig:
     """The settings the frozen encoder of ``cfg`` is trained with (one end-to-end network); what
-    only the members or the feature bank use is set to its default, so that recipes differing in
+    only the members or the feature bank use is set to a fixed value, so that recipes differing in
     those alone share one encoder."""
     seed = cfg.seed if cfg.encoder_seed < 0 else cfg.encoder_seed
     # fixed values, not the defaults: a new default must not rename every encoder in the caches

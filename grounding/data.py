@@ -7,6 +7,7 @@ where the bowl and pan are).  The downsampled frames are cached in the run direc
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import os
@@ -176,3 +177,24 @@ def keyframe_occlusion(play: PlayData, graph: SymbolicGraph) -> dict:
             worst = max(worst, float(box.mean()))
         out[(k.episode, k.t)] = worst
     return out
+
+
+def code_bytes(path: str | Path) -> bytes:
+    """What of a source file its cache keys follow: a Python file's syntax tree without its
+    docstrings (comments and layout are not in it), so that an edited comment or docstring does not
+    orphan hours of trainings; any other file's bytes."""
+    p = Path(path)
+    raw = p.read_bytes()
+    if p.suffix != ".py":
+        return raw
+    try:
+        tree = ast.parse(raw)
+    except SyntaxError:
+        return raw
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree).encode()

@@ -16,6 +16,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from grounding.data import code_bytes
+
 _FILE_DIGESTS: dict[tuple, str] = {}
 
 
@@ -40,7 +42,8 @@ def file_digest(path: str | Path) -> str:
 
 def source_digest(*paths: str | Path, exclude: tuple[str, ...] = ()) -> str:
     """A digest of the Python sources under ``paths`` (files or package folders, relative to the
-    toolkit's root), but those whose relative path starts with one of ``exclude``."""
+    toolkit's root), but those whose relative path starts with one of ``exclude``; of their code
+    only (:func:`code_bytes`), not their comments and docstrings."""
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha1()
     for p in paths:
@@ -51,7 +54,7 @@ def source_digest(*paths: str | Path, exclude: tuple[str, ...] = ()) -> str:
             if any(rel.startswith(e) for e in exclude):
                 continue
             h.update(rel.encode())
-            h.update(f.read_bytes())
+            h.update(code_bytes(f))
     return h.hexdigest()
 
 

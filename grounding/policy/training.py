@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from grounding.data import split_episodes, write_whole
+from grounding.data import code_bytes, split_episodes, write_whole
 from grounding.nets import fit, one_cycle, shifted
 from grounding.config import POLICY_ENCODERS
 from grounding.policy.configuration import PolicyConfig
@@ -24,10 +24,11 @@ from grounding.policy.data import PolicyData
 from grounding.policy.modeling import PolicyNet, lower
 
 #: the code that trains the pretrained encoder, in its cache key (a changed network, loss or
-#: sampling trains anew; the inputs' making need not be here: the key covers the arrays themselves)
-_SOURCE = hashlib.sha1(b"".join((Path(__file__).parent / f).read_bytes()
+#: sampling trains anew, an edited comment or docstring does not; the inputs' making need not be
+#: here: the key covers the arrays themselves)
+_SOURCE = hashlib.sha1(b"".join(code_bytes(Path(__file__).parent / f)
                                 for f in ("training.py", "modeling.py", "heads.py", "configuration.py"))
-                       + (Path(__file__).parents[1] / "nets.py").read_bytes()).hexdigest()
+                       + code_bytes(Path(__file__).parents[1] / "nets.py")).hexdigest()
 
 
 def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
@@ -312,9 +313,10 @@ def encoder_config(cfg: PolicyConfig) -> PolicyConfig:
     only the members or the feature bank use is set to a fixed value, so that recipes differing in
     those alone share one encoder."""
     seed = cfg.seed if cfg.encoder_seed < 0 else cfg.encoder_seed
-    # fixed values, not the defaults: a new default must not rename every encoder in the caches
+    # fixed values, not the defaults: a new default must not rename every encoder in the caches;
+    # the encoder learns from each episode's own goals, other episodes' keyframes are the heads'
     return replace(cfg, steps=cfg.encoder_steps, seed=seed, encoder="end-to-end", ensemble=1, select=0,
-                   select_seeds=1, member_workers=0, feature_views=1, frozen_convs=4)
+                   select_seeds=1, member_workers=0, feature_views=1, frozen_convs=4, cross_episode_goals=0.0)
 
 
 def data_digest(data: PolicyData) -> str:

@@ -271,3 +271,20 @@ def test_write_whole_writes_all_or_nothing(tmp_path):
     with pytest.raises(OSError):
         write_whole(tmp_path / "b.npz", broken)
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["a.npz", "sub"]
+
+
+def test_code_bytes_follow_code_not_comments_or_docstrings(tmp_path):
+    """The caches' code keys: an edited comment, docstring or layout keeps a file's key, an edited
+    statement changes it, and a file that is not Python is keyed by its bytes."""
+    from grounding.data import code_bytes
+
+    def key(text, name="m.py"):
+        (tmp_path / name).write_text(text)
+        return code_bytes(tmp_path / name)
+
+    base = key('"""A module."""\n\ndef f(x):\n    """Twice x."""\n    return 2 * x  # doubled\n')
+    assert key('"""The module, reworded."""\n\n\ndef f(x):\n    """x, twice."""\n\n    return 2*x\n') == base
+    assert key('def f(x):\n    return 2 * x\n') == base
+    assert key('def f(x):\n    return 3 * x\n') != base
+    assert key('def f(x):\n    """Only a docstring."""\n') == key('def f(x):\n    pass\n')
+    assert key("a: 1 # b\n", "g.lark") == b"a: 1 # b\n"

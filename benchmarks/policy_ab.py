@@ -125,8 +125,39 @@ def training(run: Path, recipe: dict, argv: list[str], seed: int, threads: int, 
                                    "settings.json": json.dumps({"recipe": recipe, "argv": argv, "seed": seed})})
 
 
-def evaluation_key(policy: Path, trials: int, tasks: str, code: str) -> str:
-    return digest({"policy": policy.name, "row": ROW, "trials": trials, "tasks": tasks, "trial_seed": 0, "code": code})
+def evaluation_key(policy: Path, trials: int, tasks: str, code: str, row: str = ROW) -> str:
+    return digest({"policy": policy.name, "row": row, "trials": trials, "tasks": tasks, "trial_seed": 0, "code": code})
+
+
+def eval_code() -> str:
+    """What a policy's trials are made by: all the toolkit's code."""
+    return source_digest("sim", "symbolize", "grounding", "planners", "pddl_out", "vis2plan")
+
+
+def evaluate_cached(jobs: dict, trials: int, tasks_spec: str, workers: int | None, ray: str | None,
+                    label=str) -> dict:
+    """key -> per-task rows of each job (key -> (run, the success table's row, a cached training
+    folder)): read from the cache's evals/ where these trials of that policy ran before, else run
+    (success.py's trials: trial seed base 0, ``trials`` per task of ``tasks_spec``) and stored."""
+    code = eval_code()
+    tasks = RunContext(next(iter(jobs.values()))[0]).tasks(tasks_spec)
+    keys = {k: evaluation_key(pol, trials, tasks_spec, code, row) for k, (_, row, pol) in jobs.items()}
+    results, todo = {}, {}
+    for k, (run, row, pol) in jobs.items():
+        cached = entry("evals", keys[k]) / "tasks.json"
+        if cached.exists():
+            results[k] = json.loads(cached.read_text())
+        else:
+            todo[k] = (*row_settings(row, run), pol / "policy.pt")
+    if todo:
+        print(f"evaluating {len(todo)} policies ({len(results)} evaluated before), {trials} trials per task",
+              flush=True)
+        with make_executor(workers, ray, local_workers=2) as ex:
+            done = evaluate_table(todo, tasks, trials, ex, label)
+        for k, per_task in done.items():
+            store("evals", keys[k], {"tasks.json": json.dumps(per_task)})
+            results[k] = per_task
+    return results
 
 
 def _avg(per_task: list[dict], horizon: str) -> float:
@@ -191,28 +222,12 @@ def main() -> None:
     else:
         play_seeds = parse_seeds(args.play_seeds, "--play-seeds")
         runs = {p: play_run(p, args.episodes, args.workers or 2) for p in play_seeds}
-    pcode, ecode = policy_code(), source_digest("sim", "symbolize", "grounding", "planners", "pddl_out", "vis2plan")
+    pcode = policy_code()
     recipes = {"A": (argv_a, recipe_a), "B": (argv_b, recipe_b)}
     policies = {(p, r, s): training(runs[p], rec, argv, s, args.threads, pcode, args.device)
                 for p in play_seeds for r, (argv, rec) in recipes.items() for s in seeds}
-    tasks = RunContext(runs[play_seeds[0]]).tasks(args.tasks)
-
-    results, todo = {}, {}
-    for k, pol in policies.items():
-        cached = entry("evals", evaluation_key(pol, args.trials, args.tasks, ecode)) / "tasks.json"
-        if cached.exists():
-            results[k] = json.loads(cached.read_text())
-        else:
-            todo[k] = (*row_settings(ROW, runs[k[0]]), pol / "policy.pt")
-    if todo:
-        print(f"evaluating {len(todo)} policies ({len(results)} evaluated before), {args.trials} trials per task",
-              flush=True)
-        with make_executor(args.workers, args.ray, local_workers=2) as ex:
-            done = evaluate_table(todo, tasks, args.trials, ex, lambda k: f"play {k[0]} {k[1]} seed {k[2]}")
-        for k, per_task in done.items():
-            store("evals", evaluation_key(policies[k], args.trials, args.tasks, ecode),
-                  {"tasks.json": json.dumps(per_task)})
-            results[k] = per_task
+    results = evaluate_cached({k: (runs[k[0]], ROW, pol) for k, pol in policies.items()}, args.trials, args.tasks,
+                              args.workers, args.ray, lambda k: f"play {k[0]} {k[1]} seed {k[2]}")
 
     avg = {k: {h: _avg(v, h) for h in HORIZONS} for k, v in results.items()}
     train_s = {k: json.loads((pol / "metrics.json").read_text()).get("train_s") for k, pol in policies.items()}

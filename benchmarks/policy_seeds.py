@@ -13,7 +13,12 @@ deviation and range over seeds of the short- and long-horizon averages, next to 
 keeps it beside the policy, ``models/policy-last.pt``): selection against none on the same
 trainings, the paired difference over seeds and its standard error printed.
 
-Each seed's policy lives in RUN/policy-seeds/seed-S/, a run folder that links to RUN's play data,
+``--recipe SETTINGS``: the seeds are trained with these ``vis2plan train`` settings instead of the
+run's own recipe, into the A/B's cache (policy_ab.py's policies/ and evals/, outside the work
+tree): a training or a row's trials that an A/B or an earlier call made are reused, so the recipe an
+A/B kept costs here only its ``direct`` row.
+
+Otherwise each seed's policy lives in RUN/policy-seeds/seed-S/, a run folder that links to RUN's play data,
 symbols, frame cache, C and R and holds only its own policy (made with ``vis2plan train
 --what policy --seed S``, its log beside it). A seed already trained there is reused. Seeds train
 ``--train-workers`` at a time (default ``--workers``), the machine's cores shared among them: on
@@ -21,11 +26,13 @@ symbols, frame cache, C and R and holds only its own policy (made with ``vis2pla
 so ``--train-workers 1`` is the faster choice there.
 
     python benchmarks/policy_seeds.py [--run runs/bench-grounding] [--seeds 0,1,2] [--trials 20] [--last]
+    python benchmarks/policy_seeds.py --run runs/bench-heldout-27182 --recipe "--steps 16000"
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +50,38 @@ RECIPE_ROW, BASELINE_ROW = "vis2plan-astar", "direct"
 
 def _averages(per_task: list[dict]) -> dict:
     return {h: float(np.mean([r["success_rate"] for r in per_task if r["horizon"] == h] or [np.nan])) for h in TARGETS}
+
+
+def _label(k) -> str:
+    return f"seed {k[0]} {k[1]}"
+
+
+def _rows(args) -> list[str]:
+    return [RECIPE_ROW] + ([] if args.no_direct else [BASELINE_ROW])
+
+
+def _run_table(run: Path, seeds: list[int], tasks: list, args) -> dict:
+    """(seed, row) -> per-task rows, the seeds trained with the run's own recipe in RUN/policy-seeds/."""
+    dirs = seed_runs(run, seeds, args.train_workers or args.workers or 2, args.ray)
+    # success.py's own rows, on its trial seeds (base 0), once per policy
+    rows = {(s, row): row_settings(row, dirs[s]) for row in _rows(args) for s in seeds}
+    last = {s: Path(dirs[s]) / "models" / LAST_POLICY for s in seeds} if args.last else {}
+    for s, path in last.items():
+        if path.exists():  # else the selection kept the last checkpoint: the same policy as the recipe's
+            rows[s, "last"] = (*row_settings(RECIPE_ROW, dirs[s]), path)
+    with make_executor(args.workers, args.ray, local_workers=2) as ex:
+        return evaluate_table(rows, tasks, args.trials, ex, _label)
+
+
+def _cached_table(run: Path, argv: list[str], recipe: dict, seeds: list[int], args) -> dict:
+    """(seed, row) -> per-task rows, the seeds trained with ``recipe`` in the A/B's cache (one at a
+    time, with all the machine's cores) and their trials read from it where an A/B ran them."""
+    from policy_ab import evaluate_cached, policy_code, training
+
+    code = policy_code()
+    policies = {s: training(run, recipe, argv, s, os.cpu_count() or 1, code) for s in seeds}
+    jobs = {(s, row): (run, row, policies[s]) for row in _rows(args) for s in seeds}
+    return evaluate_cached(jobs, args.trials, args.tasks, args.workers, args.ray, _label)
 
 
 def main() -> None:
@@ -63,24 +102,26 @@ def main() -> None:
                     help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
     ap.add_argument("--train-workers", type=int, default=None,
                     help="trainings in parallel, the cores shared among them (default --workers, else 2)")
+    ap.add_argument("--recipe", default=None, metavar="SETTINGS",
+                    help="train the seeds with these vis2plan train settings ('' for the default recipe) into the "
+                         "A/B's cache (policy_ab.py's), reusing what an A/B trained and evaluated, instead of the "
+                         "run's own recipe in RUN/policy-seeds/")
     args = ap.parse_args()
     if args.trials < 1:
         ap.error(f"--trials must be at least 1, not {args.trials}")
+    if args.recipe is not None and args.last:
+        ap.error("--last needs the run's own trainings (RUN/policy-seeds/), not --recipe's cached ones")
     seeds = parse_seeds(args.seeds)
-    run = trained_run(args.run)
-    dirs = seed_runs(run.path, seeds, args.train_workers or args.workers or 2, args.ray)
+    if args.recipe is not None:
+        from policy_ab import parse_recipe
 
+        recipe = parse_recipe(args.recipe, "--recipe")  # bad settings: one line, before any work
+    run = trained_run(args.run, policy=args.recipe is None)  # --recipe's seeds need no policy of the run's own
     tasks = RunContext(run.path).tasks(args.tasks)
-    # success.py's own rows, on its trial seeds (base 0), once per policy
-    rows = {(s, RECIPE_ROW): row_settings(RECIPE_ROW, dirs[s]) for s in seeds}
-    if not args.no_direct:
-        rows.update({(s, BASELINE_ROW): row_settings(BASELINE_ROW, dirs[s]) for s in seeds})
-    last = {s: Path(dirs[s]) / "models" / LAST_POLICY for s in seeds} if args.last else {}
-    for s, path in last.items():
-        if path.exists():  # else the selection kept the last checkpoint: the same policy as the recipe's
-            rows[s, "last"] = (*row_settings(RECIPE_ROW, dirs[s]), path)
-    with make_executor(args.workers, args.ray, local_workers=2) as ex:
-        table = evaluate_table(rows, tasks, args.trials, ex, lambda k: f"seed {k[0]} {k[1]}")
+    if args.recipe is not None:
+        table = _cached_table(run.path, *recipe, seeds, args)
+    else:
+        table = _run_table(run.path, seeds, tasks, args)
     same = [s for s in seeds if args.last and (s, "last") not in table]
     for s in same:
         table[s, "last"] = table[s, RECIPE_ROW]

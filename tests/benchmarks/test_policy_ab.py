@@ -17,9 +17,9 @@ pytestmark = pytest.mark.slow
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "policy_ab.py"
 
 
-def _ab(*args, cache):
+def _ab(*args, cache, script=SCRIPT):
     env = {**os.environ, "VIS2PLAN_CACHE": str(cache), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, env=env, timeout=1200)
+    return subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, env=env, timeout=1200)
 
 
 def test_bad_recipes_are_one_line(tmp_path):
@@ -59,3 +59,14 @@ def test_ab_pairs_seeds_and_reuses_the_cache(small_symbols, tmp_path):
     line = next(ln for ln in r.stdout.splitlines() if ln.strip().startswith("0") and "." in ln)
     assert line.split()[2] == next(ln for ln in r2.stdout.splitlines()
                                    if ln.strip().startswith("0") and "." in ln).split()[2]  # A's figure, reused
+
+    # policy_seeds --recipe: the A/B's trainings and Vis2Plan-A*'s trials reused, only the direct row run
+    r3 = _ab("--run", str(run), "--recipe", b, "--seeds", "0,1", "--trials", "1", "--tasks", "turn_on_stove",
+             "--workers", "1", cache=cache, script=SCRIPT.with_name("policy_seeds.py"))
+    assert r3.returncode == 0, r3.stderr[-2000:]
+    assert "training seed" not in r3.stdout and "evaluating 2 policies (2 evaluated before)" in r3.stdout
+    b_short = [p["B"]["short"] for p in out["pairs"]]
+    avg = next(ln for ln in r3.stdout.splitlines() if ln.startswith("short average")).split()[2:4]
+    assert [float(v) for v in avg] == pytest.approx(b_short, abs=0.005)  # B's figures, reused
+    assert "direct row on the same seeds" in r3.stdout
+    assert len(list((cache / "policies").iterdir())) == 6 and len(list((cache / "evals").iterdir())) == 8

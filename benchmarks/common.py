@@ -22,7 +22,7 @@ from vis2plan.rundir import PLAY, RunDir
 
 DEFAULT_RUN = "runs/bench-grounding"
 #: play episodes of the benchmark run: long tasks need the rarely reached scenes more often than
-#: 40 episodes show them (the measured figures are in the README's Benchmarks section)
+#: 40 episodes show them (the measured figures are in docs/benchmarks.md)
 BENCH_EPISODES = 120
 #: the benchmark run of each world: (run, play episodes, play seed).  LIBERO's 120 episodes at
 #: 20 Hz are 255 k frames (3.5 h of play; the kitchen's are 141 k at 10 Hz)

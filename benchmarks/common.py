@@ -217,6 +217,48 @@ def environment_note() -> str:
     return f"{os.cpu_count()} CPU cores visible"
 
 
+def record(**figures) -> dict:
+    """A benchmark's JSON (``--json FILE``): its figures with what made them: the command line, the
+    machine, the date and the code's commit (with ``+dirty`` where the work tree had changes)."""
+    import datetime
+    import platform
+
+    here = Path(__file__).parent
+
+    def git(*args):
+        return subprocess.run(["git", *args], capture_output=True, text=True, cwd=here).stdout.strip()
+
+    commit = git("rev-parse", "HEAD")
+    if commit and git("status", "--porcelain", "--untracked-files=no"):
+        commit += "+dirty"
+    return {"command": [Path(sys.executable).name, *sys.argv], "commit": commit,
+            "date": datetime.date.today().isoformat(),
+            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "processor": _cpu_name()},
+            **figures}
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor()
+
+
+def write_json(path: str | None, data: dict) -> None:
+    """``data`` as JSON in ``path`` (when given), whole or not at all."""
+    if path:
+        import json
+
+        from vis2plan.rundir import atomic_write
+
+        atomic_write(Path(path), json.dumps(data, indent=1))
+
+
 def held_out_setup(run: RunDir):
     """``(graph, models, held-out episodes, frame store)`` of a trained run: the planning
     benchmarks query only episodes the reachability network never trained on."""

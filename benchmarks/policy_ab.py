@@ -33,17 +33,14 @@ import contextlib
 import io
 import json
 import os
-import platform
 import shlex
-import subprocess
-import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
-from common import BENCH_EPISODES, linked_run, parse_seeds, train_seed, trained_run
+from common import BENCH_EPISODES, linked_run, parse_seeds, record, train_seed, trained_run, write_json
 from executor import make_executor
 from success import evaluate_table, row_settings
 from vis2plan.cache import digest, entry, file_digest, source_digest, store
@@ -252,17 +249,12 @@ def main() -> None:
             parts.append(f"{h} A {a.mean():.3f} B {b.mean():.3f}, B - A {mean:+.3f} (se {se:.3f}) {verdict}")
         print(f"  {scope:10s}: " + "; ".join(parts))
     print(f"({time.perf_counter() - t0:.0f} s)")
-    if args.json:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent).stdout.strip()
-        out = {"command": [sys.executable, *sys.argv], "a": argv_a, "b": argv_b, "seeds": seeds,
-               "play_seeds": play_seeds, "episodes": args.episodes, "trials": args.trials, "tasks": args.tasks,
-               "device": args.device,
-               "machine": {"cpus": os.cpu_count(), "platform": platform.platform()}, "commit": commit,
-               "pairs": [{"play_seed": p, "seed": s, "A": avg[p, "A", s], "B": avg[p, "B", s],
-                          "train_s": {"A": train_s[p, "A", s], "B": train_s[p, "B", s]}} for p, s in pairs],
-               "summary": summary}
-        Path(args.json).write_text(json.dumps(out, indent=1))
+    write_json(args.json, record(
+        benchmark="policy_ab", a=argv_a, b=argv_b, seeds=seeds, play_seeds=play_seeds, episodes=args.episodes,
+        trials=args.trials, tasks=args.tasks, device=args.device,
+        pairs=[{"play_seed": p, "seed": s, "A": avg[p, "A", s], "B": avg[p, "B", s],
+                "train_s": {"A": train_s[p, "A", s], "B": train_s[p, "B", s]}} for p, s in pairs],
+        summary=summary))
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import DEFAULT_RUN, parse_seeds, seed_runs, trained_run
+from common import DEFAULT_RUN, parse_seeds, record, seed_runs, trained_run, write_json
 from executor import make_executor
 from success import evaluate_table, row_settings
 from vis2plan.context import RunContext
@@ -106,6 +106,9 @@ def main() -> None:
                     help="train the seeds with these vis2plan train settings ('' for the default recipe) into the "
                          "A/B's cache (policy_ab.py's), reusing what an A/B trained and evaluated, instead of the "
                          "run's own recipe in RUN/policy-seeds/")
+    ap.add_argument("--json", default=None, metavar="FILE",
+                    help="also write the figures as JSON, with the command line, the run, the seeds, the machine "
+                         "and the code's commit (benchmarks/render_results.py renders docs/results.md from them)")
     args = ap.parse_args()
     if args.trials < 1:
         ap.error(f"--trials must be at least 1, not {args.trials}")
@@ -127,6 +130,8 @@ def main() -> None:
         table[s, "last"] = table[s, RECIPE_ROW]
     avg = {k: _averages(v) for k, v in table.items()}
 
+    if args.recipe is not None:
+        print(f"\nrecipe: {args.recipe or '(the default recipe)'}")
     print(f"\nVis2Plan-A* success per task and policy training seed ({args.trials} trials each, the same trials):")
     print(f"{'task':22s}" + "".join(f"{'seed ' + str(s):>9s}" for s in seeds) + f"{'mean':>9s}")
     for i, task in enumerate(tasks):
@@ -153,6 +158,12 @@ def main() -> None:
             if row == "last" and same:
                 line += f" (seed {', '.join(map(str, same))}: selection kept the last, the same policy)"
             print(line)
+    play = RunContext(run.path).run.config().get("benchmark", {})
+    write_json(args.json, record(
+        benchmark="policy_seeds", run=str(args.run), play_seed=play.get("play_seed"), episodes=play.get("play_episodes"),
+        recipe=args.recipe, seeds=seeds, trials=args.trials, tasks=[t.name for t in tasks], targets=TARGETS,
+        rows={row: {str(s): {"per_task": {r["name"]: r["success_rate"] for r in table[s, row]}, **avg[s, row]}
+                    for s in seeds} for row in dict.fromkeys(r for _, r in table)}))
 
 
 if __name__ == "__main__":

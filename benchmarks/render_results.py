@@ -1,0 +1,181 @@
+"""docs/results.md and the README's headline table, rendered from the benchmarks' committed JSON.
+
+The JSON files in ``benchmarks/results/`` are what the benchmark scripts wrote with ``--json FILE``
+(the figures, the command line, the seeds, the machine and the code's commit); nothing here is typed
+by hand. ``--check`` renders into memory and fails, naming the file, where docs/results.md or the
+README's table (between its ``results`` markers) differs from what the JSON gives: a figure changed
+in a JSON file, or edited in the docs, is caught by the test suite.
+
+    python benchmarks/policy_seeds.py --recipe "" --json benchmarks/results/kitchen-9301.json
+    python benchmarks/render_results.py [--check]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = Path(__file__).resolve().parent / "results"
+BEGIN, END = "<!-- results:begin (benchmarks/render_results.py) -->", "<!-- results:end -->"
+RECIPE_ROW, BASELINE_ROW = "vis2plan-astar", "direct"
+
+
+def load(folder: Path) -> list[dict]:
+    """Every result file of ``folder``, in name order, each with its ``file`` name; SystemExit with
+    one line for a file that is not a benchmark's JSON."""
+    out = []
+    for path in sorted(folder.glob("*.json")):
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"{path}: not JSON ({e})") from None
+        if not isinstance(data, dict) or data.get("benchmark") not in RENDER:
+            raise SystemExit(f"{path}: not a result this script renders (benchmark: {sorted(RENDER)})")
+        out.append({**data, "file": path.name})
+    return out
+
+
+def _mean(values) -> float:
+    values = [v for v in values if v == v]
+    return sum(values) / len(values) if values else float("nan")
+
+
+def _sd(values) -> float:
+    m = _mean(values)
+    return (sum((v - m) ** 2 for v in values) / (len(values) - 1)) ** 0.5 if len(values) > 1 else float("nan")
+
+
+def _command(r: dict) -> str:
+    cmd = list(r["command"])
+    if cmd and cmd[0].startswith("python"):
+        cmd[0] = "python"
+    return " ".join(a if a and " " not in a and '"' not in a else json.dumps(a) for a in cmd)
+
+
+def _made(r: dict) -> str:
+    m = r.get("machine", {})
+    return (f"`{_command(r)}` (commit `{str(r.get('commit', '?'))[:12]}`, {r.get('date', '?')}, "
+            f"{m.get('cpus', '?')} cores{', ' + m['processor'] if m.get('processor') else ''})")
+
+
+def _title(r: dict) -> str:
+    recipe = r.get("recipe")
+    recipe = "the run's own recipe" if recipe is None else (f"`{recipe}`" if recipe else "the default recipe")
+    return f"Kitchen, play seed {r.get('play_seed', '?')} ({r.get('episodes', '?')} episodes), {recipe}"
+
+
+def seeds_section(r: dict) -> str:
+    """A policy_seeds.py result: Vis2Plan-A*'s success per task and training seed, the horizons'
+    means beside the targets, the direct row."""
+    seeds = [str(s) for s in r["seeds"]]
+    rows = r["rows"]
+    main = rows[RECIPE_ROW]
+    lines = [f"## {_title(r)}", "",
+             f"Vis2Plan-A* with the learned policy, {r['trials']} trials per task, the same trials for every seed.",
+             "", "| task | " + " | ".join(f"seed {s}" for s in seeds) + " | mean |",
+             "|---|" + "---:|" * (len(seeds) + 1)]
+    for task in r["tasks"]:
+        vals = [main[s]["per_task"][task] for s in seeds]
+        lines.append(f"| {task} | " + " | ".join(f"{v:.2f}" for v in vals) + f" | {_mean(vals):.2f} |")
+    for h, (target, each) in r["targets"].items():
+        vals = [main[s][h] for s in seeds]
+        lines.append(f"| **{h} average** | " + " | ".join(f"{v:.2f}" for v in vals) + f" | **{_mean(vals):.3f}** |")
+    if BASELINE_ROW in rows:
+        for h in r["targets"]:
+            vals = [rows[BASELINE_ROW][s][h] for s in seeds]
+            lines.append(f"| {h} average, `direct` | " + " | ".join(f"{v:.2f}" for v in vals)
+                         + f" | {_mean(vals):.3f} |")
+    lines.append("")
+    for h, (target, each) in r["targets"].items():
+        vals = [main[s][h] for s in seeds]
+        met = _mean(vals) >= target and (each is None or min(vals) >= each)
+        lines.append(f"- {h}: mean {_mean(vals):.3f}, sd over seeds {_sd(vals):.3f}; target mean >= {target:.2f}"
+                     + (f", every seed >= {each:.2f}" if each is not None else "") + f": {'met' if met else 'not met'}")
+    lines += ["", f"Made by {_made(r)}.", ""]
+    return "\n".join(lines)
+
+
+def ab_section(r: dict) -> str:
+    """A policy_ab.py result: every pair's figures, the paired differences and their standard errors."""
+    a, b = " ".join(r["a"]) or "(the default recipe)", " ".join(r["b"]) or "(the default recipe)"
+    lines = [f"## A/B: `{b}` against `{a}`", "",
+             f"Vis2Plan-A*, {r['trials']} trials per task, the same trials for both recipes.", "",
+             "| play | seed | short A | short B | long A | long B | long B - A |", "|---:|---:|---:|---:|---:|---:|---:|"]
+    for p in r["pairs"]:
+        lines.append(f"| {p['play_seed']} | {p['seed']} | {p['A']['short']:.2f} | {p['B']['short']:.2f} | "
+                     f"{p['A']['long']:.2f} | {p['B']['long']:.2f} | {p['B']['long'] - p['A']['long']:+.2f} |")
+    lines.append("")
+    for scope, h in r["summary"].items():
+        parts = [f"{k} B - A {v['diff']:+.3f} (se {v['se']:.3f})" for k, v in h.items()]
+        lines.append(f"- {scope}: " + "; ".join(parts))
+    lines += ["", f"Made by {_made(r)}.", ""]
+    return "\n".join(lines)
+
+
+RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section}
+
+
+def results_page(results: list[dict]) -> str:
+    head = ["# Results", "", "[Back to the README](../README.md) · [Benchmarks](benchmarks.md) · "
+            "[Experiments](experiments.md)", "",
+            "Rendered by `benchmarks/render_results.py` from the JSON the benchmarks wrote "
+            "(`benchmarks/results/`); do not edit by hand.", ""]
+    return "\n".join(head) + "\n".join(RENDER[r["benchmark"]](r) for r in results)
+
+
+def headline(results: list[dict]) -> str:
+    """The README's table: each policy_seeds result's horizon means over its seeds."""
+    rows = ["| play | short | long | long, `direct` | seeds |", "|---|---:|---:|---:|---|"]
+    for r in results:
+        if r["benchmark"] != "policy_seeds":
+            continue
+        seeds = [str(s) for s in r["seeds"]]
+        main = r["rows"][RECIPE_ROW]
+        direct = r["rows"].get(BASELINE_ROW)
+        d = f"{_mean([direct[s]['long'] for s in seeds]):.3f}" if direct else ""
+        rows.append(f"| seed {r.get('play_seed', '?')}, {r.get('episodes', '?')} episodes | "
+                    f"{_mean([main[s]['short'] for s in seeds]):.3f} | {_mean([main[s]['long'] for s in seeds]):.3f} | "
+                    f"{d} | {', '.join(seeds)} ([each](docs/results.md)) |")
+    return "\n".join(rows)
+
+
+def with_headline(readme: str, table: str) -> str:
+    """The README with ``table`` between its markers (SystemExit where it has none)."""
+    if BEGIN not in readme or END not in readme:
+        raise SystemExit(f"README.md has no results markers ({BEGIN} ... {END})")
+    before, rest = readme.split(BEGIN, 1)
+    return before + BEGIN + "\n" + table + "\n" + END + rest.split(END, 1)[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="change nothing; fail where the docs differ from the JSON")
+    ap.add_argument("--results", default=str(RESULTS), help="the folder of result JSON (default benchmarks/results)")
+    ap.add_argument("--root", default=str(ROOT), help="the repository whose README.md and docs/ to render into")
+    args = ap.parse_args(argv)
+    root = Path(args.root)
+    results = load(Path(args.results))
+    page = results_page(results)
+    readme_path, page_path = root / "README.md", root / "docs" / "results.md"
+    readme = with_headline(readme_path.read_text(), headline(results))
+    stale = [p.relative_to(root).as_posix() for p, text in ((page_path, page), (readme_path, readme))
+             if not p.exists() or p.read_text() != text]
+    if args.check:
+        if stale:
+            print(f"out of date with {args.results}: {', '.join(stale)} (python benchmarks/render_results.py)",
+                  file=sys.stderr)
+            return 1
+        return 0
+    page_path.parent.mkdir(exist_ok=True)
+    for p, text in ((page_path, page), (readme_path, readme)):
+        if p.relative_to(root).as_posix() in stale:
+            p.write_text(text)
+            print(f"wrote {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -217,21 +217,26 @@ def environment_note() -> str:
     return f"{os.cpu_count()} CPU cores visible"
 
 
+def _commit() -> str:
+    """The code's commit, ``+dirty`` where the work tree had changes."""
+    def git(*args):
+        return subprocess.run(["git", *args], capture_output=True, text=True, cwd=Path(__file__).parent).stdout.strip()
+
+    commit = git("rev-parse", "HEAD")
+    return commit + "+dirty" if commit and git("status", "--porcelain", "--untracked-files=no") else commit
+
+
+#: taken when a benchmark starts: the code it runs, not what the work tree holds when it ends
+COMMIT = _commit()
+
+
 def record(**figures) -> dict:
     """A benchmark's JSON (``--json FILE``): its figures with what made them: the command line, the
-    machine, the date and the code's commit (with ``+dirty`` where the work tree had changes)."""
+    machine, the date and the code's commit as the benchmark started (:data:`COMMIT`)."""
     import datetime
     import platform
 
-    here = Path(__file__).parent
-
-    def git(*args):
-        return subprocess.run(["git", *args], capture_output=True, text=True, cwd=here).stdout.strip()
-
-    commit = git("rev-parse", "HEAD")
-    if commit and git("status", "--porcelain", "--untracked-files=no"):
-        commit += "+dirty"
-    return {"command": [Path(sys.executable).name, *sys.argv], "commit": commit,
+    return {"command": [Path(sys.executable).name, *sys.argv], "commit": COMMIT,
             "date": datetime.date.today().isoformat(),
             "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "processor": _cpu_name()},
             **figures}

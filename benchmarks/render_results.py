@@ -32,6 +32,8 @@ def load(folder: Path) -> list[dict]:
             data = json.loads(path.read_text())
         except (OSError, ValueError) as e:
             raise SystemExit(f"{path}: not JSON ({e})") from None
+        if isinstance(data, dict) and "benchmark" not in data and "pairs" in data:
+            data["benchmark"] = "policy_ab"  # written before the benchmarks named themselves
         if not isinstance(data, dict) or data.get("benchmark") not in RENDER:
             raise SystemExit(f"{path}: not a result this script renders (benchmark: {sorted(RENDER)})")
         out.append({**data, "file": path.name})
@@ -50,14 +52,15 @@ def _sd(values) -> float:
 
 def _command(r: dict) -> str:
     cmd = list(r["command"])
-    if cmd and cmd[0].startswith("python"):
+    if cmd and Path(cmd[0]).name.startswith("python"):
         cmd[0] = "python"
     return " ".join(a if a and " " not in a and '"' not in a else json.dumps(a) for a in cmd)
 
 
 def _made(r: dict) -> str:
     m = r.get("machine", {})
-    return (f"`{_command(r)}` (commit `{str(r.get('commit', '?'))[:12]}`, {r.get('date', '?')}, "
+    when = f"{r['date']}, " if r.get("date") else ""
+    return (f"`{_command(r)}` (commit `{str(r.get('commit', '?'))[:12]}`, {when}"
             f"{m.get('cpus', '?')} cores{', ' + m['processor'] if m.get('processor') else ''})")
 
 
@@ -111,7 +114,7 @@ def ab_section(r: dict) -> str:
     for scope, h in r["summary"].items():
         parts = [f"{k} B - A {v['diff']:+.3f} (se {v['se']:.3f})" for k, v in h.items()]
         lines.append(f"- {scope}: " + "; ".join(parts))
-    lines += ["", f"Made by {_made(r)}.", ""]
+    lines += ["", f"Made by {_made(r)}." + (f" {r['note'][0].upper()}{r['note'][1:]}." if r.get("note") else ""), ""]
     return "\n".join(lines)
 
 
@@ -123,7 +126,7 @@ def results_page(results: list[dict]) -> str:
             "[Experiments](experiments.md)", "",
             "Rendered by `benchmarks/render_results.py` from the JSON the benchmarks wrote "
             "(`benchmarks/results/`); do not edit by hand.", ""]
-    return "\n".join(head) + "\n".join(RENDER[r["benchmark"]](r) for r in results)
+    return "\n".join(head) + "\n" + "\n".join(RENDER[r["benchmark"]](r) for r in results)
 
 
 def headline(results: list[dict]) -> str:

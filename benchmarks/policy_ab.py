@@ -122,8 +122,9 @@ def training(run: Path, recipe: dict, argv: list[str], seed: int, threads: int, 
                                    "settings.json": json.dumps({"recipe": recipe, "argv": argv, "seed": seed})})
 
 
-def evaluation_key(policy: Path, trials: int, tasks: str, code: str, row: str = ROW) -> str:
-    return digest({"policy": policy.name, "row": row, "trials": trials, "tasks": tasks, "trial_seed": 0, "code": code})
+def evaluation_key(policy: Path, trials: int, tasks: str, code: str, row: str = ROW, goals: str = "stages") -> str:
+    return digest({"policy": policy.name, "row": row, "trials": trials, "tasks": tasks, "trial_seed": 0, "code": code,
+                   **({"goals": goals} if goals != "stages" else {})})
 
 
 def eval_code() -> str:
@@ -132,20 +133,21 @@ def eval_code() -> str:
 
 
 def evaluate_cached(jobs: dict, trials: int, tasks_spec: str, workers: int | None, ray: str | None,
-                    label=str) -> dict:
+                    label=str, goals: str = "stages") -> dict:
     """key -> per-task rows of each job (key -> (run, the success table's row, a cached training
     folder)): read from the cache's evals/ where these trials of that policy ran before, else run
-    (success.py's trials: trial seed base 0, ``trials`` per task of ``tasks_spec``) and stored."""
+    (success.py's trials: trial seed base 0, ``trials`` per task of ``tasks_spec``, the goals given
+    as ``goals`` says) and stored."""
     code = eval_code()
     tasks = RunContext(next(iter(jobs.values()))[0]).tasks(tasks_spec)
-    keys = {k: evaluation_key(pol, trials, tasks_spec, code, row) for k, (_, row, pol) in jobs.items()}
+    keys = {k: evaluation_key(pol, trials, tasks_spec, code, row, goals) for k, (_, row, pol) in jobs.items()}
     results, todo = {}, {}
     for k, (run, row, pol) in jobs.items():
         cached = entry("evals", keys[k]) / "tasks.json"
         if cached.exists():
             results[k] = json.loads(cached.read_text())
         else:
-            todo[k] = (*row_settings(row, run), pol / "policy.pt")
+            todo[k] = (*row_settings(row, run, goals=goals), pol / "policy.pt")
     if todo:
         print(f"evaluating {len(todo)} policies ({len(results)} evaluated before), {trials} trials per task",
               flush=True)

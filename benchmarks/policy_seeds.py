@@ -64,11 +64,11 @@ def _run_table(run: Path, seeds: list[int], tasks: list, args) -> dict:
     """(seed, row) -> per-task rows, the seeds trained with the run's own recipe in RUN/policy-seeds/."""
     dirs = seed_runs(run, seeds, args.train_workers or args.workers or 2, args.ray)
     # success.py's own rows, on its trial seeds (base 0), once per policy
-    rows = {(s, row): row_settings(row, dirs[s]) for row in _rows(args) for s in seeds}
+    rows = {(s, row): row_settings(row, dirs[s], goals=args.goals) for row in _rows(args) for s in seeds}
     last = {s: Path(dirs[s]) / "models" / LAST_POLICY for s in seeds} if args.last else {}
     for s, path in last.items():
         if path.exists():  # else the selection kept the last checkpoint: the same policy as the recipe's
-            rows[s, "last"] = (*row_settings(RECIPE_ROW, dirs[s]), path)
+            rows[s, "last"] = (*row_settings(RECIPE_ROW, dirs[s], goals=args.goals), path)
     with make_executor(args.workers, args.ray, local_workers=2) as ex:
         return evaluate_table(rows, tasks, args.trials, ex, _label)
 
@@ -81,7 +81,7 @@ def _cached_table(run: Path, argv: list[str], recipe: dict, seeds: list[int], ar
     code = policy_code()
     policies = {s: training(run, recipe, argv, s, os.cpu_count() or 1, code) for s in seeds}
     jobs = {(s, row): (run, row, policies[s]) for row in _rows(args) for s in seeds}
-    return evaluate_cached(jobs, args.trials, args.tasks, args.workers, args.ray, _label)
+    return evaluate_cached(jobs, args.trials, args.tasks, args.workers, args.ray, _label, args.goals)
 
 
 def main() -> None:
@@ -102,6 +102,9 @@ def main() -> None:
                     help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
     ap.add_argument("--train-workers", type=int, default=None,
                     help="trainings in parallel, the cores shared among them (default --workers, else 2)")
+    ap.add_argument("--goals", choices=("stages", "final"), default="stages",
+                    help="how the tasks' goals are given (default stages: their stages' goal images in order; "
+                         "final: the final goal image only, the method finds the order; see vis2plan eval --goals)")
     ap.add_argument("--recipe", default=None, metavar="SETTINGS",
                     help="train the seeds with these vis2plan train settings ('' for the default recipe) into the "
                          "A/B's cache (policy_ab.py's), reusing what an A/B trained and evaluated, instead of the "
@@ -132,7 +135,9 @@ def main() -> None:
 
     if args.recipe is not None:
         print(f"\nrecipe: {args.recipe or '(the default recipe)'}")
-    print(f"\nVis2Plan-A* success per task and policy training seed ({args.trials} trials each, the same trials):")
+    given = ", final goal images only" if args.goals == "final" else ""
+    print(f"\nVis2Plan-A* success per task and policy training seed ({args.trials} trials each, the same trials"
+          f"{given}):")
     print(f"{'task':22s}" + "".join(f"{'seed ' + str(s):>9s}" for s in seeds) + f"{'mean':>9s}")
     for i, task in enumerate(tasks):
         vals = [table[s, RECIPE_ROW][i]["success_rate"] for s in seeds]
@@ -161,7 +166,7 @@ def main() -> None:
     play = RunContext(run.path).run.config().get("benchmark", {})
     write_json(args.json, record(
         benchmark="policy_seeds", run=str(args.run), play_seed=play.get("play_seed"), episodes=play.get("play_episodes"),
-        recipe=args.recipe, seeds=seeds, trials=args.trials, tasks=[t.name for t in tasks], targets=TARGETS,
+        recipe=args.recipe, goals=args.goals, seeds=seeds, trials=args.trials, tasks=[t.name for t in tasks], targets=TARGETS,
         rows={row: {str(s): {"per_task": {r["name"]: r["success_rate"] for r in table[s, row]}, **avg[s, row]}
                     for s in seeds} for row in dict.fromkeys(r for _, r in table)}))
 

@@ -64,7 +64,8 @@ def _made(r: dict) -> str:
 def _title(r: dict) -> str:
     recipe = r.get("recipe")
     recipe = "the run's own recipe" if recipe is None else (f"`{recipe}`" if recipe else "the default recipe")
-    return f"Kitchen, play seed {r.get('play_seed', '?')} ({r.get('episodes', '?')} episodes), {recipe}"
+    given = ", final goal images only" if r.get("goals") == "final" else ""
+    return f"Kitchen, play seed {r.get('play_seed', '?')} ({r.get('episodes', '?')} episodes), {recipe}{given}"
 
 
 def seeds_section(r: dict) -> str:

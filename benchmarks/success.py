@@ -8,6 +8,10 @@ privileged oracle controller (for diagnosis). >= 20 trials per task by default, 
 seeded perturbations of the paper's initial state; success by the simulator's predicates (400 / 1400
 steps, subgoals in order).
 Targets for Vis2Plan with the learned policy: short-horizon average >= 0.90, long >= 0.80.
+
+``--goals final``: each task given by its final goal image only (the method finds the stages and
+their order, success is the final state by the predicates, the subgoal rate the stages reached in
+any order); ``--goals stages,final`` prints both tables, the same trials for both.
 The figures are one trained policy's; policy_seeds.py shows how they spread over training seeds.
 
 ``--world libero``: the same in LIBERO's KITCHEN_SCENE9 (its own simulator and BDDL predicates,
@@ -47,15 +51,16 @@ ROWS = {
 #: the rows each world's table has by default ("all": every row of ROWS)
 DEFAULT_ROWS = {"kitchen": "all",
                 "libero": "direct,gsr,uvd,vis2plan-astar,vis2plan-fd,vis2plan-oracle"}
-def row_settings(name: str, run_path, views: int | None = None, seed: int = 0) -> tuple:
+def row_settings(name: str, run_path, views: int | None = None, seed: int = 0, goals: str | None = None) -> tuple:
     """Row ``name`` of the table as :func:`vis2plan.trials.evaluate_rows` takes it: (run folder, its
-    eval settings with the row's method, controller, planner and retries, trial seed, goal cache)."""
+    eval settings with the row's method, controller, planner and retries, trial seed, goal cache);
+    ``goals``: how the tasks' goals are given (default: the eval default, their stages)."""
     from dataclasses import replace
 
     method, controller, planner, retry = ROWS[name]
     ctx = RunContext(run_path)
     cfg = replace(ctx.eval_config(), method=method, controller=controller, planner=planner,
-                  **{k: v for k, v in (("retry_after", retry), ("views", views)) if v is not None})
+                  **{k: v for k, v in (("retry_after", retry), ("views", views), ("goals", goals)) if v is not None})
     return str(run_path), cfg, seed, ctx.run.goal_cache
 
 
@@ -95,6 +100,9 @@ def main() -> None:
     ap.add_argument("--rows", default=None, help=f"all, or comma-separated rows of {','.join(ROWS)} "
                                                  "(default: the world's, see DEFAULT_ROWS)")
     ap.add_argument("--seed", type=int, default=0, help="base seed of the trials' initial states (default 0)")
+    ap.add_argument("--goals", default="stages", metavar="MODE[,MODE]",
+                    help="how the tasks' goals are given: stages (their stages' goal images in order, the default), "
+                         "final (the final goal image only), or stages,final for both tables on the same trials")
     ap.add_argument("--policy-seeds", default=None, metavar="S,S,...",
                     help="evaluate every learned row with the policy of each of these training seeds (trained "
                          "into RUN/policy-seeds/seed-S where missing) and print each seed's figures and their "
@@ -108,6 +116,7 @@ def main() -> None:
     ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
                     help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
     args = ap.parse_args()
+    modes = parse_goals(args.goals)
     run = trained_run(args.run or default_run(args.world), world=args.world)
     ctx = RunContext(run.path)
     ctx.check_world(args.world)
@@ -124,24 +133,42 @@ def main() -> None:
           f"per task, trial seed {args.seed}"
           + (f", policy seeds {','.join(map(str, seeds))}" if seeds != [None] else ""), flush=True)
     # a learned row once per policy seed, the oracle (no policy) once
-    keys = [(n, s) for n in names for s in (seeds if ROWS[n][1] == "learned" else seeds[:1])]
-    rows = {(n, s): row_settings(n, dirs[s], args.views, args.seed) for n, s in keys}
+    keys = [(n, s, g) for g in modes for n in names for s in (seeds if ROWS[n][1] == "learned" else seeds[:1])]
+    rows = {(n, s, g): row_settings(n, dirs[s], args.views, args.seed, g) for n, s, g in keys}
 
     def label(key):
-        n, s = key
-        return f"{n} (policy seed {s})" if s is not None and ROWS[n][1] == "learned" else n
+        n, s, g = key
+        return ((f"{n} (policy seed {s})" if s is not None and ROWS[n][1] == "learned" else n)
+                + (f", {g} goals" if len(modes) > 1 else ""))
 
     t0 = time.perf_counter()
     with make_executor(args.workers, args.ray, local_workers=2) as ex:
         done = evaluate_table(rows, tasks, args.trials, ex, label)
-    table: dict[str, dict] = {n: {} for n in names}  # row -> policy seed -> per-task rows
-    for (name, s), per_task in done.items():
-        table[name][s] = per_task
-        print(f"{label((name, s)):32s} short {_average(per_task, 'short'):.2f}  long {_average(per_task, 'long'):.2f}")
+    tables: dict[str, dict] = {g: {n: {} for n in names} for g in modes}  # goals -> row -> policy seed -> per task
+    for (name, s, g), per_task in done.items():
+        tables[g][name][s] = per_task
+        print(f"{label((name, s, g)):32s} short {_average(per_task, 'short'):.2f}  long {_average(per_task, 'long'):.2f}")
     print(f"all rows in {time.perf_counter() - t0:.0f} s, {ex.workers} {ex.name} workers")
-    paper = PAPER_TABLE if args.world == "libero" else {}
+    for g in modes:
+        print_table(tables[g], names, tasks, args.trials, seeds, g, PAPER_TABLE if args.world == "libero" else {})
+
+
+def parse_goals(text: str) -> list[str]:
+    """``--goals``: comma-separated modes of GOAL_MODES; SystemExit with one line otherwise."""
+    from grounding.config import GOAL_MODES
+
+    modes = list(dict.fromkeys(m.strip() for m in text.split(",") if m.strip()))
+    bad = [m for m in modes if m not in GOAL_MODES]
+    if bad or not modes:
+        raise SystemExit(f"--goals {text!r}: use {' or '.join(GOAL_MODES)} (or both, comma-separated)")
+    return modes
+
+
+def print_table(table: dict, names: list[str], tasks: list, trials: int, seeds: list, goals: str, paper: dict) -> None:
+    """One protocol's table: success per task and row, the horizons' averages, subgoal and retry rates."""
     many = len(seeds) > 1
-    print(f"\nsuccess rate per task ({args.trials} trials each" + (", mean over the policy seeds" if many else "")
+    given = "final goal image only" if goals == "final" else "stages' goal images in order"
+    print(f"\nsuccess rate per task, {given} ({trials} trials each" + (", mean over the policy seeds" if many else "")
           + "; 'oracle' = privileged scripted controller"
           + ("; paper: the paper's Table 1, LIBERO, mean over 5 seeds" if paper else "") + "):")
     print(f"{'task':22s}" + "".join(f"{n:>17s}" for n in names) + "".join(f"{'paper ' + p:>20s}" for p in paper))

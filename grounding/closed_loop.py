@@ -3,8 +3,9 @@
 Every chunk: the labeler says which node the current image is in, C(O_t) gives candidates for the
 next node, the symbolic planner plans from them to the goal, grounding picks the visual plan and
 the policy acts toward its first subgoal for ``execute`` steps.  Goals are given as goal images,
-as in the paper; a long task is a sequence of goal images, pursued in order.  Success is judged by
-the simulator's own predicates only.
+as in the paper: a long task as its stages' goal images, pursued in order (``goals="stages"``), or
+as its final goal image only (``goals="final"``: the method finds the order, the planner plans
+across the stages).  Success is judged by the simulator's own predicates only.
 
 Methods: ``vis2plan``, ``gsr`` and ``uvd`` (the graph baselines' first subgoals), ``direct`` (the
 policy sees only the final goal image).  Controllers: ``learned`` (the policy) or ``oracle``, a
@@ -19,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grounding.config import EvalConfig
+from grounding.config import GOAL_MODES, EvalConfig
 from grounding.data import FrameStore, downsample
 from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
@@ -62,11 +63,14 @@ class ClosedLoop:
     def __init__(self, graph, labeler, grounder: Grounder, policy: Policy | None, store_policy: FrameStore | None,
                  play, segmentation_ids: dict[str, int], method: str = "vis2plan", controller: str = "learned",
                  solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = EvalConfig.lookahead,
-                 retry_after: int = RETRY_AFTER, world: World | None = None, budget: dict | None = None):
+                 retry_after: int = RETRY_AFTER, world: World | None = None, budget: dict | None = None,
+                 goals: str = EvalConfig.goals):
         if method not in METHODS:
             raise GroundingError(f"unknown method {method!r}; methods are {', '.join(METHODS)}")
         if controller not in CONTROLLERS:
             raise GroundingError(f"unknown controller {controller!r}; use learned or oracle")
+        if goals not in GOAL_MODES:
+            raise GroundingError(f"unknown goals {goals!r}; use {' or '.join(GOAL_MODES)}")
         if controller == "learned" and policy is None:
             raise GroundingError("the learned controller needs a trained policy (vis2plan train RUN --what policy)")
         self.graph, self.labeler, self.grounder, self.policy = graph, labeler, grounder, policy
@@ -74,6 +78,7 @@ class ClosedLoop:
         self.play = play
         self.ids = segmentation_ids
         self.method, self.controller = method, controller
+        self.goals = goals
         self.solve_path = solve_path
         self.frame_graph = frame_graph
         self.record_every = record_every
@@ -185,6 +190,8 @@ class ClosedLoop:
 
     def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
         goal_images = goal_images or self.env.goal_images(task, seed)
+        if self.goals == "final":  # the last stage's photo shows them all (staged one after another)
+            goal_images = goal_images[-1:]
         goals = [self.goal_state(g) for g in goal_images]
         # the goal images' policy inputs, made once per trial (the policy pursues them many chunks)
         final_inputs = [(self.policy.goal_image(g.rgb, g.segmentation, self._robot_ids),
@@ -195,7 +202,7 @@ class ClosedLoop:
         if self.policy is not None:
             self.policy.reseed(seed)
         rng = np.random.default_rng(seed)
-        progress = TaskProgress(task)
+        progress = TaskProgress(task, ordered=self.goals == "stages")
         budget = self.budget[task.horizon]
         steps, k = 0, 0
         plan_ms: list[float] = []

@@ -182,6 +182,10 @@ class PolicyConfig:
         return sorted({half + round(k * (self.steps - half) / self.select) for k in range(1, self.select + 1)})
 
 
+#: how ``vis2plan eval`` gives a task its goal (EvalConfig.goals)
+GOAL_MODES = ("stages", "final")
+
+
 @dataclass
 class EvalConfig:
     """Settings of ``vis2plan eval``, recorded as ``[eval]`` in the run's ``config.toml``."""
@@ -205,6 +209,10 @@ class EvalConfig:
     record_every: int = 25
     #: seconds a PDDL planner may take per query
     timeout: float = 60.0
+    #: how a task's goal is given (:data:`GOAL_MODES`): ``stages``, its stages' goal images in order,
+    #: each reached before the next is shown; ``final``, its final goal image only, the stages reached
+    #: in any order the method finds
+    goals: str = "stages"
 
     def budget(self, horizon: str) -> int:
         return {"short": self.budget_short, "long": self.budget_long}[horizon]

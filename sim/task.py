@@ -73,20 +73,28 @@ def satisfied(world: "World", assignment: dict[str, str]) -> bool:
 
 
 class TaskProgress:
-    """Tracks a task's subgoals, which must be achieved in order."""
+    """Tracks a task's subgoals: achieved in order (``ordered``, the per-stage protocol), or each
+    counted once it has held, in any order, the task done once its final goal holds (``ordered=False``:
+    the task given by its final goal only)."""
 
-    def __init__(self, task: Task):
+    def __init__(self, task: Task, ordered: bool = True):
         self.task = task
+        self.ordered = ordered
         self.achieved = 0
+        self._reached: set[int] = set()
 
     def update(self, world: "World") -> bool:
-        """Advance past every subgoal now satisfied (in order); True once the whole task holds."""
-        while self.achieved < len(self.task.subgoals) and satisfied(world, self.task.subgoal(self.achieved)):
-            self.achieved += 1
+        """Count every subgoal now satisfied (in order, or any); True once the whole task holds."""
+        if self.ordered:
+            while self.achieved < len(self.task.subgoals) and satisfied(world, self.task.subgoal(self.achieved)):
+                self.achieved += 1
+        else:
+            self._reached |= {k for k in range(len(self.task.subgoals)) if satisfied(world, self.task.subgoal(k))}
+            self.achieved = len(self._reached)
         return self.done(world)
 
     def done(self, world: "World") -> bool:
-        return self.achieved == len(self.task.subgoals) and satisfied(world, self.task.goal)
+        return (self.achieved == len(self.task.subgoals) or not self.ordered) and satisfied(world, self.task.goal)
 
     @property
     def subgoal_rate(self) -> float:

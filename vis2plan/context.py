@@ -213,4 +213,5 @@ class RunContext:
             uvd_graph(store, self.models) if method == "uvd" else None
         return ClosedLoop(graph, self.resolver.labeler, grounder, policy, store, play, play.segmentation_ids, method,
                           controller, self.solve_path(planner, cfg.timeout), fg, lookahead=cfg.lookahead,
-                          retry_after=cfg.retry_after, budget={"short": cfg.budget_short, "long": cfg.budget_long})
+                          retry_after=cfg.retry_after, budget={"short": cfg.budget_short, "long": cfg.budget_long},
+                          goals=cfg.goals)

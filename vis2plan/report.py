@@ -134,12 +134,44 @@ def _demo_notice(demo: dict) -> str:
     return f'<p class="notice">{body}</p>'
 
 
-def _side_by_side(read: list) -> str:
-    """Learned and oracle success per task in one table, for each method and planner evaluated with both."""
+#: what each way of giving a task's goal measures (the report and ``vis2plan eval --help`` say it)
+PROTOCOLS = {"stages": "its stages' goal images in order, so every stage is about one symbolic step and "
+                       "the planner has little to decide",
+             "final": "its final goal image only, so the method must find the stages and their order: what "
+                      "symbolic planning buys"}
+
+
+def _given(r) -> str:
+    return "" if getattr(r, "goals", "stages") == "stages" else ", final goal image only"
+
+
+def _protocols(read: list) -> str:
+    """Each method's success per task with the goal given both ways, where both were evaluated."""
     out = ""
-    for (method, planner) in dict.fromkeys((r.method, r.planner) for r in read):
-        learned = [r for r in read if (r.method, r.planner) == (method, planner) and not r.is_oracle]
-        oracle = [r for r in read if (r.method, r.planner) == (method, planner) and r.is_oracle]
+    for key in dict.fromkeys((r.method, r.planner, r.is_oracle) for r in read):
+        same = {r.goals: r for r in read if (r.method, r.planner, r.is_oracle) == key}
+        if not ("stages" in same and "final" in same):
+            continue
+        f = {t["name"]: t for t in same["final"].tasks}
+        rows = [{"task": t["name"], "horizon": t.get("horizon"), "stages given": t.get("success_rate"),
+                 "final goal only": f.get(t["name"], {}).get("success_rate"),
+                 "final: stages reached": f.get(t["name"], {}).get("subgoal_rate")} for t in same["stages"].tasks]
+        method, planner, oracle = key
+        who = ORACLE_LABEL if oracle else "learned policy"
+        out += (f"<h3>{html.escape(str(method))}, {html.escape(who)}, planner {html.escape(str(planner))}: "
+                "the goal given two ways</h3>"
+                f"<p>Stages: each task given {PROTOCOLS['stages']}. Final: {PROTOCOLS['final']}.</p>"
+                + _table(rows, ["task", "horizon", "stages given", "final goal only", "final: stages reached"]))
+    return out
+
+
+def _side_by_side(read: list) -> str:
+    """Learned and oracle success per task in one table, for each method, planner and goal protocol
+    evaluated with both."""
+    out = ""
+    for (method, planner, goals) in dict.fromkeys((r.method, r.planner, r.goals) for r in read):
+        learned = [r for r in read if (r.method, r.planner, r.goals) == (method, planner, goals) and not r.is_oracle]
+        oracle = [r for r in read if (r.method, r.planner, r.goals) == (method, planner, goals) and r.is_oracle]
         if not (learned and oracle):
             continue
         o = {t["name"]: t for t in oracle[0].tasks}
@@ -147,7 +179,8 @@ def _side_by_side(read: list) -> str:
                  "learned policy": t.get("success_rate"), "oracle (privileged)": o.get(t["name"], {}).get("success_rate"),
                  "learned subgoals": t.get("subgoal_rate"),
                  "oracle subgoals": o.get(t["name"], {}).get("subgoal_rate")} for t in learned[0].tasks]
-        out += (f"<h3>{html.escape(str(method))}, planner {html.escape(str(planner))}: the learned policy beside the "
+        out += (f"<h3>{html.escape(str(method))}, planner {html.escape(str(planner))}{_given(learned[0])}: "
+                "the learned policy beside the "
                 f"{html.escape(ORACLE_LABEL)}</h3>"
                 + _table(rows, ["task", "horizon", "trials", "learned policy", "oracle (privileged)", "learned subgoals",
                                 "oracle subgoals"]))
@@ -281,11 +314,11 @@ def build_report(run: RunDir) -> Path:
         libero = [r for _, r in read if r.world == "libero"]
         if libero:
             body += _libero_table(libero)
-        body += _side_by_side([r for _, r in read])
+        body += _protocols([r for _, r in read]) + _side_by_side([r for _, r in read])
         for f, r in read:
             policy = ORACLE_LABEL if r.is_oracle else f"{r.policy} policy"
             body += (f"<h3>{html.escape(str(r.method))}, {html.escape(policy)}, "
-                     f"planner {html.escape(str(r.planner))}</h3>")
+                     f"planner {html.escape(str(r.planner))}{html.escape(_given(r))}</h3>")
             body += _table(r.tasks, ["name", "horizon", "trials", "success_rate", "subgoal_rate", "mean_steps"])
             sheet = run.rollouts_of(f)
             body += _img(run, os.path.relpath(sheet, run.path), "rollouts")

@@ -40,6 +40,8 @@ class EvalResults:
     tasks: list[dict] = field(default_factory=list)
     #: the world evaluated in (files from before worlds were named are the kitchen's)
     world: str = "kitchen"
+    #: how the tasks' goals were given (grounding.config.GOAL_MODES; files from before are "stages")
+    goals: str = "stages"
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=1)

@@ -241,8 +241,8 @@ class RunDir:
         except ResultsError as e:
             raise RunError(str(e)) from None
 
-    def write_eval(self, results, method: str, planner: str, controller: str) -> Path:
-        return atomic_write(self.eval_results(method, planner, controller)[0], results.to_json())
+    def write_eval(self, results, method: str, planner: str, controller: str, goals: str = "stages") -> Path:
+        return atomic_write(self.eval_results(method, planner, controller, goals)[0], results.to_json())
 
     def read_eval(self, path: Path):
         """An :class:`~vis2plan.results.EvalResults` from one of ``eval/results_*.json``."""
@@ -458,9 +458,11 @@ class RunDir:
         """``plans/solve_<planner>_<encoding>.json``; each ``cmd:`` template gets its own file."""
         return self.plans / f"solve_{planner_tag(planner)}_{encoding}.json"
 
-    def eval_results(self, method: str, planner: str, controller: str) -> tuple[Path, Path]:
-        """``eval/results_<tag>.json`` and ``eval/rollouts_<tag>.png`` of one eval setting."""
-        results = self.eval / f"results_{method}_{planner_tag(planner)}_{controller}.json"
+    def eval_results(self, method: str, planner: str, controller: str, goals: str = "stages") -> tuple[Path, Path]:
+        """``eval/results_<tag>.json`` and ``eval/rollouts_<tag>.png`` of one eval setting (the tag
+        ends in ``_final`` for tasks given by their final goal image only)."""
+        tag = "" if goals == "stages" else f"_{goals}"
+        results = self.eval / f"results_{method}_{planner_tag(planner)}_{controller}{tag}.json"
         return results, self.rollouts_of(results)
 
     # ------------------------------------------------------------------ models

@@ -133,3 +133,37 @@ def test_eval_records_its_retry_and_view_settings(run_with_policy, capsys):
     rec = run_with_policy.config()["eval"]
     assert rec["retry_after"] == 0 and rec["views"] == 2 and rec["tasks"] == task.name and rec["trials"] == 1
     assert rec["budget_short"] == EvalConfig.budget_short and rec["lookahead"] == EvalConfig.lookahead
+
+
+def test_final_goals_plan_across_the_stages(run_with_policy):
+    """A long task given by its final goal image only: Vis2Plan plans across its stages to it, and
+    the privileged oracle following the plans reaches the final state."""
+    ctx = RunContext(run_with_policy)
+    loop = ctx.closed_loop("vis2plan", "oracle", "astar", cfg=ctx.eval_config(goals="final"))
+    assert loop.goals == "final"
+    for name, task in TASKS.items():
+        if task.horizon != "long":
+            continue
+        try:
+            loop.goal_state(make_goal_images(task, 1)[-1])
+        except GroundingError:
+            continue
+        r = loop.run(task, 1)
+        assert r.success and r.subgoal_rate == 1.0, (name, r)
+        return
+    pytest.skip("the small graph shows none of the long tasks' final goals")
+
+
+def test_eval_goals_final_writes_its_own_results(run_with_policy, capsys):
+    r = str(run_with_policy.path)
+    assert main(["eval", r, "--goals", "nope"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--goals" in err and "invalid choice" in err and len(err.splitlines()) == 1
+    _, task = _reachable_short_task(run_with_policy)
+    assert main(["eval", r, "--tasks", task.name, "--trials", "1", "--policy", "oracle", "--goals", "final"]) == 0
+    out = capsys.readouterr().out
+    assert "final goal images only" in out
+    path = run_with_policy.eval_results("vis2plan", "astar", "oracle", "final")[0]
+    res = run_with_policy.read_eval(path)
+    assert res.goals == "final" and res.tasks[0]["success_rate"] == 1.0
+    assert run_with_policy.path / "eval" / "results_vis2plan_astar_oracle_final.json" == path

@@ -9,7 +9,7 @@ from vis2plan.commands.common import (add_executor_args, executor_from_args, non
 
 
 def add_parser(sub) -> None:
-    from grounding.config import DEFAULT_VIEWS, EvalConfig
+    from grounding.config import DEFAULT_VIEWS, GOAL_MODES, EvalConfig
 
     from sim.libero.scene import EVAL_SETTINGS as libero
 
@@ -23,7 +23,7 @@ def add_parser(sub) -> None:
                                    f"simulator's predicates within the world's step budget (the kitchen's {d.budget_short} "
                                    f"short / {d.budget_long} long steps at 10 Hz; LIBERO's {libero['budget_short']} / "
                                    f"{libero['budget_long']} at 20 Hz), subgoals "
-                                   "in order. Settings are recorded as [eval] in RUN/config.toml. "
+                                   "in order (--goals final: the final goal image only, the stages in any order). Settings are recorded as [eval] in RUN/config.toml. "
                                    "--policy oracle is a privileged scripted controller, for diagnosis only.")
     p.add_argument("run", metavar="RUN")
     p.add_argument("--world", default=None, metavar="NAME",
@@ -37,6 +37,11 @@ def add_parser(sub) -> None:
                    help=f"controller (default {d.controller})")
     p.add_argument("--method", choices=["vis2plan", "gsr", "uvd", "direct"], default=d.method,
                    help=f"default {d.method}; direct gives the policy only the final goal image")
+    p.add_argument("--goals", choices=GOAL_MODES, default=d.goals,
+                   help=f"how a task's goal is given (default {d.goals}): stages, its stages' goal images in order, "
+                        "each shown once the last is reached; final, its final goal image only, so the method "
+                        "must find the stages' order (the planner plans across them, direct has the policy go "
+                        "straight for it); success is the final state by the world's predicates either way")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"seed of the trials' perturbations (default {d.seed})")
     p.add_argument("--budget-short", type=positive_int, default=None, metavar="STEPS",
                    help=f"steps a short task may take (default: the world's; the kitchen's {d.budget_short})")
@@ -73,7 +78,8 @@ def run(args) -> int:
     run = ctx.run
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
                           method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
-                          timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long)
+                          timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long,
+                          goals=args.goals)
     with executor_from_args(args) as ex:
         if ex.runs_here(len(tasks) * cfg.trials):  # built here: its bars shown, its errors said first
             prime(run.path, cfg, ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg))
@@ -85,8 +91,8 @@ def run(args) -> int:
     out = EvalResults(planner=args.planner, policy=label, method=args.method, seed=args.seed,
                       retry_after=cfg.retry_after if args.policy == "learned" else 0,
                       views=cfg.views if args.policy == "learned" else 0, tasks=res["tasks"],
-                      world=ctx.world_name)
-    results_path = run.write_eval(out, args.method, args.planner, args.policy)
+                      world=ctx.world_name, goals=cfg.goals)
+    results_path = run.write_eval(out, args.method, args.planner, args.policy, cfg.goals)
     rollouts_path = run.rollouts_of(results_path)
     sheets = [(name, frames) for name, frames in res["rollouts"].items() if frames]
     if sheets:  # one rollout per task: a row of six frames each
@@ -102,7 +108,9 @@ def run(args) -> int:
     if args.json:
         print(out.to_json())
         return 0
-    print(f"{args.method} with the {label} policy, planner {args.planner}, {args.trials} trials per task:")
+    given = "final goal images only" if cfg.goals == "final" else "the stages' goal images in order"
+    print(f"{args.method} with the {label} policy, planner {args.planner}, {args.trials} trials per task, "
+          f"{given}:")
     rows = [dict(r, success=f"{r['success_rate']:.2f}", subgoals=f"{r['subgoal_rate']:.2f}") for r in res["tasks"]]
     print_table(rows, ["name", "horizon", "trials", "success", "subgoals"])
     for h, mean in out.horizon_means().items():

@@ -120,7 +120,7 @@ def _demo_notice(demo: dict) -> str:
                 "controller: where it succeeds, the symbols, planner and subgoal images work and the failures are the "
                 "small policy's. For figures that measure the method, run <code>make demo</code> (a larger recipe) or "
                 "the benchmarks (<code>benchmarks/policy_seeds.py</code>: the full recipe, 20 trials per task, over "
-                "training seeds; the README's Benchmarks section gives their figures).")
+                "training seeds; docs/benchmarks.md and docs/results.md give their figures).")
     else:
         from grounding.config import PolicyConfig
 
@@ -215,7 +215,7 @@ def build_report(run: RunDir) -> Path:
                 "keyframes.</p>")
         if demo.get("name") == "quick":
             body += ('<p class="notice">Keyframes come from each episode\'s own S<sub>t</sub>: the quick settings\' '
-                     "fewer episodes do not change them (the README's demo section shows the same episodes giving the "
+                     "fewer episodes do not change them (docs/guide.md's demo section shows the same episodes giving the "
                      "same keyframes at 10 and at 40 episodes). Where the play moves on from a scene without pausing, "
                      "S<sub>t</sub> has no peak there and that scene gets no keyframe: a limit of the stable-state "
                      "rule, not of the quick settings.</p>")

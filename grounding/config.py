@@ -59,8 +59,10 @@ class PolicyConfig:
     keyframe_goals: float = 0.7
     #: share of those keyframe goals replaced by a keyframe of the same node from any episode (the
     #: kind of subgoal image Vis2Plan's grounding picks: a dataset image of the node, seldom the
-    #: episode's own future); 0: always the episode's own next keyframe
-    cross_episode_goals: float = 0.0
+    #: episode's own future); 0: always the episode's own next keyframe. 0.5 lifted long-horizon
+    #: success by 0.063 (standard error 0.026) over 3 training seeds on 2 play seeds
+    #: (docs/experiments.md). The frozen encoder always learns from the episode's own goals
+    cross_episode_goals: float = 0.5
     #: how the members get their image features. "frozen": one encoder, trained end to end by
     #: behaviour cloning for :attr:`encoder_steps` steps with the seed :attr:`encoder_seed` (the
     #: recipe's own loss, goals and augmentation), then frozen; the features of every frame in
@@ -85,8 +87,9 @@ class PolicyConfig:
     #: own, from their seeds) on the cached maps, which keep where things are
     frozen_convs: int = 4
     #: per member (:attr:`ensemble`): its trunk's and head's steps on the frozen features, or
-    #: (``encoder="end-to-end"``) its whole network's (that recipe was measured with 12000)
-    steps: int = 20000
+    #: (``encoder="end-to-end"``) its whole network's (that recipe was measured with 12000).
+    #: 16000 did as well as 20000 on held-out play, at four fifths of the time
+    steps: int = 16000
     batch: int = 128
     lr: float = 1e-3
     shift: int = 3

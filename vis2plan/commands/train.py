@@ -56,7 +56,7 @@ def add_parser(sub) -> None:
     p.add_argument("--cross-episode-goals", type=float, default=dp.cross_episode_goals, metavar="P",
                    help="share of the policy's keyframe goals replaced by a keyframe of the same graph node from "
                         "any episode, as the subgoal images Vis2Plan grounds its plans in are (default "
-                        f"{dp.cross_episode_goals}: the episode's own next keyframe)")
+                        f"{dp.cross_episode_goals}; 0: always the episode's own next keyframe)")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")

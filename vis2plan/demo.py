@@ -35,7 +35,7 @@ class DemoProfile:
 
 
 PROFILES = {
-    "default": DemoProfile(),  # 12 minutes (707 s) on the README's 2-core machine, 2026-12-22
+    "default": DemoProfile(),  # 11 minutes (651 s) on the README's 2-core machine, 2026-12-22
     "quick": DemoProfile(name="quick", episodes=10, predictor_steps=400, reach_steps=800, policy_encoder_steps=400,
                          policy_steps=1200, trials=1),
 }

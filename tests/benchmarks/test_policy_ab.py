@@ -64,7 +64,7 @@ def test_ab_pairs_seeds_and_reuses_the_cache(small_symbols, tmp_path):
     r3 = _ab("--run", str(run), "--recipe", b, "--seeds", "0,1", "--trials", "1", "--tasks", "turn_on_stove",
              "--workers", "1", cache=cache, script=SCRIPT.with_name("policy_seeds.py"))
     assert r3.returncode == 0, r3.stderr[-2000:]
-    assert "training seed" not in r3.stdout and "evaluating 2 policies (2 evaluated before)" in r3.stdout
+    assert " of --steps" not in r3.stdout and "evaluating 2 policies (2 evaluated before)" in r3.stdout
     b_short = [p["B"]["short"] for p in out["pairs"]]
     avg = next(ln for ln in r3.stdout.splitlines() if ln.startswith("short average")).split()[2:4]
     assert [float(v) for v in avg] == pytest.approx(b_short, abs=0.005)  # B's figures, reused

@@ -179,7 +179,7 @@ def test_cross_episode_goals_are_keyframes_of_the_same_node(tiny_data):
     data, cfg = tiny_data
     idx = np.nonzero(data.next_node >= 0)[0]
     rng = np.random.default_rng(0)
-    own, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0), rng)
+    own, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=0.0), rng)
     assert np.array_equal(own, data.next_keyframe[idx])
     cross, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=1.0), rng)
     for i, g in zip(idx, cross):

@@ -166,6 +166,15 @@ def seed_runs(run_path: Path, seeds: list[int], workers: int, ray: str | None = 
     return dirs
 
 
+def add_trial_args(ap, results_note: str = "") -> None:
+    """``--workers`` and ``--ray``, which every benchmark that runs trials takes alike."""
+    ap.add_argument("--workers", type=int, default=None,
+                    help="trials run in parallel: local processes (default 2), or with --ray the trials in flight "
+                         "(default: the cluster's CPUs)" + results_note)
+    ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
+                    help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
+
+
 def parse_seeds(text: str, what: str = "--seeds") -> list[int]:
     """Comma-separated training seeds (integers >= 0, duplicates dropped); SystemExit otherwise."""
     try:

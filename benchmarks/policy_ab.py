@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import BENCH_EPISODES, linked_run, parse_seeds, record, train_seed, trained_run, write_json
+from common import BENCH_EPISODES, add_trial_args, linked_run, parse_seeds, record, train_seed, trained_run, write_json
 from executor import make_executor
 from success import evaluate_table, row_settings
 from vis2plan.cache import digest, entry, file_digest, source_digest, store
@@ -184,10 +184,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1,2", help="training seeds of both recipes (default 0,1,2)")
     ap.add_argument("--trials", type=int, default=20, help="trials per task (default 20, as success.py)")
     ap.add_argument("--tasks", default="short,long", help="short, long or task names (default short,long)")
-    ap.add_argument("--workers", type=int, default=None,
-                    help="trials in parallel: local processes (default 2), or with --ray the trials in flight")
-    ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
-                    help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
+    add_trial_args(ap)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                     help="torch threads of each training (default: the machine's cores)")
     ap.add_argument("--device", default="cpu",

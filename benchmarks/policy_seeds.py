@@ -37,8 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from common import DEFAULT_RUN, parse_seeds, record, seed_runs, trained_run, write_json
+from common import DEFAULT_RUN, add_trial_args, parse_seeds, record, seed_runs, trained_run, write_json
 from executor import make_executor
+from grounding.config import GOAL_MODES
 from success import evaluate_table, row_settings
 from vis2plan.context import RunContext
 from vis2plan.selection import LAST_POLICY
@@ -95,14 +96,10 @@ def main() -> None:
     ap.add_argument("--last", action="store_true",
                     help="also each seed's last checkpoint where its selection kept an earlier one (selection "
                          "against none, on the same trainings)")
-    ap.add_argument("--workers", type=int, default=None,
-                    help="trials run in parallel: local processes (default 2), or with --ray the trials in flight "
-                         "(default: the cluster's CPUs)")
-    ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
-                    help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
+    add_trial_args(ap)
     ap.add_argument("--train-workers", type=int, default=None,
                     help="trainings in parallel, the cores shared among them (default --workers, else 2)")
-    ap.add_argument("--goals", choices=("stages", "final"), default="stages",
+    ap.add_argument("--goals", choices=GOAL_MODES, default="stages",
                     help="how the tasks' goals are given (default stages: their stages' goal images in order; "
                          "final: the final goal image only, the method finds the order; see vis2plan eval --goals)")
     ap.add_argument("--recipe", default=None, metavar="SETTINGS",
@@ -123,7 +120,8 @@ def main() -> None:
 
         recipe = parse_recipe(args.recipe, "--recipe")  # bad settings: one line, before any work
     run = trained_run(args.run, policy=args.recipe is None)  # --recipe's seeds need no policy of the run's own
-    tasks = RunContext(run.path).tasks(args.tasks)
+    ctx = RunContext(run.path)
+    tasks = ctx.tasks(args.tasks)
     if args.recipe is not None:
         table = _cached_table(run.path, *recipe, seeds, args)
     else:
@@ -163,7 +161,7 @@ def main() -> None:
             if row == "last" and same:
                 line += f" (seed {', '.join(map(str, same))}: selection kept the last, the same policy)"
             print(line)
-    play = RunContext(run.path).run.config().get("benchmark", {})
+    play = ctx.run.config().get("benchmark", {})
     write_json(args.json, record(
         benchmark="policy_seeds", run=str(args.run), play_seed=play.get("play_seed"), episodes=play.get("play_episodes"),
         recipe=args.recipe, goals=args.goals, seeds=seeds, trials=args.trials, tasks=[t.name for t in tasks], targets=TARGETS,

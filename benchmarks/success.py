@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from common import default_run, parse_seeds, seed_runs, trained_run
+from common import add_trial_args, default_run, parse_seeds, seed_runs, trained_run
 from executor import make_executor
 from sim.libero.tasks import PAPER_TABLE, paper_average
 from vis2plan.context import RunContext
@@ -110,11 +110,7 @@ def main() -> None:
     ap.add_argument("--train-workers", type=int, default=1, help="policy trainings in parallel (default 1)")
     ap.add_argument("--views", type=int, default=None,
                     help="test-time augmentation of the learned policy (default: the eval default)")
-    ap.add_argument("--workers", type=int, default=None,
-                    help="trials run in parallel: local processes (default 2), or with --ray the trials in flight "
-                         "(default: the cluster's CPUs); results do not depend on it")
-    ap.add_argument("--ray", nargs="?", const="auto", default=None, metavar="ADDRESS",
-                    help="run the trials on a Ray cluster (HOST:PORT, auto or local; default $VIS2PLAN_RAY)")
+    add_trial_args(ap, "; results do not depend on it")
     args = ap.parse_args()
     modes = parse_goals(args.goals)
     run = trained_run(args.run or default_run(args.world), world=args.world)

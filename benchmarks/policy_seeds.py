@@ -46,6 +46,11 @@ from vis2plan.selection import LAST_POLICY
 
 #: horizon -> (the mean over seeds at least, every seed at least)
 TARGETS = {"short": (0.95, None), "long": (0.80, 0.70)}
+#: with the final goal image only (``--goals final``): the planner must find the order, so the long
+#: tasks' target is lower and Vis2Plan-A* must beat the policy alone by MARGIN, the paired difference
+#: over seeds larger than its standard error
+FINAL_TARGETS = {"short": (0.95, None), "long": (0.70, None)}
+MARGIN = {"long": 0.30}
 RECIPE_ROW, BASELINE_ROW = "vis2plan-astar", "direct"
 
 
@@ -58,7 +63,8 @@ def _label(k) -> str:
 
 
 def _rows(args) -> list[str]:
-    return [RECIPE_ROW] + ([] if args.no_direct else [BASELINE_ROW])
+    extra = [r for r in (args.rows or "").split(",") if r and r != RECIPE_ROW]
+    return list(dict.fromkeys([RECIPE_ROW] + ([] if args.no_direct else [BASELINE_ROW]) + extra))
 
 
 def _run_table(run: Path, seeds: list[int], tasks: list, args) -> dict:
@@ -93,6 +99,9 @@ def main() -> None:
     ap.add_argument("--tasks", default="short,long", help="short, long or task names (default short,long)")
     ap.add_argument("--no-direct", action="store_true",
                     help=f"leave out the {BASELINE_ROW} row (the policy alone), which is evaluated beside by default")
+    ap.add_argument("--rows", default=None, metavar="ROW,ROW",
+                    help="more rows of success.py's table evaluated beside with every seed's policy (say gsr,uvd), "
+                         "each shown with Vis2Plan-A*'s paired difference and its standard error")
     ap.add_argument("--last", action="store_true",
                     help="also each seed's last checkpoint where its selection kept an earlier one (selection "
                          "against none, on the same trainings)")
@@ -115,6 +124,11 @@ def main() -> None:
     if args.recipe is not None and args.last:
         ap.error("--last needs the run's own trainings (RUN/policy-seeds/), not --recipe's cached ones")
     seeds = parse_seeds(args.seeds)
+    from success import ROWS
+
+    unknown = [r for r in (args.rows or "").split(",") if r and r not in ROWS]
+    if unknown:
+        ap.error(f"unknown row {unknown[0]!r}; rows are {', '.join(ROWS)}")
     if args.recipe is not None:
         from policy_ab import parse_recipe
 
@@ -140,7 +154,8 @@ def main() -> None:
     for i, task in enumerate(tasks):
         vals = [table[s, RECIPE_ROW][i]["success_rate"] for s in seeds]
         print(f"{task.name:22s}" + "".join(f"{v:>9.2f}" for v in vals) + f"{np.mean(vals):>9.2f}")
-    for h, (target, each) in TARGETS.items():
+    targets = FINAL_TARGETS if args.goals == "final" else TARGETS
+    for h, (target, each) in targets.items():
         if not any(t.horizon == h for t in tasks):
             continue
         avgs = np.array([avg[s, RECIPE_ROW][h] for s in seeds])
@@ -150,21 +165,29 @@ def main() -> None:
         print(f"  {h}: mean {avgs.mean():.3f}, sd over seeds {sd:.3f}, range {avgs.min():.2f}-{avgs.max():.2f}; "
               f"target mean >= {target:.2f}" + (f", every seed >= {each:.2f}" if each is not None else "")
               + f": {'met' if met else 'not met'}")
-        others = ([BASELINE_ROW] if not args.no_direct else []) + (["last"] if args.last else [])
+        others = _rows(args)[1:] + (["last"] if args.last else [])
         for row in others:
             vals = np.array([avg[s, row][h] for s in seeds])
             line = (f"  {row + ' row' if row != 'last' else 'last checkpoint'} on the same seeds: "
                     + " ".join(f"{v:.2f}" for v in vals) + f", mean {vals.mean():.3f}")
-            if row == "last" and len(seeds) > 1:  # paired over seeds: selection's own effect
+            if len(seeds) > 1:  # paired over seeds: the same trials, the same policy
                 d = avgs - vals
-                line += f"; recipe - last {d.mean():+.3f} (standard error {d.std(ddof=1) / np.sqrt(len(d)):.3f})"
+                line += (f"; {'recipe - last' if row == 'last' else RECIPE_ROW + ' - ' + row} {d.mean():+.3f} "
+                         f"(standard error {d.std(ddof=1) / np.sqrt(len(d)):.3f})")
+            if row == BASELINE_ROW and args.goals == "final" and h in MARGIN and len(seeds) > 1:
+                d = avgs - vals
+                se = d.std(ddof=1) / np.sqrt(len(d))
+                ok = d.mean() >= MARGIN[h] and d.mean() > se
+                line += f"; target {RECIPE_ROW} - {row} >= {MARGIN[h]:.2f}, above its standard error: " \
+                        f"{'met' if ok else 'not met'}"
             if row == "last" and same:
                 line += f" (seed {', '.join(map(str, same))}: selection kept the last, the same policy)"
             print(line)
     play = ctx.run.config().get("benchmark", {})
     write_json(args.json, record(
         benchmark="policy_seeds", run=str(args.run), play_seed=play.get("play_seed"), episodes=play.get("play_episodes"),
-        recipe=args.recipe, goals=args.goals, seeds=seeds, trials=args.trials, tasks=[t.name for t in tasks], targets=TARGETS,
+        recipe=args.recipe, goals=args.goals, seeds=seeds, trials=args.trials, tasks=[t.name for t in tasks], targets=targets,
+        margin=MARGIN if args.goals == "final" else None,
         rows={row: {str(s): {"per_task": {r["name"]: r["success_rate"] for r in table[s, row]}, **avg[s, row]}
                     for s in seeds} for row in dict.fromkeys(r for _, r in table)}))
 

@@ -26,7 +26,7 @@ from grounding.policy import Policy, boxes_from_segmentation
 from grounding.visual_plan import Grounder, GroundingError
 from sim.goal_cache import cached_goal_images
 from sim.layout import robot_ids
-from sim.task import Task, TaskProgress
+from sim.task import Task, TaskProgress, satisfied
 from sim.world import GoalImage, GoalStagingError, World, make_world, world_name_of
 
 # the defaults live in EvalConfig (recorded with every eval); these names are kept for callers
@@ -79,6 +79,11 @@ class ClosedLoop:
         self.ids = segmentation_ids
         self.method, self.controller = method, controller
         self.goals = goals
+        #: a list to record the trial's events in (``("state", step, state, node)``, ``("plan", step,
+        #: nodes, current node)``, ``("withdraw", step)``, ``("end", step, [each stage holds])``), or
+        #: None; read by benchmarks/trace_trials.py
+        self.trace: list | None = None
+        self.last_goal_state: dict | None = None
         self.solve_path = solve_path
         self.frame_graph = frame_graph
         self.record_every = record_every
@@ -138,6 +143,8 @@ class ClosedLoop:
             vp = self.grounder.plan(rgb, goal_state, current_node, self.solve_path, self._pursued)
             # the step under way wins ties next time (reset when a new goal image is taken up)
             self._pursued = vp.nodes[0] if vp.nodes else None
+            if self.trace is not None:
+                self.trace.append(("plan", self._steps, list(vp.nodes), current_node))
             # a visual plan ends at the goal image itself: on the last symbolic step the policy
             # goes for it rather than for a dataset frame of the same state in another scene
             last = len(vp.nodes) <= 1
@@ -193,6 +200,7 @@ class ClosedLoop:
         if self.goals == "final":  # the last stage's photo shows them all (staged one after another)
             goal_images = goal_images[-1:]
         goals = [self.goal_state(g) for g in goal_images]
+        self.last_goal_state = goals[-1]
         # the goal images' policy inputs, made once per trial (the policy pursues them many chunks)
         final_inputs = [(self.policy.goal_image(g.rgb, g.segmentation, self._robot_ids),
                          boxes_from_segmentation(g.segmentation[None], self._obj_ids)[0])
@@ -205,6 +213,7 @@ class ClosedLoop:
         progress = TaskProgress(task, ordered=self.goals == "stages")
         budget = self.budget[task.horizon]
         steps, k = 0, 0
+        self._steps = 0
         plan_ms: list[float] = []
         frames = []
         done = progress.update(env)
@@ -214,7 +223,7 @@ class ClosedLoop:
         seen: set = set()
         since, retries = 0, 0
         self._pursued = None
-        last_node = None
+        last_node = plan_node = None
         while steps < budget and not done:
             rgb, seg = obs.agentview_image, obs.agentview_segmentation
             state = self.label(rgb, seg)
@@ -226,6 +235,15 @@ class ClosedLoop:
             while (k < len(goals) - 1 and node is not None and node.id == last_node
                    and all(state[o] == s for o, s in goals[k].items())):
                 k += 1
+            if self.trace is not None and node is not None and node.id != last_node:
+                self.trace.append(("state", steps, dict(state), node.id))
+            # the planner, too, moves on from a state once the labeler has seen the next on two checks
+            # in a row: a pan pushed toward the shelf can look in it for a frame, and a plan that moved
+            # on at once left it half in for the next object's step
+            if node is None:
+                plan_node = None
+            elif plan_node is None or node.id == last_node:
+                plan_node = node
             last_node = node.id if node is not None else None
             if k != k0:
                 seen = set()
@@ -236,9 +254,13 @@ class ClosedLoop:
             withdraw = self.controller == "learned" and self.retry_after and steps - since >= self.retry_after
             if withdraw:
                 retries += 1
+                if self.trace is not None:
+                    self.trace.append(("withdraw", steps))
                 actions = self._withdraw(rng)
             else:
-                actions = self._act(obs, rgb, seg, node, goals[k], goal_images[k], final_inputs, k, plan_ms, rng)
+                self._steps = steps
+                actions = self._act(obs, rgb, seg, plan_node, goals[k], goal_images[k], final_inputs, k, plan_ms,
+                                    rng)
             for a in actions:  # pictures only where the loop looks (and the contact sheet's frames)
                 env.apply_action(a)
                 steps += 1
@@ -250,6 +272,8 @@ class ClosedLoop:
             if withdraw:  # the next try's time starts once the hand is back
                 since = steps
             done = progress.done(env)
+        if self.trace is not None:
+            self.trace.append(("end", steps, [satisfied(env, task.subgoal(i)) for i in range(len(task.subgoals))]))
         return TrialResult(task.name, seed, bool(done), progress.subgoal_rate, steps, plan_ms, frames,
                            retries=retries)
 

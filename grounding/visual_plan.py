@@ -185,10 +185,12 @@ class Grounder:
                 continue
             if node == current_node:
                 path = path[1:]  # already there
-            steps = [self.index.index[current_node or node]] + [self.index.index[n] for n in path] \
-                if node == current_node else [self.index.index[n] for n in path]
+            # the whole plan's cost from where the labeler says we are: a candidate two objects away
+            # costs its edge's multi-change penalty like any later step (costing it 1 made a rarely
+            # seen two-object step tie with two one-object steps, and the plan flip between them)
+            steps = [self.index.index[n] for n in ([current_node] if current_node is not None else []) + path]
             cost = sum(self.index.cost[a][self.index.succ[a].index(b)] for a, b in zip(steps, steps[1:]))
-            cost += 0 if node == current_node else 1  # reaching the candidate itself
+            cost += 1 if current_node is None else 0  # reaching the candidate itself, from nowhere known
             key = (cost, not path or path[0] != prefer, -p)
             if best is None or key < best[0]:
                 best = (key, path)

@@ -195,6 +195,32 @@ def test_equally_short_plans_keep_the_step_under_way():
     assert gr.symbolic_plan(probs_bowl_first, s("table", "stove"), "n0", prefer="n1")[0] == ["n3"]
 
 
+def test_a_two_object_step_costs_its_penalty_also_as_the_first_step():
+    from types import SimpleNamespace
+
+    from grounding.visual_plan import Grounder
+    from planners.astar import GraphIndex
+
+    objs = {"stove": ObjectInfo(["off", "on"]), "bowl": ObjectInfo(["table", "stove"]),
+            "pan": ObjectInfo(["table", "shelf"])}
+    s = lambda st, b, p: {"stove": st, "bowl": b, "pan": p}  # noqa: E731
+    start, both = s("off", "table", "table"), s("on", "stove", "table")
+    # stove, then bowl, then pan one object at a time; and once stove and bowl between two keyframes
+    g = build_graph(objs, [("d0", 0, start), ("d0", 9, s("on", "table", "table")), ("d0", 19, both),
+                           ("d0", 29, s("on", "stove", "shelf")), ("d1", 0, start), ("d1", 9, both)])
+    ids = [n.id for n in g.nodes]
+    by = {tuple(n.state.values()): n.id for n in g.nodes}
+    gr = Grounder.__new__(Grounder)  # only the symbolic half
+    gr.graph, gr.index, gr.top_k = g, GraphIndex(g, multi_change_penalty=0.5), 3
+    gr.models = SimpleNamespace(node_ids=ids)
+    goal = s("on", "stove", "shelf")
+    one_step = [by[("on", "table", "table")], by[("on", "stove", "table")], by[("on", "stove", "shelf")]]
+    for lean in ("stove", "both"):  # whichever candidate C puts first, the plan is the one-object steps
+        probs = np.array([0.9 if (n == one_step[0]) == (lean == "stove") and n != by[tuple(start.values())]
+                          else 0.05 for n in ids])
+        assert gr.symbolic_plan(probs, goal, by[tuple(start.values())])[0] == one_step
+
+
 def test_gripper_hold_changes_the_command_only_past_the_margin():
     from dataclasses import asdict
 

@@ -37,6 +37,7 @@ demo: install
 	$(VENV)/bin/vis2plan demo --out runs/demo
 
 test: install install-libero
+	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
 	# the LIBERO world's tests, in its environment (they skip, saying why, in .venv)
 	$(LPY) -m pytest -q -m libero tests/sim/libero

@@ -20,10 +20,11 @@ import argparse
 
 import numpy as np
 
-from common import DEFAULT_RUN, held_out_setup, node_ground_truth, queries, trained_run
 from grounding import Grounder, downsample, gsr_graph, uvd_graph
 from planners import GraphIndex
 from sim import PlayData
+
+from common import DEFAULT_RUN, held_out_setup, node_ground_truth, queries, trained_run
 
 
 def consistent(gts: list[tuple], goal_gt: tuple) -> bool:

@@ -17,10 +17,11 @@ import time
 import numpy as np
 import torch
 
-from common import DEFAULT_RUN, held_out_setup, queries, trained_run
 from grounding import Grounder, downsample, gsr_graph, uvd_graph
 from planners import GraphIndex
 from sim import PlayData
+
+from common import DEFAULT_RUN, held_out_setup, queries, trained_run
 
 
 def main() -> None:

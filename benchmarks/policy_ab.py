@@ -40,12 +40,13 @@ from pathlib import Path
 
 import numpy as np
 
-from common import BENCH_EPISODES, add_trial_args, linked_run, parse_seeds, record, train_seed, trained_run, write_json
 from executor import make_executor
-from success import evaluate_table, row_settings
 from vis2plan.cache import digest, entry, file_digest, source_digest, store
 from vis2plan.context import RunContext
 from vis2plan.rundir import RunDir
+
+from common import BENCH_EPISODES, add_trial_args, linked_run, parse_seeds, record, train_seed, trained_run, write_json
+from success import evaluate_table, row_settings
 
 ROW = "vis2plan-astar"
 #: settings the A/B sets itself (each training's seed and threads, what is trained)

@@ -37,12 +37,13 @@ from pathlib import Path
 
 import numpy as np
 
-from common import DEFAULT_RUN, add_trial_args, parse_seeds, record, seed_runs, trained_run, write_json
 from executor import make_executor
 from grounding.config import GOAL_MODES
-from success import evaluate_table, row_settings
 from vis2plan.context import RunContext
 from vis2plan.selection import LAST_POLICY
+
+from common import DEFAULT_RUN, add_trial_args, parse_seeds, record, seed_runs, trained_run, write_json
+from success import evaluate_table, row_settings
 
 #: horizon -> (the mean over seeds at least, every seed at least)
 TARGETS = {"short": (0.95, None), "long": (0.80, 0.70)}

@@ -87,10 +87,10 @@ def seeds_section(r: dict) -> str:
     for h, (target, each) in r["targets"].items():
         vals = [main[s][h] for s in seeds]
         lines.append(f"| **{h} average** | " + " | ".join(f"{v:.2f}" for v in vals) + f" | **{_mean(vals):.3f}** |")
-    if BASELINE_ROW in rows:
+    for row in [k for k in rows if k != RECIPE_ROW]:  # direct first, then the graph baselines
         for h in r["targets"]:
-            vals = [rows[BASELINE_ROW][s][h] for s in seeds]
-            lines.append(f"| {h} average, `direct` | " + " | ".join(f"{v:.2f}" for v in vals)
+            vals = [rows[row][s][h] for s in seeds]
+            lines.append(f"| {h} average, `{row}` | " + " | ".join(f"{v:.2f}" for v in vals)
                          + f" | {_mean(vals):.3f} |")
     lines.append("")
     for h, (target, each) in r["targets"].items():
@@ -98,6 +98,16 @@ def seeds_section(r: dict) -> str:
         met = _mean(vals) >= target and (each is None or min(vals) >= each)
         lines.append(f"- {h}: mean {_mean(vals):.3f}, sd over seeds {_sd(vals):.3f}; target mean >= {target:.2f}"
                      + (f", every seed >= {each:.2f}" if each is not None else "") + f": {'met' if met else 'not met'}")
+        for row in [k for k in rows if k != RECIPE_ROW]:
+            d = [main[s][h] - rows[row][s][h] for s in seeds]
+            if len(d) < 2:
+                continue
+            margin = (r.get("margin") or {}).get(h) if row == BASELINE_ROW else None
+            line = f"  - Vis2Plan-A* - `{row}`: {_mean(d):+.3f} (standard error {_sd(d) / len(d) ** 0.5:.3f})"
+            if margin is not None:
+                ok = _mean(d) >= margin and _mean(d) > _sd(d) / len(d) ** 0.5
+                line += f"; target >= {margin:.2f}, above its standard error: {'met' if ok else 'not met'}"
+            lines.append(line)
     lines += ["", f"Made by {_made(r)}.", ""]
     return "\n".join(lines)
 
@@ -131,18 +141,30 @@ def results_page(results: list[dict]) -> str:
 
 
 def headline(results: list[dict]) -> str:
-    """The README's table: each policy_seeds result's horizon means over its seeds."""
-    rows = ["| play | short | long | long, `direct` | seeds |", "|---|---:|---:|---:|---|"]
+    """The README's table: per play seed, the horizon means over seeds of each protocol's
+    policy_seeds result (goals given stage by stage, and by the final goal image only)."""
+    rows = ["| play | short | long | long, `direct` | long, final goal only | long, final goal, `direct` | seeds |",
+            "|---|---:|---:|---:|---:|---:|---|"]
+    by_play: dict = {}
     for r in results:
-        if r["benchmark"] != "policy_seeds":
-            continue
+        if r["benchmark"] == "policy_seeds":
+            by_play.setdefault((r.get("play_seed"), r.get("episodes")), {})[r.get("goals", "stages")] = r
+
+    def means(r, h):
+        if r is None:
+            return "", ""
         seeds = [str(s) for s in r["seeds"]]
-        main = r["rows"][RECIPE_ROW]
         direct = r["rows"].get(BASELINE_ROW)
-        d = f"{_mean([direct[s]['long'] for s in seeds]):.3f}" if direct else ""
-        rows.append(f"| seed {r.get('play_seed', '?')}, {r.get('episodes', '?')} episodes | "
-                    f"{_mean([main[s]['short'] for s in seeds]):.3f} | {_mean([main[s]['long'] for s in seeds]):.3f} | "
-                    f"{d} | {', '.join(seeds)} ([each](docs/results.md)) |")
+        return (f"{_mean([r['rows'][RECIPE_ROW][s][h] for s in seeds]):.3f}",
+                f"{_mean([direct[s][h] for s in seeds]):.3f}" if direct else "")
+
+    for (play, episodes), by_goals in by_play.items():
+        stages, final = by_goals.get("stages"), by_goals.get("final")
+        short = means(stages or final, "short")[0]
+        seeds = sorted({str(s) for r in by_goals.values() for s in r["seeds"]}, key=int)
+        rows.append(f"| seed {play if play is not None else '?'}, {episodes or '?'} episodes | {short} | "
+                    + " | ".join(means(stages, "long")) + " | " + " | ".join(means(final, "long"))
+                    + f" | {', '.join(seeds)} ([each](docs/results.md)) |")
     return "\n".join(rows)
 
 

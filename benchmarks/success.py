@@ -29,11 +29,12 @@ import time
 
 import numpy as np
 
-from common import add_trial_args, default_run, parse_seeds, seed_runs, trained_run
 from executor import make_executor
 from sim.libero.tasks import PAPER_TABLE, paper_average
 from vis2plan.context import RunContext
 from vis2plan.trials import evaluate_rows
+
+from common import add_trial_args, default_run, parse_seeds, seed_runs, trained_run
 
 # name: (method, controller, planner, retry after N steps without progress; None: the loop's default)
 ROWS = {

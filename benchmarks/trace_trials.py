@@ -24,11 +24,12 @@ import argparse
 from collections import Counter
 from pathlib import Path
 
-from common import DEFAULT_RUN, trained_run
 from grounding.closed_loop import run_trial
 from grounding.config import GOAL_MODES
-from success import ROWS, row_settings
 from vis2plan.context import RunContext
+
+from common import DEFAULT_RUN, trained_run
+from success import ROWS, row_settings
 
 
 def _changes(prev: dict | None, state: dict) -> str:
@@ -79,7 +80,7 @@ def diagnose(result, trace: list[tuple], goal_state: dict | None) -> str:
         return "undone"
     plans = [ev for ev in trace if ev[0] == "plan" and ev[2]]
     if plans:
-        nodes, current, step = plans[-1][2], plans[-1][3], plans[-1][1]
+        current, step = plans[-1][3], plans[-1][1]
         moved = any(ev[1] > step and ev[3] is not None and ev[3] != current for ev in states)
         if not moved:
             return "stuck"

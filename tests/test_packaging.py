@@ -2,8 +2,9 @@
 so an install that is not editable (a wheel, a git URL) finds the kitchen's scene and the goal
 grammar."""
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).parents[1]
 

@@ -12,7 +12,6 @@ from vis2plan.cli import main
 from vis2plan.context import RunContext
 from vis2plan.rundir import RunDir
 
-
 TASKS = world_class("kitchen").tasks
 
 
@@ -167,3 +166,23 @@ def test_eval_goals_final_writes_its_own_results(run_with_policy, capsys):
     res = run_with_policy.read_eval(path)
     assert res.goals == "final" and res.tasks[0]["success_rate"] == 1.0
     assert run_with_policy.path / "eval" / "results_vis2plan_astar_oracle_final.json" == path
+
+
+def test_the_planner_moves_on_once_a_new_state_is_seen_twice(run_with_policy, monkeypatch):
+    """A state the labeler sees on one check only (a carried object over its target) does not move
+    the plan on; seen on two checks in a row, it does. The trace records what the loop saw."""
+    _, task = _reachable_short_task(run_with_policy)
+    learned = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar", retry_after=0)
+    a, b = learned.graph.nodes[0], learned.graph.nodes[1]
+    seen = iter([a, a, b, a, b, b, b] + [b] * 100)
+    monkeypatch.setattr(learned, "label", lambda rgb, seg: dict(next(seen).state))
+    monkeypatch.setattr(learned, "goal_state", lambda g: dict(b.state))  # the labeler sees only the scene
+    planned = []
+    monkeypatch.setattr(learned, "next_subgoal", lambda rgb, node, *a: (planned.append(node), (None, 0.0))[1])
+    monkeypatch.setattr(learned.policy, "actions", lambda *a, **k: [np.array([0, 0, 0, 0, 0, 0, -1.0])] * 8)
+    learned.trace = []
+    learned.run(task, 2, make_goal_images(task, 2))
+    assert planned[:7] == [a.id, a.id, a.id, a.id, a.id, b.id, b.id]
+    states = [ev for ev in learned.trace if ev[0] == "state"]
+    assert [ev[3] for ev in states[:4]] == [a.id, b.id, a.id, b.id]  # every change the labeler saw
+    assert learned.trace[-1][0] == "end" and len(learned.trace[-1][2]) == len(task.subgoals)

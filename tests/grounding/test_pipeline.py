@@ -5,8 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from grounding import FrameStore, Grounder, GroundingError, TrainConfig, gsr_graph, train_predictor, train_reachability
-from grounding.visual_plan import Models
+from grounding import FrameStore, Grounder, GroundingError, gsr_graph
 from planners import GraphIndex
 from sim import PlayData
 from vis2plan.cli import main

@@ -1,8 +1,7 @@
-import numpy as np
 import pytest
 
-from sim import PlayData
 from pddl_out import write_image
+from sim import PlayData
 from vis2plan.cli import main
 from vis2plan.rundir import RunDir
 

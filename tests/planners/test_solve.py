@@ -4,9 +4,9 @@ import sys
 
 import pytest
 
+import planners.solver as solve_mod
 from pddl_out import encode
 from planners import GraphIndex, PlannerError, check_planner, read_ipc_plan, solve
-import planners.solver as solve_mod
 from vis2plan.cli import main
 from vis2plan.rundir import RunDir
 

@@ -4,8 +4,7 @@ import h5py
 import numpy as np
 import pytest
 
-from sim import PlayConfig, PlayData, PlayDataError, PlayWriter, generate_play
-from sim import EpisodeFailed, OperatorConfig
+from sim import EpisodeFailed, OperatorConfig, PlayConfig, PlayData, PlayDataError, PlayWriter, generate_play
 from sim.kitchen import PlayOperator
 
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from symbolize import SymbolizeConfig
+from symbolize.features.base import Block
 from symbolize.graph import ObjectInfo, SymbolicGraph, build_graph
 from symbolize.normalize import BlockNormalizer, cosine_consecutive
-from symbolize.features.base import Block
 from symbolize.stable import find_keyframes, robot_motion, robot_term, similarity_curves
 from symbolize.states import cluster_object
 

@@ -275,9 +275,8 @@ def test_wrong_plans_are_never_solved(case, run, ws, capsys):
 
 
 def test_inapplicable_and_short_plans_are_invalid(run, ws, capsys):
-    from vis2plan.rundir import RunDir
-
     from pddl_out import encode
+    from vis2plan.rundir import RunDir
 
     init, goal = _far_goal(run)
     g = RunDir(run).graph()

@@ -10,9 +10,9 @@ import torch
 
 from grounding.closed_loop import trial_seed
 from grounding.config import PolicyConfig
+from vis2plan import selection
 from vis2plan.cli import main
 from vis2plan.rundir import RunDir
-from vis2plan import selection
 from vis2plan.selection import LAST_POLICY
 
 pytestmark = pytest.mark.slow

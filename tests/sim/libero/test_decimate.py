@@ -7,8 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.libero.decimate import (HIDDEN_GROUP, DecimateSettings, camera_model, cluster_vertices, copy_pose,
-                                 simplify_mesh)
+from sim.libero.decimate import HIDDEN_GROUP, DecimateSettings, camera_model, cluster_vertices, copy_pose, simplify_mesh
 
 
 def _sphere(n_lat: int = 30, n_lon: int = 40, radius: float = 0.05, unwelded: bool = True):

@@ -13,7 +13,6 @@ import pytest
 
 from sim.libero import scene
 
-
 needs_libero = pytest.mark.skipif(not scene.available(), reason="LIBERO is not installed here (make install-libero)")
 
 

@@ -1,0 +1,41 @@
+"""trace_trials.py's diagnosis of a failed trial from its trace."""
+
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+trace_trials = pytest.importorskip("trace_trials")
+
+
+def _result(success=False, rate=0.0, message=""):
+    return SimpleNamespace(success=success, subgoal_rate=rate, message=message)
+
+
+S0, S1, S2 = {"pan": "s0", "bowl": "s0"}, {"pan": "s1", "bowl": "s0"}, {"pan": "s1", "bowl": "s2"}
+GOAL = {"pan": "s1", "bowl": "s2"}
+
+
+@pytest.mark.parametrize("trace, rate, why", [
+    # the plan's first step never happened
+    ([("state", 0, S0, "n0"), ("plan", 0, ["n1", "n2"], "n0"), ("end", 400, [False, False])], 0.0, "stuck"),
+    # it moved on, then ran out of steps
+    ([("state", 0, S0, "n0"), ("plan", 0, ["n1", "n2"], "n0"), ("state", 90, S1, "n1"),
+      ("plan", 90, ["n2"], "n1"), ("state", 300, {"pan": "s1", "bowl": "s1"}, "n3"), ("end", 400, [True, False])],
+     0.5, "budget"),
+    # a stage the predicates counted no longer holds
+    ([("state", 0, S0, "n0"), ("plan", 0, ["n1", "n2"], "n0"), ("state", 90, S1, "n1"),
+      ("end", 400, [False, False])], 0.5, "undone"),
+    # the labeler saw the goal, the predicates did not
+    ([("state", 0, S0, "n0"), ("plan", 0, ["n2"], "n0"), ("state", 90, S2, "n2"),
+      ("end", 400, [True, False])], 0.5, "goal not seen"),
+])
+def test_diagnose(trace, rate, why):
+    assert trace_trials.diagnose(_result(rate=rate), trace, GOAL) == why
+
+
+def test_diagnose_success_and_errors():
+    assert trace_trials.diagnose(_result(success=True, rate=1.0), [], GOAL) == "success"
+    assert trace_trials.diagnose(_result(message="the goal image maps to no observed state"), [], None) == "error"

@@ -24,8 +24,7 @@ from dataclasses import dataclass, field
 import unified_planning as up
 from unified_planning.engines import CompilationKind
 from unified_planning.io import PDDLWriter
-from unified_planning.shortcuts import (BoolType, Compiler, Fluent, InstantaneousAction, Not, Object, Problem,
-                                       UserType)
+from unified_planning.shortcuts import BoolType, Compiler, Fluent, InstantaneousAction, Not, Object, Problem, UserType
 
 from pddl_out.factored import Change, FactoredModel, Operator, factored_model
 from pddl_out.goal import GoalError, describe

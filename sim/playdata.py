@@ -34,10 +34,20 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from sim.layout import (  # noqa: F401
+    ACTIONS,
+    EEF_POS,
+    EEF_QUAT,
+    GRIPPER,
+    GT_GROUP,
+    GT_OBJECT_STATES,
+    GT_SKILL,
+    IMAGE,
+    REQUIRED,
+    SEGMENTATION,
+    STATES,
+)
 from sim.names import BadNameError, check_name, short
-
-from sim.layout import (ACTIONS, EEF_POS, EEF_QUAT, GRIPPER, GT_GROUP, GT_OBJECT_STATES, GT_SKILL,  # noqa: F401
-                        IMAGE, REQUIRED, SEGMENTATION, STATES)
 
 _DEMO = re.compile(r"^demo_(\d+)$")
 

@@ -16,8 +16,18 @@ import os
 from pathlib import Path
 from urllib.parse import quote
 
-from vis2plan.rundir import (COMPARE_PNG, DATASET_PREVIEW, DOMAIN, LOSS_CURVES, OPERATORS, PROBLEM, RunDir, RunError,
-                             atomic_write, plan_files)
+from vis2plan.rundir import (
+    COMPARE_PNG,
+    DATASET_PREVIEW,
+    DOMAIN,
+    LOSS_CURVES,
+    OPERATORS,
+    PROBLEM,
+    RunDir,
+    RunError,
+    atomic_write,
+    plan_files,
+)
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222;background:#fafafa}

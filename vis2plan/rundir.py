@@ -11,11 +11,11 @@ import json
 import os
 import shutil
 import tempfile
-import tomllib
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 import tomlkit
+import tomllib
 
 from sim.names import BadNameError, check_name
 

@@ -16,7 +16,6 @@ import numpy as np
 from grounding.data import FrameStore, write_whole
 from sim.layout import robot_ids
 
-
 #: this module's code, in the cached inputs' names (a changed crop or box rule makes them anew)
 _CODE = hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:12]
 

@@ -16,9 +16,9 @@ from typing import Callable
 import numpy as np
 import torch
 
+from grounding.config import POLICY_ENCODERS
 from grounding.data import code_bytes, split_episodes, write_whole
 from grounding.nets import fit, one_cycle, shifted
-from grounding.config import POLICY_ENCODERS
 from grounding.policy.configuration import PolicyConfig
 from grounding.policy.data import PolicyData
 from grounding.policy.modeling import PolicyNet, lower

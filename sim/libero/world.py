@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.libero import scene
 from sim.kitchen.skills import SKILLS, skill_effect
+from sim.libero import scene
 from sim.libero.decimate import DecimateSettings
 from sim.libero.skills import OPEN, OSC_STEP, PAN_HANDLE_GEOM, Style, goto, hold, run_skill
 from sim.libero.tasks import TASKS

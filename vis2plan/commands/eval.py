@@ -4,13 +4,19 @@ from __future__ import annotations
 
 import sys
 
-from vis2plan.commands.common import (add_executor_args, executor_from_args, nonneg_int, planner_help, positive_int,
-                                      print_table, timeout)
+from vis2plan.commands.common import (
+    add_executor_args,
+    executor_from_args,
+    nonneg_int,
+    planner_help,
+    positive_int,
+    print_table,
+    timeout,
+)
 
 
 def add_parser(sub) -> None:
     from grounding.config import DEFAULT_VIEWS, GOAL_MODES, EvalConfig
-
     from sim.libero.scene import EVAL_SETTINGS as libero
 
     d = EvalConfig()

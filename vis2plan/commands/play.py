@@ -5,8 +5,15 @@ from __future__ import annotations
 import sys
 import time
 
-from vis2plan.commands.common import (add_executor_args, executor_from_args, int_range, nonneg_int, positive_int,
-                                      probability, workers_of)
+from vis2plan.commands.common import (
+    add_executor_args,
+    executor_from_args,
+    int_range,
+    nonneg_int,
+    positive_int,
+    probability,
+    workers_of,
+)
 
 
 def add_parser(sub) -> None:

@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vis2plan.commands.common import add_executor_args, executor_from_args, name_list, nonneg_int, number, positive_int, workers_of
+from vis2plan.commands.common import (
+    add_executor_args,
+    executor_from_args,
+    name_list,
+    nonneg_int,
+    number,
+    positive_int,
+    workers_of,
+)
 
 
 def add_parser(sub) -> None:

@@ -140,7 +140,6 @@ def run(args) -> int:
     metrics = run.read_metrics()
     curves = {}
     from grounding.policy import PolicyConfig, policy_bytes, train_candidates
-
     from sim.world import world_settings
 
     # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
@@ -252,8 +251,8 @@ def _select(run, candidates, args):
     """The policy's selection by validation rollouts, with a progress bar."""
     from tqdm import tqdm
 
-    from vis2plan.context import RunContext
     from vis2plan import selection
+    from vis2plan.context import RunContext
 
     cfg = candidates[0].cfg
     n = sum(len(c.snapshots) for c in candidates) * len(RunContext(run).tasks(cfg.select_tasks)) * cfg.select_trials

@@ -138,7 +138,7 @@ def evaluate_cached(jobs: dict, trials: int, tasks_spec: str, workers: int | Non
     """key -> per-task rows of each job (key -> (run, the success table's row, a cached training
     folder)): read from the cache's evals/ where these trials of that policy ran before, else run
     (success.py's trials: trial seed base 0, ``trials`` per task of ``tasks_spec``, the goals given
-    as ``goals`` says) and stored."""
+    as ``goals`` says) and stored, each as it finishes."""
     code = eval_code()
     tasks = RunContext(next(iter(jobs.values()))[0]).tasks(tasks_spec)
     keys = {k: evaluation_key(pol, trials, tasks_spec, code, row, goals) for k, (_, row, pol) in jobs.items()}
@@ -152,11 +152,12 @@ def evaluate_cached(jobs: dict, trials: int, tasks_spec: str, workers: int | Non
     if todo:
         print(f"evaluating {len(todo)} policies ({len(results)} evaluated before), {trials} trials per task",
               flush=True)
+        # One row at a time, each stored as it finishes: a batch cut short keeps what it ran.
         with make_executor(workers, ray, local_workers=2) as ex:
-            done = evaluate_table(todo, tasks, trials, ex, label)
-        for k, per_task in done.items():
-            store("evals", keys[k], {"tasks.json": json.dumps(per_task)})
-            results[k] = per_task
+            for k, row in todo.items():
+                per_task = evaluate_table({k: row}, tasks, trials, ex, label)[k]
+                store("evals", keys[k], {"tasks.json": json.dumps(per_task)})
+                results[k] = per_task
     return results
 
 

@@ -140,31 +140,36 @@ def results_page(results: list[dict]) -> str:
     return "\n".join(head) + "\n" + "\n".join(RENDER[r["benchmark"]](r) for r in results)
 
 
+#: the README's columns beside Vis2Plan-A*: the rows a policy_seeds result may hold, by name
+OTHER_ROWS = {BASELINE_ROW: "`direct`", "gsr": "GSR", "uvd": "UVD-graph"}
+PROTOCOLS = {"stages": "stage by stage", "final": "final goal only"}
+
+
 def headline(results: list[dict]) -> str:
-    """The README's table: per play seed, the horizon means over seeds of each protocol's
-    policy_seeds result (goals given stage by stage, and by the final goal image only)."""
-    rows = ["| play | short | long | long, `direct` | long, final goal only | long, final goal, `direct` | seeds |",
-            "|---|---:|---:|---:|---:|---:|---|"]
+    """The README's table: a line per play seed and protocol (goals given stage by stage, or by the
+    final goal image only) of its policy_seeds result, the horizon means over its training seeds,
+    Vis2Plan-A*'s and every other row's it ran."""
+    others = [k for k in OTHER_ROWS if any(k in r["rows"] for r in results if r["benchmark"] == "policy_seeds")]
+    rows = ["| play | goals given | short | long | " + " | ".join(f"long, {OTHER_ROWS[k]}" for k in others)
+            + " | seeds |", "|---|---|---:|---:|" + "---:|" * len(others) + "---|"]
     by_play: dict = {}
     for r in results:
         if r["benchmark"] == "policy_seeds":
             by_play.setdefault((r.get("play_seed"), r.get("episodes")), {})[r.get("goals", "stages")] = r
 
-    def means(r, h):
-        if r is None:
-            return "", ""
-        seeds = [str(s) for s in r["seeds"]]
-        direct = r["rows"].get(BASELINE_ROW)
-        return (f"{_mean([r['rows'][RECIPE_ROW][s][h] for s in seeds]):.3f}",
-                f"{_mean([direct[s][h] for s in seeds]):.3f}" if direct else "")
+    def mean(r, row, h):
+        if row not in r["rows"]:
+            return ""
+        return f"{_mean([r['rows'][row][str(s)][h] for s in r['seeds']]):.3f}"
 
     for (play, episodes), by_goals in by_play.items():
-        stages, final = by_goals.get("stages"), by_goals.get("final")
-        short = means(stages or final, "short")[0]
-        seeds = sorted({str(s) for r in by_goals.values() for s in r["seeds"]}, key=int)
-        rows.append(f"| seed {play if play is not None else '?'}, {episodes or '?'} episodes | {short} | "
-                    + " | ".join(means(stages, "long")) + " | " + " | ".join(means(final, "long"))
-                    + f" | {', '.join(seeds)} ([each](docs/results.md)) |")
+        for goals in [g for g in PROTOCOLS if g in by_goals]:
+            r = by_goals[goals]
+            where = f"seed {play if play is not None else '?'}, {episodes or '?'} episodes"
+            rows.append(f"| {where} | {PROTOCOLS[goals]} | {mean(r, RECIPE_ROW, 'short')} | "
+                        f"{mean(r, RECIPE_ROW, 'long')} | "
+                        + "".join(f"{mean(r, k, 'long')} | " for k in others)
+                        + f"{', '.join(str(s) for s in r['seeds'])} ([each](docs/results.md)) |")
     return "\n".join(rows)
 
 

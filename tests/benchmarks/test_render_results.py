@@ -35,7 +35,8 @@ def test_rendered_docs_follow_the_json(tmp_path):
     page = (tmp_path / "docs" / "results.md").read_text()
     assert "| stove_pan_bowl | 0.80 | 0.85 | 0.90 | 0.85 |" in page and "long: mean 0.850" in page
     readme = (tmp_path / "README.md").read_text()
-    assert "| seed 9301, 120 episodes | 1.000 | 0.850 | 0.850 |" in readme and readme.endswith("more\n")
+    assert "| seed 9301, 120 episodes | stage by stage | 1.000 | 0.850 | 0.850 | 0, 1, 2" in readme
+    assert readme.endswith("more\n")
 
     # one figure changed in the JSON: the docs are stale
     (tmp_path / "results" / "k.json").write_text(json.dumps(_seeds_result(0.7)))
@@ -44,6 +45,20 @@ def test_rendered_docs_follow_the_json(tmp_path):
     assert render_results.main(args) == 0
     (tmp_path / "docs" / "results.md").write_text(page.replace("0.85", "0.95"))
     assert render_results.main([*args, "--check"]) == 1
+
+
+def test_the_readme_shows_both_protocols_with_every_row_they_ran(tmp_path):
+    final = _seeds_result(0.6)
+    final["goals"] = "final"
+    final["rows"]["gsr"] = {str(s): {"per_task": {}, "short": 0.5, "long": 0.1 * s} for s in (0, 1, 2)}
+    results = [{**_seeds_result(), "benchmark": "policy_seeds"}, {**final, "benchmark": "policy_seeds"}]
+    table = render_results.headline(results)
+    lines = table.splitlines()
+    assert lines[0] == "| play | goals given | short | long | long, `direct` | long, GSR | seeds |"
+    assert lines[2].startswith("| seed 9301, 120 episodes | stage by stage | 1.000 | 0.850 | 0.850 |  | 0, 1, 2")
+    assert lines[3].startswith("| seed 9301, 120 episodes | final goal only | 1.000 | 0.650 | 0.650 | 0.100 | 0, 1, 2")
+    page = render_results.results_page(results)
+    assert "long average, `gsr`" in page and "Vis2Plan-A* - `gsr`: +0.550" in page
 
 
 def test_bad_result_files_are_one_line(tmp_path):

@@ -147,6 +147,14 @@ def test_a_libero_run_trains_an_eye_in_hand_policy_and_reports_beside_the_paper(
     assert len(list((run / "cache" / "goals").glob("turn_on_stove-*.npz"))) == 1  # staged once, kept
     rec = ctx.run.config()["eval"]
     assert rec["budget_short"] == 24 and rec["budget_long"] == 2000 and rec["retry_after"] == 320
+    # a long task given by its final goal image only: its stages staged one after another, the last
+    # photo kept, the row said to be of that protocol
+    assert main(["eval", str(run), "--world", "libero", "--tasks", "stove_pan_bowl", "--trials", "1",
+                 "--budget-long", "24", "--views", "1", "--goals", "final", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["goals"] == "final" and out["tasks"][0]["name"] == "stove_pan_bowl"
+    assert out["tasks"][0]["mean_steps"] <= 24 and ctx.run.config()["eval"]["goals"] == "final"
+    assert len(list((run / "cache" / "goals").glob("stove_pan_bowl-*.npz"))) == 1
     assert main(["report", str(run)]) == 0
     page = (run / "report.html").read_text()
     assert "LIBERO KITCHEN_SCENE9 beside the paper" in page and "paper Vis2Plan" in page

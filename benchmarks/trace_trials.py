@@ -38,8 +38,6 @@ def _changes(prev: dict | None, state: dict) -> str:
 
 def describe(trace: list[tuple], graph, names) -> list[str]:
     """The trace's events as lines (``names``: the PDDL's action names of the graph's changes)."""
-    from pddl_out.factored import change_of
-
     counts = {(e.src, e.dst): e.count for e in graph.edges}
     lines, prev_state, prev_plan = [], None, None
     for ev in trace:
@@ -53,7 +51,7 @@ def describe(trace: list[tuple], graph, names) -> list[str]:
             current, nodes = ev[3], ev[2]
             steps, src = [], current
             for n in nodes:
-                act = names.change(change_of(graph, src, n)) if src is not None else n
+                act = names.step(src, n)
                 steps.append(f"{act} [{counts.get((src, n), 0)}x in play]")
                 src = n
             lines.append(f"  {step:5d}  plans " + (" -> ".join(steps) or "nothing (at the goal)"))

@@ -132,8 +132,10 @@ class ClosedLoop:
         seg = self.play.segmentation(ep, slice(t, t + 1))
         return boxes_from_segmentation(seg, self._obj_ids)[0]
 
-    def next_subgoal(self, rgb, current_node, goal_state, goal_img: GoalImage) -> tuple[int | None, float]:
-        """Frame index of the subgoal to pursue now (None: the goal image itself), and planning ms."""
+    def next_subgoal(self, rgb, current_node, goal_state, goal_img: GoalImage,
+                     step: int = 0) -> tuple[int | None, float]:
+        """Frame index of the subgoal to pursue now (None: the goal image itself), and planning ms
+        (``step``: the trial's step, which stamps the plan in :attr:`trace`)."""
         t0 = time.perf_counter()
         if self.method == "direct":
             return None, 0.0
@@ -144,7 +146,7 @@ class ClosedLoop:
             # the step under way wins ties next time (reset when a new goal image is taken up)
             self._pursued = vp.nodes[0] if vp.nodes else None
             if self.trace is not None:
-                self.trace.append(("plan", self._steps, list(vp.nodes), current_node))
+                self.trace.append(("plan", step, list(vp.nodes), current_node))
             # a visual plan ends at the goal image itself: on the last symbolic step the policy
             # goes for it rather than for a dataset frame of the same state in another scene
             last = len(vp.nodes) <= 1
@@ -174,10 +176,10 @@ class ClosedLoop:
         return self.env.withdraw(rng, RETRY_JITTER)
 
     # ------------------------------------------------------------------ trials
-    def _act(self, obs, rgb, seg, node, goal_state, goal_img, final_inputs, k, plan_ms, rng):
+    def _act(self, obs, rgb, seg, node, goal_state, goal_img, final_inputs, k, plan_ms, rng, step):
         """The next actions toward the current goal: plan, pick the subgoal, ask the controller."""
         try:
-            sub, ms = self.next_subgoal(rgb, node.id if node else None, goal_state, goal_img)
+            sub, ms = self.next_subgoal(rgb, node.id if node else None, goal_state, goal_img, step)
         except GroundingError:
             sub, ms = None, 0.0
         plan_ms.append(ms)
@@ -213,7 +215,6 @@ class ClosedLoop:
         progress = TaskProgress(task, ordered=self.goals == "stages")
         budget = self.budget[task.horizon]
         steps, k = 0, 0
-        self._steps = 0
         plan_ms: list[float] = []
         frames = []
         done = progress.update(env)
@@ -258,9 +259,8 @@ class ClosedLoop:
                     self.trace.append(("withdraw", steps))
                 actions = self._withdraw(rng)
             else:
-                self._steps = steps
                 actions = self._act(obs, rgb, seg, plan_node, goals[k], goal_images[k], final_inputs, k, plan_ms,
-                                    rng)
+                                    rng, steps)
             for a in actions:  # pictures only where the loop looks (and the contact sheet's frames)
                 env.apply_action(a)
                 steps += 1

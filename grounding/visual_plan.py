@@ -79,13 +79,12 @@ class VisualPlan:
         names = None
         if graph is not None:
             from pddl_out.encoding import Names
-            from pddl_out.factored import change_of
 
             names = Names(graph, aliases or {})
         symbolic, prev = [], self.current_node
         for n in self.nodes:
             st = graph.node(n).state if graph is not None else {}
-            action = names.change(change_of(graph, prev, n)) if names is not None and prev else n
+            action = names.step(prev, n) if names is not None else n
             symbolic.append({"action": action, "state": st, "observed": True, "node": n})
             prev = n
         return {"symbolic": symbolic,

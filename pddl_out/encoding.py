@@ -26,7 +26,7 @@ from unified_planning.engines import CompilationKind
 from unified_planning.io import PDDLWriter
 from unified_planning.shortcuts import BoolType, Compiler, Fluent, InstantaneousAction, Not, Object, Problem, UserType
 
-from pddl_out.factored import Change, FactoredModel, Operator, factored_model
+from pddl_out.factored import Change, FactoredModel, Operator, change_of, factored_model
 from pddl_out.goal import GoalError, describe
 from sim.names import short
 from symbolize.graph import SymbolicGraph
@@ -99,6 +99,11 @@ class Names:
 
     def assignment(self, state: dict[str, str], sep: str = "_") -> str:
         return sep.join(self.fluent(o, s) for o, s in state.items())
+
+    def step(self, src: str | None, dst: str) -> str:
+        """The action of a plan's step from node ``src`` to node ``dst`` (``dst`` itself where the
+        step has no known start)."""
+        return self.change(change_of(self.graph, src, dst)) if src is not None else dst
 
     def node(self, node_id: str) -> str:
         return self._name(("node", node_id), _ident(self.assignment(self.graph.node(node_id).state, "__")))
@@ -247,8 +252,6 @@ def encode(graph: SymbolicGraph, encoding: str, init: dict[str, str], goal: dict
         node_objs = {n.id: Object(names.node(n.id), node_t) for n in graph.nodes}
         problem.add_objects(list(node_objs.values()))
         at = {nid: inside(obj) for nid, obj in node_objs.items()}
-        from pddl_out.factored import change_of
-
         for e in graph.edges:
             ch = change_of(graph, e.src, e.dst)
             context = {o: s for o, s in graph.node(e.src).state.items() if o not in {c.obj for c in ch}}

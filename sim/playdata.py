@@ -228,6 +228,10 @@ class PlayWriter:
         self._total += T
         return name
 
+    def set_attr(self, key: str, value) -> None:
+        """Set a further attribute of ``data``."""
+        self._data.attrs[key] = value
+
     def close(self) -> Path:
         """Finish the file and move it into place."""
         self._data.attrs["total"] = self._total
@@ -459,6 +463,14 @@ def merge_play(sources: list[str | os.PathLike], out: str | os.PathLike, progres
     ``merged_from`` (the sources' names and their own ``env_args``) added.  Written atomically."""
     if not sources:
         raise PlayDataError("no play files to merge")
+    return join_play(sources, out, progress, merged=True)
+
+
+def join_play(sources: list[str | os.PathLike], out: str | os.PathLike, progress=None,
+              merged: bool = False, drop_attrs: tuple[str, ...] = ()) -> Path:
+    """:func:`merge_play`'s work: with ``merged`` False the first file's ``env_args`` are kept as
+    they are (the parts of one recording, :func:`sim.generate.generate_play`'s); ``drop_attrs``:
+    the first file's ``data`` attributes left out."""
     path = check_writable(out)
     files = [PlayData(s) for s in sources]
     try:
@@ -474,10 +486,12 @@ def merge_play(sources: list[str | os.PathLike], out: str | os.PathLike, progres
             with h5py.File(tmp, "w") as f:
                 data = f.create_group("data")
                 for key, value in first.items():
-                    data.attrs[key] = value
-                env_args = files[0].env_args
-                env_args["merged_from"] = [{"file": p.path.name, "env_args": p.env_args} for p in files]
-                data.attrs["env_args"] = json.dumps(env_args, sort_keys=True)
+                    if key not in drop_attrs:
+                        data.attrs[key] = value
+                if merged:
+                    env_args = files[0].env_args
+                    env_args["merged_from"] = [{"file": p.path.name, "env_args": p.env_args} for p in files]
+                    data.attrs["env_args"] = json.dumps(env_args, sort_keys=True)
                 n, total = 0, 0
                 for p in files:
                     for ep in p.episodes:

@@ -140,8 +140,10 @@ class RunDir:
             for parent in [self.path, *self.path.parents]:
                 if parent.exists() and not parent.is_dir():
                     raise RunError(f"cannot make run directory {self.path}: {parent} is a file")
-            # a folder holding only the toolkit's play file (``play --out RUN/play.h5``) is a new run
-            held = [p.name for p in self.path.iterdir()] if self.path.is_dir() else []
+            # a folder holding only the toolkit's play file (``play --out RUN/play.h5``), or the
+            # parts of an interrupted recording of it, is a new run
+            held = ([p.name for p in self.path.iterdir() if not p.name.startswith(f".{PLAY}.")]
+                    if self.path.is_dir() else [])
             if held and held != [PLAY] and not any((self.path / m).exists() for m in _RUN_MARKERS):
                 raise RunError(f"{self.path} holds other files and is not a run directory; "
                                "choose a new or empty directory")

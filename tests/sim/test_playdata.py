@@ -113,6 +113,45 @@ def test_generation_does_not_depend_on_workers(tmp_path):
             assert np.array_equal(a.images(ep), b.images(ep))
 
 
+def test_an_interrupted_recording_resumes_to_the_same_file(tmp_path, monkeypatch):
+    cfg = PlayConfig(episodes=2, seed=11, operator=OperatorConfig(min_skills=1, max_skills=1))
+    whole = generate_play(cfg, tmp_path / "whole.h5")
+    real, calls = PlayOperator.episode, {"n": 0}
+
+    def dies_in_the_second(self, seed):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(self, seed)
+
+    monkeypatch.setattr(PlayOperator, "episode", dies_in_the_second)
+    out = tmp_path / "play.h5"
+    with pytest.raises(KeyboardInterrupt):
+        generate_play(cfg, out)
+    assert not out.exists()
+    kept = sorted(p.name for p in (tmp_path / ".play.h5.parts").rglob("demo_*.h5"))
+    assert kept == ["demo_0.h5"]
+    # other settings (another seed) never take the kept episode
+    other = generate_play(PlayConfig(episodes=1, seed=12, operator=cfg.operator), out)
+    assert other["resumed"] == 0
+    with PlayData(out) as b:
+        assert b.env_args["seed"] == 12
+    calls["n"] = 0
+    with pytest.raises(KeyboardInterrupt):  # seed 11's part went with seed 12's finished file
+        generate_play(cfg, out)
+    monkeypatch.setattr(PlayOperator, "episode", real)
+    again = generate_play(cfg, out)
+    assert again["resumed"] == 1 and again["frames"] == whole["frames"]
+    assert not (tmp_path / ".play.h5.parts").exists()  # the parts go once the file is whole
+    with PlayData(tmp_path / "whole.h5") as a, PlayData(out) as b:
+        assert a.attrs == b.attrs and a.episodes == b.episodes
+        for ep in a.episodes:
+            assert a.seed(ep) == b.seed(ep)
+            assert np.array_equal(a.actions(ep), b.actions(ep))
+            assert np.array_equal(a.images(ep), b.images(ep))
+            assert np.array_equal(a.segmentation(ep), b.segmentation(ep))
+
+
 def test_merged_play_holds_every_episode_in_order(tiny_play, tmp_path):
     import json
 

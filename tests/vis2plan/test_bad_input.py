@@ -346,6 +346,10 @@ def test_a_folder_holding_only_its_play_file_is_a_new_run(ws):
     folder.mkdir()
     (folder / "play.h5").write_bytes(b"")  # as `vis2plan play --out recorded/play.h5` leaves it
     RunDir(folder, create=True)
+    cut = ws / "cut-short"  # a recording interrupted before its file was whole
+    (cut / ".play.h5.parts" / "0123").mkdir(parents=True)
+    (cut / ".play.h5.123.abc.tmp").write_bytes(b"")
+    RunDir(cut, create=True)
     other = ws / "mixed"
     other.mkdir()
     (other / "play.h5").write_bytes(b"")

@@ -25,7 +25,9 @@ def add_parser(sub) -> None:
                     "random feasible sub-skills each (stove on/off; bowl to table/stove/shelf; pan to "
                     "table/stove/shelf), with pauses and idle hovering (and, with --fumbles, missed "
                     "tries that are then done again). Writes the robomimic/LIBERO "
-                    "layout of DESIGN.md; failed episodes are discarded and drawn again.")
+                    "layout of DESIGN.md; failed episodes are discarded and drawn again. Each episode "
+                    "is kept as it is finished (in .OUT.parts/): an interrupted recording, run again "
+                    "with the same settings, goes on where it stopped.")
     p.add_argument("--episodes", type=positive_int, default=40, help="episodes to record (default 40)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (default 0)")
     p.add_argument("--out", default="play.h5", help="output HDF5 file (default play.h5)")
@@ -76,8 +78,11 @@ def run(args) -> int:
 
         summary = generate_play(cfg, args.out, progress, executor=ex)
     dt = time.perf_counter() - t0
-    print(f"wrote {summary['path']}: {summary['episodes']} episodes, {summary['frames']} frames "
-          f"in {dt:.1f} s ({summary['frames'] / dt:.0f} frames/s); "
+    recorded = summary["frames"] - summary["resumed_frames"]
+    again = (f"; {summary['resumed']} episodes kept from an interrupted run with these settings"
+             if summary["resumed"] else "")
+    print(f"wrote {summary['path']}: {summary['episodes']} episodes, {summary['frames']} frames; "
+          f"{recorded} recorded in {dt:.1f} s ({recorded / dt:.0f} frames/s){again}; "
           f"{summary['discarded']} failed attempts discarded")
     if args.preview:
         with PlayData(args.out) as play:

@@ -197,7 +197,14 @@ class ClosedLoop:
         """Free the world's renderers."""
         self.env.close()
 
-    def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None) -> TrialResult:
+    def run(self, task: Task, seed: int, goal_images: list[GoalImage] | None = None,
+            start: np.ndarray | None = None) -> TrialResult:
+        """One trial of ``task`` from the world's initial scene of ``seed``, or from the simulator
+        state ``start`` (PRIVILEGED, the simulator side sets it: a context from recorded play, as
+        ``benchmarks/policy_skills.py`` tests sub-skills), toward ``goal_images`` (staged from the
+        initial scene if None)."""
+        if goal_images is None and start is not None:
+            raise ValueError("a trial from a given state needs its goal images")
         goal_images = goal_images or self.env.goal_images(task, seed)
         if self.goals == "final":  # the last stage's photo shows them all (staged one after another)
             goal_images = goal_images[-1:]
@@ -209,6 +216,9 @@ class ClosedLoop:
                         for g in goal_images] if self.controller == "learned" else []
         env = self.env
         obs = env.reset(seed)
+        if start is not None:
+            env.set_state(start)
+            obs = env.observe()
         if self.policy is not None:
             self.policy.reseed(seed)
         rng = np.random.default_rng(seed)

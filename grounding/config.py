@@ -63,6 +63,13 @@ class PolicyConfig:
     #: success by 0.063 (standard error 0.026) over 3 training seeds on 2 play seeds
     #: (docs/experiments.md). The frozen encoder always learns from the episode's own goals
     cross_episode_goals: float = 0.5
+    #: share of the training samples kept whose chunk is still (the hand moves less than
+    #: ``STILL_M``, the wrist turns less than ``STILL_ROTATION`` of its range and the gripper command
+    #: keeps its sign over the whole chunk): the pauses of play, between sub-skills and at their
+    #: starts. A policy taught to stay where play paused stalls at the same sights, sooner at a high
+    #: control rate, where one chunk spans less time (LIBERO's 20 Hz: 0.8 s); 1: all kept. The
+    #: closed loop, not the policy, says when a goal is reached, so staying need not be learned
+    still_chunks: float = 1.0
     #: how the members get their image features. "frozen": one encoder, trained end to end by
     #: behaviour cloning for :attr:`encoder_steps` steps with the seed :attr:`encoder_seed` (the
     #: recipe's own loss, goals and augmentation), then frozen; the features of every frame in

@@ -87,36 +87,58 @@ class FrameStore:
 
     @classmethod
     def load(cls, play: PlayData, size: int, cache_dir: Path | None = None, progress=None,
-             robot_ids: list[int] | None = None) -> "FrameStore":
+             robot_ids: list[int] | None = None, executor=None) -> "FrameStore":
         """Every frame at ``size`` x ``size`` (cached in ``cache_dir``); with ``robot_ids``, the
-        robot is painted out of every frame first (see ``remove_robot``)."""
+        robot is painted out of every frame first (see ``remove_robot``).
+
+        ``executor`` (an :class:`executor.Executor`): the episodes are read, painted and
+        downsampled in its workers, each by its path; the images are the same as in one process."""
         episodes = list(play.episodes)
         lengths = [play.num_samples(ep) for ep in episodes]
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
         spec = {"path": str(Path(play.path).resolve()), "size": size,
                 "mtime": os.stat(play.path).st_mtime_ns, "n": int(offsets[-1])}
-        if robot_ids:
-            spec["robot_removed"] = sorted(int(i) for i in robot_ids)
+        ids = sorted(int(i) for i in robot_ids) if robot_ids else []
+        if ids:
+            spec["robot_removed"] = ids
         key = hashlib.sha1(json.dumps(spec).encode())
-        kind = "scenes" if robot_ids else "frames"
+        kind = "scenes" if ids else "frames"
         cache = Path(cache_dir) / f"{kind}_{size}_{key.hexdigest()[:12]}.npy" if cache_dir else None
         if cache is not None and cache.exists():
             images = np.load(cache, mmap_mode="r")
             return cls(episodes, offsets, np.ascontiguousarray(images), size)
         images = np.empty((int(offsets[-1]), size, size, 3), np.uint8)
-        for k, ep in enumerate(episodes):
-            T = lengths[k]
-            for s in range(0, T, 256):
-                chunk = play.images(ep, slice(s, s + 256))
-                if robot_ids:
-                    seg = play.segmentation(ep, slice(s, s + 256))
-                    chunk = np.stack([remove_robot(im, m, robot_ids) for im, m in zip(chunk, seg)])
-                images[offsets[k] + s: offsets[k] + min(T, s + 256)] = downsample(chunk, size)
+        jobs = [(str(play.path), play.image_key, play.segmentation_key, ep, size, ids) for ep in episodes]
+        if executor is None or executor.runs_here(len(jobs)):
+            results = (episode_images(job, play) for job in jobs)  # the file already open
+        else:
+            results = executor.map(episode_images, jobs)
+        for k, chunk in enumerate(results):
+            images[offsets[k]: offsets[k + 1]] = chunk
             if progress:
                 progress(k + 1, len(episodes))
         if cache is not None:
             write_whole(cache, lambda f: np.save(f, images))
         return cls(episodes, offsets, images, size)
+
+
+def episode_images(job: tuple, play: PlayData | None = None) -> np.ndarray:
+    """One episode's frames at ``size`` x ``size``, the robot painted out when ``robot_ids`` are
+    given: the unit of :meth:`FrameStore.load`, ``job = (play_path, image_key, segmentation_key,
+    episode, size, robot_ids)``; ``play``: that file already open (else it is opened here)."""
+    path, image_key, seg_key, ep, size, ids = job
+    if play is None:
+        with PlayData(path, image_key, seg_key) as opened:
+            return episode_images(job, opened)
+    T = play.num_samples(ep)
+    out = np.empty((T, size, size, 3), np.uint8)
+    for s in range(0, T, 256):
+        chunk = play.images(ep, slice(s, s + 256))
+        if ids:
+            seg = play.segmentation(ep, slice(s, s + 256))
+            chunk = np.stack([remove_robot(im, m, ids) for im, m in zip(chunk, seg)])
+        out[s: s + len(chunk)] = downsample(chunk, size)
+    return out
 
 
 def node_targets(store: FrameStore, graph: SymbolicGraph, rest_window: int = 3) -> np.ndarray:

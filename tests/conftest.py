@@ -37,3 +37,18 @@ def small_symbols(small_play, tmp_path_factory):
     assert main(["symbolize", str(small_play), "--objects", "bowl,pan,stove", "--out", str(run),
                  "--workers", "1", "--plot-episodes", "1"]) == 0
     return run
+
+
+@pytest.fixture(scope="session")
+def small_trained(small_symbols):
+    """``small_symbols`` with C and R (if not trained yet) and a briefly trained policy: enough for
+    closed-loop trials to run, not to succeed. The run directory (a :class:`RunDir`)."""
+    from vis2plan.cli import main
+    from vis2plan.rundir import RunDir
+
+    run = RunDir(small_symbols)
+    if not run.model_path("predictor").exists():
+        assert main(["train", str(run.path), "--what", "predictor,reachability", "--steps", "300",
+                     "--batch", "128"]) == 0
+    assert main(["train", str(run.path), "--what", "policy", "--steps", "60", "--encoder-steps", "30"]) == 0
+    return run

@@ -117,8 +117,9 @@ class RunContext:
 
         return int(self.run.config().get("train", {}).get("image_size", TrainConfig.image_size))
 
-    def frame_store(self, quiet: bool = True, robot_free: bool = False):
-        """Every dataset frame at the learned modules' image size (``robot_free``: robot painted out)."""
+    def frame_store(self, quiet: bool = True, robot_free: bool = False, executor=None):
+        """Every dataset frame at the learned modules' image size (``robot_free``: robot painted out);
+        ``executor``: where the episodes are read when they are not cached yet (see ``FrameStore.load``)."""
         from tqdm import tqdm
 
         from grounding import FrameStore
@@ -131,15 +132,17 @@ class RunContext:
             desc = "goal scenes (robot painted out)" if robot_free else "frames"
             with tqdm(total=len(play.episodes), desc=desc, unit="ep", file=sys.stderr, disable=quiet) as bar:
                 self.__dict__[key] = FrameStore.load(play, self.image_size, self.run.cache,
-                                                     progress=lambda k, n: bar.update(1), robot_ids=ids)
+                                                     progress=lambda k, n: bar.update(1), robot_ids=ids,
+                                                     executor=executor)
         return self.__dict__[key]
 
-    def policy_data(self, cfg, quiet: bool = True):
+    def policy_data(self, cfg, quiet: bool = True, executor=None):
         """The policy's training data for its config ``cfg`` (a :class:`~grounding.config.PolicyConfig`):
-        the frames, the robot-free goals, the close-ups, proprioception and boxes."""
+        the frames, the robot-free goals, the close-ups, proprioception and boxes (``executor``: see
+        :meth:`frame_store`)."""
         from grounding.policy import PolicyData
 
-        goals = self.frame_store(quiet, robot_free=True) if cfg.robot_free_goals else None
+        goals = self.frame_store(quiet, robot_free=True, executor=executor) if cfg.robot_free_goals else None
         crop = (cfg.crop_window, cfg.crop_size) if cfg.crop_size else None
         return PolicyData.load(self.play, self.frame_store(quiet), cfg.objects, self.graph, goal_store=goals,
                                crop=crop, wrist_camera=cfg.wrist_camera, cache_dir=self.run.cache)

@@ -31,6 +31,37 @@ _SOURCE = hashlib.sha1(b"".join(code_bytes(Path(__file__).parent / f)
                        + code_bytes(Path(__file__).parents[1] / "nets.py")).hexdigest()
 
 
+#: a chunk is still (``PolicyConfig.still_chunks``) when the hand stays within STILL_M metres of where
+#: it began, every wrist command is under STILL_ROTATION of its range and the gripper command keeps its
+#: sign; a wrist twisting a knob with the fingers shut moves the hand little, but turns
+STILL_M, STILL_ROTATION = 0.005, 0.05
+
+
+def still_frames(data: PolicyData, chunk: int) -> np.ndarray:
+    """(N,) whether each frame's chunk of ``chunk`` actions is still (see :data:`STILL_M`)."""
+    store = data.store
+    idx = np.arange(len(data.actions))
+    end = np.repeat(store.offsets[1:] - 1, np.diff(store.offsets))
+    steps = np.minimum(idx[:, None] + np.arange(chunk)[None], end[:, None])
+    future = np.minimum(steps + 1, end[:, None])
+    moved = np.linalg.norm(data.proprio[future, :3] - data.proprio[idx, None, :3], axis=2).max(1)
+    acts = data.actions[steps]  # (N, chunk, 7), scaled to the world's bounds
+    grip = np.sign(acts[:, :, 6])
+    return (moved < STILL_M) & (np.abs(acts[:, :, 3:6]).max((1, 2)) < STILL_ROTATION) & (grip == grip[:, :1]).all(1)
+
+
+def training_frames(data: PolicyData, episodes, cfg: PolicyConfig) -> np.ndarray:
+    """The frames of ``episodes`` that training samples draw from: all of them, but for the still
+    chunks beyond the share ``cfg.still_chunks`` kept (which ones, by ``cfg.seed``)."""
+    store = data.store
+    idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in episodes])
+    if cfg.still_chunks >= 1.0:
+        return idx
+    still = still_frames(data, cfg.chunk)[idx]
+    keep = np.random.default_rng([cfg.seed, 7]).random(len(idx)) < cfg.still_chunks
+    return idx[~still | keep]
+
+
 def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
     store = data.store
     ep = np.searchsorted(store.offsets, idx, side="right") - 1
@@ -188,7 +219,7 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     gen = torch.Generator().manual_seed(cfg.seed)
     store = data.store
     train_eps, val_eps = split_episodes(len(store.episodes), cfg.val_fraction, cfg.seed)
-    train_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in train_eps])
+    train_idx = training_frames(data, train_eps, cfg)
     net = PolicyNet(cfg, data.boxes.shape[1])
     params = list(net.parameters())
     # with a bank: how much of the encoders it stands for (the rest is this network's own to train)

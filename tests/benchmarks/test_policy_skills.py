@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 
 from sim import PlayData
-from vis2plan.cli import main
 from vis2plan.context import RunContext
-from vis2plan.rundir import RunDir
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 policy_skills = pytest.importorskip("policy_skills")
@@ -38,24 +36,13 @@ def test_drawn_contexts_are_deterministic_and_capped(small_play):
                 assert gt.skills[gt.skill[c.start]] == c.skill and gt.skill[c.goal] == -1
 
 
-@pytest.fixture(scope="module")
-def trained(small_symbols):
-    run = RunDir(small_symbols)
-    if not run.model_path("predictor").exists():
-        assert main(["train", str(run.path), "--what", "predictor,reachability", "--steps", "300",
-                     "--batch", "128"]) == 0
-    if not run.model_path("policy").exists():
-        assert main(["train", str(run.path), "--what", "policy", "--steps", "60", "--encoder-steps", "30"]) == 0
-    return run
-
-
-def test_a_trial_starts_from_the_given_state(trained):
+def test_a_trial_starts_from_the_given_state(small_trained):
     """From the goal frame's own stored state the goal holds at once; the scene's initial state
     would need steps (the oracle, so that only the start differs)."""
     from sim.world import GoalImage
 
-    loop = RunContext(trained).closed_loop("direct", "oracle", "astar")
-    with PlayData(trained.play_path()) as play:
+    loop = RunContext(small_trained).closed_loop("direct", "oracle", "astar")
+    with PlayData(small_trained.play_path()) as play:
         c = policy_skills.draw_contexts(play, 1, seed=0)
         c = next(cs[0] for cs in c.values() if cs)
         target = play.ground_truth(c.episode).state_names(c.goal)
@@ -72,12 +59,12 @@ def test_a_trial_starts_from_the_given_state(trained):
     loop.close()
 
 
-def test_the_table_runs_scripted_and_learned_from_the_same_contexts(trained):
-    with PlayData(trained.play_path()) as play:
+def test_the_table_runs_scripted_and_learned_from_the_same_contexts(small_trained):
+    with PlayData(small_trained.play_path()) as play:
         drawn = policy_skills.draw_contexts(play, 1, seed=1)
     jobs = [(cs[0], i, 0, 1) for i, cs in enumerate(drawn.values()) if cs][:2]
-    cfg = RunContext(trained).eval_config(budget_short=40)
-    results = policy_skills.run_contexts(str(trained.path), str(trained.play_path()), cfg, jobs, 1)
+    cfg = RunContext(small_trained).eval_config(budget_short=40)
+    results = policy_skills.run_contexts(str(small_trained.path), str(small_trained.play_path()), cfg, jobs, 1)
     assert [r["skill"] for r in results] == [j[0].skill for j in jobs]
     assert any(r["scripted"] for r in results)  # the scripted skills succeed from play's contexts
     assert all(r["steps"] <= 40 + 8 for r in results)  # the budget holds (a chunk may end past it)

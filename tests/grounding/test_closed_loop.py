@@ -10,19 +10,8 @@ from grounding.closed_loop import make_goal_images
 from sim import world_class
 from vis2plan.cli import main
 from vis2plan.context import RunContext
-from vis2plan.rundir import RunDir
 
 TASKS = world_class("kitchen").tasks
-
-
-@pytest.fixture(scope="module")
-def run_with_policy(small_symbols):
-    run = RunDir(small_symbols)
-    if not run.model_path("predictor").exists():
-        assert main(["train", str(run.path), "--what", "predictor,reachability", "--steps", "300",
-                     "--batch", "128"]) == 0
-    assert main(["train", str(run.path), "--what", "policy", "--steps", "60", "--encoder-steps", "30"]) == 0
-    return run
 
 
 def test_goal_images_show_the_task_subgoals_in_order():
@@ -47,15 +36,15 @@ def _reachable_short_task(run):
     pytest.skip(f"the small graph ({len(g.nodes)} nodes) shows none of the short tasks' goals")
 
 
-def test_oracle_reaches_a_short_goal(run_with_policy):
-    loop, task = _reachable_short_task(run_with_policy)
+def test_oracle_reaches_a_short_goal(small_trained):
+    loop, task = _reachable_short_task(small_trained)
     r = loop.run(task, 1)
     assert r.success and r.subgoal_rate == 1.0 and r.steps <= 400
 
 
-def test_same_seed_same_rollout(run_with_policy):
-    loop, task = _reachable_short_task(run_with_policy)
-    learned = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar")
+def test_same_seed_same_rollout(small_trained):
+    loop, task = _reachable_short_task(small_trained)
+    learned = RunContext(small_trained).closed_loop("vis2plan", "learned", "astar")
     goals = make_goal_images(task, 2)
     a = learned.run(task, 2, goals)
     sa = learned.env.get_state().copy()
@@ -64,9 +53,9 @@ def test_same_seed_same_rollout(run_with_policy):
     assert np.array_equal(sa, learned.env.get_state())
 
 
-def test_a_goal_image_with_no_observed_state(run_with_policy):
-    loop = RunContext(run_with_policy).closed_loop("vis2plan", "oracle", "astar")
-    g = run_with_policy.graph()
+def test_a_goal_image_with_no_observed_state(small_trained):
+    loop = RunContext(small_trained).closed_loop("vis2plan", "oracle", "astar")
+    g = small_trained.graph()
     bad = None
     for name, task in TASKS.items():
         try:
@@ -79,8 +68,8 @@ def test_a_goal_image_with_no_observed_state(run_with_policy):
     assert "maps to no observed state" in bad
 
 
-def test_eval_command(run_with_policy, capsys):
-    r = str(run_with_policy.path)
+def test_eval_command(small_trained, capsys):
+    r = str(small_trained.path)
     assert main(["eval", r, "--tasks", "nope"]) == 2
     assert "unknown task 'nope'" in capsys.readouterr().err
     # a kitchen run is evaluated in the kitchen: another world is one line, before anything is built
@@ -89,7 +78,7 @@ def test_eval_command(run_with_policy, capsys):
     assert "recorded in the kitchen world, not in libero" in err and len(err.splitlines()) == 1
     assert main(["eval", r, "--world", "mars"]) == 2
     assert "unknown world 'mars'" in capsys.readouterr().err
-    loop, task = _reachable_short_task(run_with_policy)
+    loop, task = _reachable_short_task(small_trained)
     assert main(["eval", r, "--tasks", task.name, "--trials", "1", "--policy", "oracle", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= {"planner", "policy", "tasks"} and "oracle" in out["policy"]
@@ -107,9 +96,9 @@ def test_eval_without_a_policy(small_symbols, tmp_path, capsys):
     assert "no trained policy" in capsys.readouterr().err
 
 
-def test_a_stuck_policy_withdraws_and_retries(run_with_policy, monkeypatch):
-    _, task = _reachable_short_task(run_with_policy)
-    learned = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar", retry_after=40)
+def test_a_stuck_policy_withdraws_and_retries(small_trained, monkeypatch):
+    _, task = _reachable_short_task(small_trained)
+    learned = RunContext(small_trained).closed_loop("vis2plan", "learned", "astar", retry_after=40)
     still = [np.array([0, 0, 0, 0, 0, 0, -1.0])] * 8  # a policy that never moves
     monkeypatch.setattr(learned.policy, "actions", lambda *a, **k: still)
     goals = make_goal_images(task, 2)
@@ -119,9 +108,9 @@ def test_a_stuck_policy_withdraws_and_retries(run_with_policy, monkeypatch):
     assert learned.run(task, 2, goals).retries == 0
 
 
-def test_eval_records_its_retry_and_view_settings(run_with_policy, capsys):
-    _, task = _reachable_short_task(run_with_policy)
-    assert main(["eval", str(run_with_policy.path), "--tasks", task.name, "--trials", "1", "--retry-after", "0",
+def test_eval_records_its_retry_and_view_settings(small_trained, capsys):
+    _, task = _reachable_short_task(small_trained)
+    assert main(["eval", str(small_trained.path), "--tasks", task.name, "--trials", "1", "--retry-after", "0",
                  "--views", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["retry_after"] == 0 and out["tasks"][0]["mean_retries"] == 0.0
@@ -129,15 +118,15 @@ def test_eval_records_its_retry_and_view_settings(run_with_policy, capsys):
     # every setting the loop used is in config.toml, the defaults included
     from grounding.config import EvalConfig
 
-    rec = run_with_policy.config()["eval"]
+    rec = small_trained.config()["eval"]
     assert rec["retry_after"] == 0 and rec["views"] == 2 and rec["tasks"] == task.name and rec["trials"] == 1
     assert rec["budget_short"] == EvalConfig.budget_short and rec["lookahead"] == EvalConfig.lookahead
 
 
-def test_final_goals_plan_across_the_stages(run_with_policy):
+def test_final_goals_plan_across_the_stages(small_trained):
     """A long task given by its final goal image only: Vis2Plan plans across its stages to it, and
     the privileged oracle following the plans reaches the final state."""
-    ctx = RunContext(run_with_policy)
+    ctx = RunContext(small_trained)
     loop = ctx.closed_loop("vis2plan", "oracle", "astar", cfg=ctx.eval_config(goals="final"))
     assert loop.goals == "final"
     for name, task in TASKS.items():
@@ -153,26 +142,26 @@ def test_final_goals_plan_across_the_stages(run_with_policy):
     pytest.skip("the small graph shows none of the long tasks' final goals")
 
 
-def test_eval_goals_final_writes_its_own_results(run_with_policy, capsys):
-    r = str(run_with_policy.path)
+def test_eval_goals_final_writes_its_own_results(small_trained, capsys):
+    r = str(small_trained.path)
     assert main(["eval", r, "--goals", "nope"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--goals" in err and "invalid choice" in err and len(err.splitlines()) == 1
-    _, task = _reachable_short_task(run_with_policy)
+    _, task = _reachable_short_task(small_trained)
     assert main(["eval", r, "--tasks", task.name, "--trials", "1", "--policy", "oracle", "--goals", "final"]) == 0
     out = capsys.readouterr().out
     assert "final goal images only" in out
-    path = run_with_policy.eval_results("vis2plan", "astar", "oracle", "final")[0]
-    res = run_with_policy.read_eval(path)
+    path = small_trained.eval_results("vis2plan", "astar", "oracle", "final")[0]
+    res = small_trained.read_eval(path)
     assert res.goals == "final" and res.tasks[0]["success_rate"] == 1.0
-    assert run_with_policy.path / "eval" / "results_vis2plan_astar_oracle_final.json" == path
+    assert small_trained.path / "eval" / "results_vis2plan_astar_oracle_final.json" == path
 
 
-def test_the_planner_moves_on_once_a_new_state_is_seen_twice(run_with_policy, monkeypatch):
+def test_the_planner_moves_on_once_a_new_state_is_seen_twice(small_trained, monkeypatch):
     """A state the labeler sees on one check only (a carried object over its target) does not move
     the plan on; seen on two checks in a row, it does. The trace records what the loop saw."""
-    _, task = _reachable_short_task(run_with_policy)
-    learned = RunContext(run_with_policy).closed_loop("vis2plan", "learned", "astar", retry_after=0)
+    _, task = _reachable_short_task(small_trained)
+    learned = RunContext(small_trained).closed_loop("vis2plan", "learned", "astar", retry_after=0)
     a, b = learned.graph.nodes[0], learned.graph.nodes[1]
     seen = iter([a, a, b, a, b, b, b] + [b] * 100)
     monkeypatch.setattr(learned, "label", lambda rgb, seg: dict(next(seen).state))

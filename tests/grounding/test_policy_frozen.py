@@ -131,7 +131,7 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     shutil.copytree(small_symbols, run, ignore=shutil.ignore_patterns("models"))
     for bad, says in ((["--encoder", "nope"], "--encoder"), (["--steps", "0"], "--steps"),
                       (["--head", "nope"], "--head"), (["--encoder-seed", "-2"], "--encoder-seed"),
-                      (["--frozen-convs", "5"], "--frozen-convs"),
+                      (["--frozen-convs", "5"], "--frozen-convs"), (["--still-chunks", "1.5"], "--still-chunks"),
                       (["--encoder", "frozen", "--frozen-convs", "2", "--keypoints", "4"], "--keypoints"),
                       (["--device", "tpu"], "unknown device"),
                       *([(["--device", "cuda"], "no CUDA GPU")] if not torch.cuda.is_available() else [])):

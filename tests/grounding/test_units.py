@@ -314,3 +314,56 @@ def test_code_bytes_follow_code_not_comments_or_docstrings(tmp_path):
     assert key('def f(x):\n    return 3 * x\n') != base
     assert key('def f(x):\n    """Only a docstring."""\n') == key('def f(x):\n    pass\n')
     assert key("a: 1 # b\n", "g.lark") == b"a: 1 # b\n"
+
+
+def test_frames_read_in_workers_are_the_frames_read_here(tiny_play, tmp_path):
+    from executor import LocalExecutor
+    from sim import PlayData
+    from sim.layout import robot_ids
+
+    with PlayData(tiny_play) as play:
+        ids = robot_ids(play.segmentation_ids)
+        here = FrameStore.load(play, 32, tmp_path / "one", robot_ids=ids)
+        spread = FrameStore.load(play, 32, tmp_path / "two", robot_ids=ids, executor=LocalExecutor(2))
+        plain = FrameStore.load(play, 32, None, executor=LocalExecutor(2))
+    assert np.array_equal(here.images, spread.images) and np.array_equal(here.offsets, spread.offsets)
+    assert not np.array_equal(here.images, plain.images)  # the robot really was painted out
+    assert [p.name for p in (tmp_path / "two").iterdir()] == [p.name for p in (tmp_path / "one").iterdir()]
+
+
+def _policy_data(pos: np.ndarray, actions: np.ndarray):
+    from grounding.policy import PolicyData
+
+    n = len(pos)
+    store = FrameStore(["demo_0"], np.array([0, n]), np.zeros((n, 4, 4, 3), np.uint8), 4)
+    proprio = np.zeros((n, 9), np.float32)
+    proprio[:, :3] = pos
+    return PolicyData(store, actions.astype(np.float32), proprio, np.zeros((n, 0), np.float32))
+
+
+def test_still_chunks_are_the_pauses_not_a_turning_wrist_or_a_closing_hand():
+    from grounding.config import PolicyConfig
+    from grounding.policy.training import still_frames, training_frames
+
+    n = 100
+    pos = np.zeros((n, 3))
+    pos[40:, 0] = np.arange(n - 40) * 0.01  # still for 40 frames, then moving 1 cm a step
+    acts = np.zeros((n, 7))
+    acts[:, 6] = -1
+    still = still_frames(_policy_data(pos, acts), 16)
+    # a chunk that reaches the motion is not still (the last frame, with nothing after it, is)
+    assert still[:25].all() and not still[25:-1].any() and still[-1]
+    turning = acts.copy()
+    turning[10:20, 5] = 0.5  # the wrist twists (a knob) where the hand does not move
+    assert not still_frames(_policy_data(pos, turning), 16)[:20].any()
+    closing = acts.copy()
+    closing[30:, 6] = 1  # the fingers shut before the hand moves off
+    assert not still_frames(_policy_data(pos, closing), 16)[15:30].any()
+    data = _policy_data(pos, acts)
+    everything = training_frames(data, [0], PolicyConfig())
+    assert np.array_equal(everything, np.arange(n))
+    moving = training_frames(data, [0], PolicyConfig(still_chunks=0.0))
+    assert np.array_equal(moving, np.arange(25, n - 1))
+    half = training_frames(data, [0], PolicyConfig(still_chunks=0.5, seed=3))
+    assert np.array_equal(half, training_frames(data, [0], PolicyConfig(still_chunks=0.5, seed=3)))
+    assert 74 < len(half) < n and set(range(25, n - 1)) <= set(half)

@@ -57,6 +57,10 @@ def add_parser(sub) -> None:
                    help="share of the policy's keyframe goals replaced by a keyframe of the same graph node from "
                         "any episode, as the subgoal images Vis2Plan grounds its plans in are (default "
                         f"{dp.cross_episode_goals}; 0: always the episode's own next keyframe)")
+    p.add_argument("--still-chunks", type=float, default=None, metavar="P",
+                   help="share of the policy's training samples kept whose chunk is still (the hand, the wrist and "
+                        "the gripper command unchanged over it: the pauses of play), default the world's "
+                        f"(LIBERO's at 20 Hz, see docs/policy.md), else {dp.still_chunks}: all")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")
@@ -99,7 +103,7 @@ def add_parser(sub) -> None:
                         "faster than one after the other with both threads); 1: in turn, each with --threads")
     p.add_argument("--seed", type=nonneg_int, default=d.seed, help=f"random seed (default {d.seed})")
     p.add_argument("--threads", type=positive_int, default=d.threads, help=f"torch threads (default {d.threads})")
-    add_executor_args(p, 2, "selection rollouts")
+    add_executor_args(p, 2, "the first reading of the frames and goal scenes, and selection rollouts")
     p.set_defaults(func=run)
 
 
@@ -117,6 +121,8 @@ def run(args) -> int:
 
     if not 0.0 <= args.cross_episode_goals <= 1.0:
         raise RunError(f"--cross-episode-goals is a share between 0 and 1, not {args.cross_episode_goals}")
+    if args.still_chunks is not None and not 0.0 <= args.still_chunks <= 1.0:
+        raise RunError(f"--still-chunks is a share between 0 and 1, not {args.still_chunks}")
     if args.encoder == "frozen" and args.frozen_convs < 4 and args.keypoints:
         raise RunError("--keypoints needs --frozen-convs 4 (the whole encoder frozen) or another --encoder")
     if "policy" in args.what:
@@ -136,13 +142,17 @@ def run(args) -> int:
     cfg = TrainConfig(seed=args.seed, threads=args.threads, **batch)
     if args.steps:
         cfg = replace(cfg, predictor_steps=args.steps, reach_steps=args.steps)
-    store = ctx.frame_store(quiet=False)
+    loader = executor_from_args(args)  # the frames' and goal scenes' first reading, episode by episode
+    store = ctx.frame_store(quiet=False, executor=loader)
     metrics = run.read_metrics()
     curves = {}
     from grounding.policy import PolicyConfig, policy_bytes, train_candidates
     from sim.world import world_settings
 
     # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
+    world = world_settings(ctx.world_name, "policy")
+    if args.still_chunks is not None:
+        world["still_chunks"] = args.still_chunks
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
@@ -152,7 +162,7 @@ def run(args) -> int:
                         member_workers=args.member_workers, encoder=args.encoder,
                         encoder_steps=args.encoder_steps, feature_views=args.feature_views,
                         frozen_convs=args.frozen_convs, device=args.device, encoder_seed=args.encoder_seed, cross_episode_goals=args.cross_episode_goals,
-                        **world_settings(ctx.world_name, "policy"))
+                        **world)
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable
 
@@ -178,7 +188,7 @@ def run(args) -> int:
                 tr = train_reachability(store, cfg, progress)
                 blob = save_bytes("reachability", tr, cfg)
             else:
-                data = ctx.policy_data(pcfg, quiet=False)
+                data = ctx.policy_data(pcfg, quiet=False, executor=loader)
                 candidates = train_candidates(data, pcfg, progress, run.cache)
                 # with what training filled in (the world's action bounds), the recipe's own seed
                 pcfg = replace(candidates[0].cfg, seed=pcfg.seed)

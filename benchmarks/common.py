@@ -120,7 +120,7 @@ def linked_run(run_path: Path, d: Path) -> Path:
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
 RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
           "encoder", "encoder_steps", "encoder_seed", "feature_views", "frozen_convs",
-          "cross_episode_goals", "still_chunks")
+          "cross_episode_goals", "still_chunks", "position_scale")
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:

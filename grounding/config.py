@@ -128,6 +128,11 @@ class PolicyConfig:
     #: action units per metre of error when a position chunk is steered (the world's: the
     #: kitchen's actions are metres, LIBERO's OSC deltas are normalised)
     position_gain: float = 1.0
+    #: metres of end-effector displacement per unit of the position chunk the network predicts: the
+    #: regression's error weighs a position by the square of its displacement in these units beside
+    #: the wrist and gripper commands' (whose range is 1). At a high control rate a chunk spans little
+    #: motion (LIBERO's 20 Hz: a few cm), so a smaller unit gives the positions their weight back
+    position_scale: float = 0.3
     #: a gripper whose simulator acts on the command's sign (robosuite's) opens and shuts when a
     #: predicted command wavers about 0 at a grasp: > 0 sends +-1, changed only once a prediction
     #: is past this margin on the other side; 0 sends the prediction as it is (the kitchen's command

@@ -85,7 +85,6 @@ class PolicyData:
     next_node: np.ndarray | None = None
     node_frames: list | None = None
 
-    POSITION_SCALE = 0.3  # m: normalizes future end-effector displacements
 
     @classmethod
     def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None,

@@ -23,7 +23,7 @@ import torch.nn as nn
 from grounding.data import downsample, remove_robot
 from grounding.nets import ConvEncoder, random_shift, to_tensor
 from grounding.policy.configuration import DEFAULT_VIEWS, PolicyConfig
-from grounding.policy.data import PolicyData, gripper_crop, wrist_view
+from grounding.policy.data import gripper_crop, wrist_view
 from grounding.policy.heads import make_head
 
 PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
@@ -229,7 +229,7 @@ class Policy:
         chunk = torch.stack(chunks).mean(0).numpy().reshape(self.cfg.chunk, 7)
         out = np.clip(chunk, -1, 1) * self.high
         if self.cfg.action_space == "position":
-            out[:, :3] = chunk[:, :3] * PolicyData.POSITION_SCALE
+            out[:, :3] = chunk[:, :3] * self.cfg.position_scale
         return out
 
     def actions(self, obs64, goal64, proprio, box_obs, box_goal, eef_now, crop=None):

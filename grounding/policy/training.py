@@ -83,7 +83,7 @@ def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random
     if cfg.action_space == "position":
         future = np.minimum(steps + 1, end[:, None])
         disp = data.proprio[future, :3] - data.proprio[idx, None, :3]
-        chunk[:, :, :3] = disp / PolicyData.POSITION_SCALE
+        chunk[:, :, :3] = disp / cfg.position_scale
     return goal, chunk.reshape(len(idx), -1)
 
 

@@ -132,6 +132,7 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     for bad, says in ((["--encoder", "nope"], "--encoder"), (["--steps", "0"], "--steps"),
                       (["--head", "nope"], "--head"), (["--encoder-seed", "-2"], "--encoder-seed"),
                       (["--frozen-convs", "5"], "--frozen-convs"), (["--still-chunks", "1.5"], "--still-chunks"),
+                      (["--position-scale", "0"], "--position-scale"),
                       (["--encoder", "frozen", "--frozen-convs", "2", "--keypoints", "4"], "--keypoints"),
                       (["--device", "tpu"], "unknown device"),
                       *([(["--device", "cuda"], "no CUDA GPU")] if not torch.cuda.is_available() else [])):

@@ -61,6 +61,10 @@ def add_parser(sub) -> None:
                    help="share of the policy's training samples kept whose chunk is still (the hand, the wrist and "
                         "the gripper command unchanged over it: the pauses of play), default the world's "
                         f"(LIBERO's at 20 Hz, see docs/policy.md), else {dp.still_chunks}: all")
+    p.add_argument("--position-scale", type=float, default=None, metavar="M",
+                   help="metres of hand displacement per unit of the policy's predicted position chunk (its weight "
+                        f"in the regression's error beside the wrist and gripper commands), default the world's, else "
+                        f"{dp.position_scale}")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")
@@ -123,6 +127,8 @@ def run(args) -> int:
         raise RunError(f"--cross-episode-goals is a share between 0 and 1, not {args.cross_episode_goals}")
     if args.still_chunks is not None and not 0.0 <= args.still_chunks <= 1.0:
         raise RunError(f"--still-chunks is a share between 0 and 1, not {args.still_chunks}")
+    if args.position_scale is not None and not args.position_scale > 0:
+        raise RunError(f"--position-scale is metres per unit, above 0, not {args.position_scale}")
     if args.encoder == "frozen" and args.frozen_convs < 4 and args.keypoints:
         raise RunError("--keypoints needs --frozen-convs 4 (the whole encoder frozen) or another --encoder")
     if "policy" in args.what:
@@ -151,8 +157,9 @@ def run(args) -> int:
 
     # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
     world = world_settings(ctx.world_name, "policy")
-    if args.still_chunks is not None:
-        world["still_chunks"] = args.still_chunks
+    for name in ("still_chunks", "position_scale"):  # given: over the world's
+        if getattr(args, name) is not None:
+            world[name] = getattr(args, name)
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,

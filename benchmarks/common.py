@@ -78,6 +78,21 @@ def policy_settings(run_path: Path) -> dict | None:
     return run.config().get("train_policy") if run.model_path("policy").exists() else None
 
 
+def recipe_of(settings: dict, world: str) -> str:
+    """The ``vis2plan train`` options of the recipe a policy was trained with (its recorded
+    ``settings``) where they differ from the defaults in ``world``: "" for the default recipe."""
+    from dataclasses import fields
+
+    from grounding.config import PolicyConfig
+    from sim.world import world_settings
+
+    defaults = PolicyConfig(**world_settings(world, "policy"))
+    names = {f.name for f in fields(PolicyConfig)}
+    return " ".join(f"--{k.replace('_', '-')} {settings[k]:g}" if isinstance(settings[k], float)
+                    else f"--{k.replace('_', '-')} {settings[k]}"
+                    for k in RECIPE if k in names and k in settings and settings[k] != getattr(defaults, k))
+
+
 def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
     """A seed's policy trained earlier is reused only if it was trained as the run's own policy was,
     but for the seed (the run's policy may have been retrained with other settings since)."""

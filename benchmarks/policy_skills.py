@@ -151,6 +151,20 @@ def table(results: list[dict], skills: list[str]) -> dict:
     return {"skills": rows, "mean": mean}
 
 
+def about(run: str, world: str) -> dict:
+    """What a result says of the policy it measured: its world, the play it was trained on (the
+    recording's seed and episodes), its training seed and its recipe (``vis2plan train`` options
+    away from the world's defaults, "" for the default recipe)."""
+    from common import policy_settings, recipe_of
+    from vis2plan.rundir import RunDir
+
+    rd = RunDir(run)
+    settings = policy_settings(Path(run)) or {}
+    play = rd.config().get("benchmark", {})  # a benchmark run's play: its recording's seed and size
+    return {"world": world, "play_seed": play.get("play_seed"), "episodes": play.get("play_episodes"),
+            "policy_seed": settings.get("seed"), "recipe": recipe_of(settings, world)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="kitchen", help="the world of the benchmark run (kitchen, libero)")
@@ -200,10 +214,10 @@ def main() -> None:
     if t["mean"]:
         print(f"{'mean':15s}  {'':8s}  {t['mean']['scripted']:8.2f}  {t['mean']['learned']:7.2f}")
     if args.json:
-        from common import record
+        from common import record, write_json
 
-        Path(args.json).write_text(json.dumps(record(settings=vars(args), table=t, contexts=results, seconds=dt),
-                                              indent=1))
+        write_json(args.json, record(benchmark="policy_skills", **about(run, args.world), settings=vars(args),
+                                     table=t, contexts=results, seconds=dt))
         print(f"wrote {args.json}")
 
 

@@ -129,7 +129,85 @@ def ab_section(r: dict) -> str:
     return "\n".join(lines)
 
 
-RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section}
+def _recipe_name(recipe: str) -> str:
+    return f"`{recipe}`" if recipe else "default recipe"
+
+
+def skills_groups(results: list[dict]) -> dict:
+    """The policy_skills results by (world, play seed, episodes), then by recipe: seed -> result."""
+    groups: dict = {}
+    for r in results:
+        if r["benchmark"] == "policy_skills":
+            key = (r.get("world", "?"), r.get("play_seed"), r.get("episodes"))
+            groups.setdefault(key, {}).setdefault(r.get("recipe", ""), {})[r.get("policy_seed")] = r
+    return groups
+
+
+def _skill_rows(by_recipe: dict, each: bool) -> list[str]:
+    """A table row per sub-skill: the scripted skill's rate, and each recipe's mean over its seeds
+    (``each``: every seed's figure beside it)."""
+    recipes = list(by_recipe)
+    first = next(iter(next(iter(by_recipe.values())).values()))
+    skills = list(first["table"]["skills"])
+    out = ["| sub-skill | scripted | " + " | ".join(f"learned, {_recipe_name(k)}" for k in recipes) + " |",
+           "|---|---:|" + "---:|" * len(recipes)]
+
+    def cell(runs: dict, get) -> str:
+        vals = [get(runs[s]) for s in sorted(runs, key=lambda s: (s is None, s))]
+        text = f"{_mean(vals):.2f}"
+        return text + (f" ({' / '.join(f'{v:.2f}' for v in vals)})" if each and len(vals) > 1 else "")
+
+    for name in skills + ["mean"]:
+        if name == "mean":
+            scripted = first["table"]["mean"]["scripted"]
+            cells = [cell(runs, lambda r: r["table"]["mean"]["learned"]) for runs in by_recipe.values()]
+            out.append(f"| **mean** | {scripted:.2f} | " + " | ".join(f"**{c}**" for c in cells) + " |")
+        else:
+            scripted = first["table"]["skills"][name]["scripted"]
+            cells = [cell(runs, lambda r, n=name: r["table"]["skills"][n]["learned"]) for runs in by_recipe.values()]
+            out.append(f"| {name} | {scripted:.2f} | " + " | ".join(cells) + " |")
+    return out
+
+
+def skills_section(key: tuple, by_recipe: dict) -> str:
+    """The learned policy sub-skill by sub-skill (policy_skills.py), every recipe measured on the same
+    play's contexts, each training seed shown; the paired difference of each recipe from the first."""
+    world, play, episodes = key
+    first = next(iter(next(iter(by_recipe.values())).values()))
+    n = first["settings"].get("contexts")
+    lines = [f"## {world.capitalize() if world != 'libero' else 'LIBERO'}, play seed {play} ({episodes} episodes): "
+             "the learned policy sub-skill by sub-skill", "",
+             f"Success from {n} contexts of the play per sub-skill (the same contexts for every policy), given the "
+             "play's frame after the sub-skill as the goal image; the scripted skill from the same contexts beside. "
+             "Each cell: the mean over training seeds (each seed's figure in brackets).", ""]
+    lines += _skill_rows(by_recipe, each=True)
+    lines.append("")
+    recipes = list(by_recipe)
+    base = by_recipe[recipes[0]]
+    for k in recipes[1:]:
+        seeds = [s for s in by_recipe[k] if s in base]
+        d = [by_recipe[k][s]["table"]["mean"]["learned"] - base[s]["table"]["mean"]["learned"] for s in seeds]
+        if len(d) > 1:
+            lines.append(f"- {_recipe_name(k)} - {_recipe_name(recipes[0])}, mean over sub-skills: {_mean(d):+.3f} "
+                         f"(standard error {_sd(d) / len(d) ** 0.5:.3f}, seeds {', '.join(map(str, seeds))})")
+    made = sorted({_made(r) for runs in by_recipe.values() for r in runs.values()})
+    lines += ([""] if lines[-1] else []) + [f"Made by {m}." for m in made] + [""]
+    return "\n".join(lines)
+
+
+def skills_headline(results: list[dict]) -> str:
+    """The README's sub-skill table(s): the means over seeds only, a column per recipe."""
+    out = []
+    for (world, play, episodes), by_recipe in skills_groups(results).items():
+        seeds = sorted({s for runs in by_recipe.values() for s in runs if s is not None})
+        out += [f"*{'LIBERO' if world == 'libero' else world}, play seed {play} ({episodes} episodes), mean over "
+                f"training seeds {', '.join(map(str, seeds))} ([each](docs/results.md)):*", ""]
+        out += _skill_rows(by_recipe, each=False) + [""]
+    return "\n".join(out).rstrip("\n")
+
+
+RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None}
+SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
 
 
 def results_page(results: list[dict]) -> str:
@@ -137,7 +215,9 @@ def results_page(results: list[dict]) -> str:
             "[Experiments](experiments.md)", "",
             "Rendered by `benchmarks/render_results.py` from the JSON the benchmarks wrote "
             "(`benchmarks/results/`); do not edit by hand.", ""]
-    return "\n".join(head) + "\n" + "\n".join(RENDER[r["benchmark"]](r) for r in results)
+    sections = [RENDER[r["benchmark"]](r) for r in results if r["benchmark"] != "policy_skills"]
+    sections += [skills_section(k, v) for k, v in skills_groups(results).items()]
+    return "\n".join(head) + "\n" + "\n".join(sections)
 
 
 #: the README's columns beside Vis2Plan-A*: the rows a policy_seeds result may hold, by name
@@ -173,12 +253,12 @@ def headline(results: list[dict]) -> str:
     return "\n".join(rows)
 
 
-def with_headline(readme: str, table: str) -> str:
-    """The README with ``table`` between its markers (SystemExit where it has none)."""
-    if BEGIN not in readme or END not in readme:
-        raise SystemExit(f"README.md has no results markers ({BEGIN} ... {END})")
-    before, rest = readme.split(BEGIN, 1)
-    return before + BEGIN + "\n" + table + "\n" + END + rest.split(END, 1)[1]
+def with_headline(readme: str, table: str, begin: str = BEGIN, end: str = END) -> str:
+    """The README with ``table`` between its markers ``begin`` and ``end`` (SystemExit where it has none)."""
+    if begin not in readme or end not in readme:
+        raise SystemExit(f"README.md has no results markers ({begin} ... {end})")
+    before, rest = readme.split(begin, 1)
+    return before + begin + "\n" + table + "\n" + end + rest.split(end, 1)[1]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -192,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     page = results_page(results)
     readme_path, page_path = root / "README.md", root / "docs" / "results.md"
     readme = with_headline(readme_path.read_text(), headline(results))
+    if skills_groups(results):
+        readme = with_headline(readme, skills_headline(results), SKILLS_BEGIN, SKILLS_END)
     stale = [p.relative_to(root).as_posix() for p, text in ((page_path, page), (readme_path, readme))
              if not p.exists() or p.read_text() != text]
     if args.check:

@@ -74,3 +74,34 @@ def test_the_repository_docs_are_rendered_from_its_json():
     if not list((ROOT / "benchmarks" / "results").glob("*.json")):
         pytest.skip("no committed results yet")
     assert render_results.main(["--check"]) == 0
+
+
+def _skills_result(recipe: str, seed: int, learned: float) -> dict:
+    skills = {"turn_stove_on": {"contexts": 10, "scripted": 1.0, "learned": learned},
+              "pan_to_shelf": {"contexts": 10, "scripted": 0.9, "learned": learned / 2}}
+    return {"benchmark": "policy_skills", "command": ["python", "benchmarks/policy_skills.py"], "commit": "abc",
+            "date": "2026-12-24", "machine": {"cpus": 2}, "world": "libero", "play_seed": 9411, "episodes": 120,
+            "policy_seed": seed, "recipe": recipe, "settings": {"contexts": 10},
+            "table": {"skills": skills, "mean": {"scripted": 0.95, "learned": 0.75 * learned}}, "contexts": []}
+
+
+def test_the_sub_skill_tables_show_each_recipe_and_seed(tmp_path):
+    (tmp_path / "results").mkdir()
+    for seed in (0, 1, 2):
+        for recipe, learned in (("", 0.4 + 0.1 * seed), ("--still-chunks 0", 0.6 + 0.1 * seed)):
+            name = f"skills-{'b' if recipe else 'a'}-{seed}.json"
+            (tmp_path / "results" / name).write_text(json.dumps(_skills_result(recipe, seed, learned)))
+    readme = (f"# x\n\n{render_results.BEGIN}\n{render_results.END}\n\n{render_results.SKILLS_BEGIN}\nold\n"
+              f"{render_results.SKILLS_END}\nend\n")
+    (tmp_path / "README.md").write_text(readme)
+    args = ["--results", str(tmp_path / "results"), "--root", str(tmp_path)]
+    assert render_results.main(args) == 0 and render_results.main([*args, "--check"]) == 0
+    page = (tmp_path / "docs" / "results.md").read_text()
+    assert "| turn_stove_on | 1.00 | 0.50 (0.40 / 0.50 / 0.60) | 0.70 (0.60 / 0.70 / 0.80) |" in page
+    assert "`--still-chunks 0` - default recipe, mean over sub-skills: +0.150 (standard error 0.000" in page
+    readme = (tmp_path / "README.md").read_text()
+    assert "| pan_to_shelf | 0.90 | 0.25 | 0.35 |" in readme and "old" not in readme and readme.endswith("end\n")
+    # a README without the sub-skill markers is said in one line
+    (tmp_path / "README.md").write_text(f"{render_results.BEGIN}\n{render_results.END}\n")
+    with pytest.raises(SystemExit, match="no results markers"):
+        render_results.main(args)

@@ -33,6 +33,9 @@ class MarksError(ValueError):
 
 
 ROBOT = "robot"  # the key of the robot's mark (its pixels are kept out of the objects')
+#: what a marked frame and a mark may hold: any other key is a one-line error naming it
+FRAME_KEYS = {"episode", "frame", "objects", ROBOT, "label_image"}
+MARK_KEYS = {"box", "points", "label"}
 
 
 @dataclass
@@ -76,8 +79,11 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
                 seed: int = 0) -> np.ndarray:
     """The mask one mark gives on ``image`` (H, W, 3)."""
     H, W = image.shape[:2]
-    if not isinstance(mark, dict) or len(set(mark) & {"box", "points", "label"}) != 1:
+    if not isinstance(mark, dict) or len(set(mark) & MARK_KEYS) != 1:
         raise MarksError(f"{where}: give exactly one of box, points or label")
+    if set(mark) - MARK_KEYS:
+        raise MarksError(f"{where}: unknown key {short(sorted(set(mark) - MARK_KEYS)[0])} (a mark is one of "
+                         "box, points or label)")
     if "label" in mark:
         if label_image is None:
             raise MarksError(f"{where}: a label needs the frame's label_image (a PNG)")
@@ -130,6 +136,9 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
         raise MarksError(f"marks file {path} is not JSON ({str(e).splitlines()[0]})") from None
     if isinstance(data, dict) and "frames" not in data:
         data = {"frames": [data]}
+    if isinstance(data, dict) and set(data) != {"frames"}:
+        other = sorted(k for k in data if k != "frames")[0]
+        raise MarksError(f"{path}: unknown key {short(other)} beside \"frames\"")
     frames = data.get("frames") if isinstance(data, dict) else None
     if not isinstance(frames, list) or not frames or not all(isinstance(f, dict) for f in frames):
         raise MarksError(f"{path}: expected {{\"frames\": [{{\"episode\": ..., \"frame\": ..., \"objects\": {{...}}}}]}}")
@@ -142,13 +151,20 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
     H, W = shape
     for i, f in enumerate(frames):
         where = f"{path.name}: frame {i + 1}"
-        ep = f.get("episode", episodes[0] if episodes else None)
+        unknown = sorted(set(f) - FRAME_KEYS)
+        if unknown:
+            raise MarksError(f"{where}: unknown key {short(unknown[0])} (a marked frame has "
+                             f"{', '.join(sorted(FRAME_KEYS))})")
+        for key in ("episode", "frame"):  # said, not guessed: a typo must not mark another frame
+            if key not in f:
+                raise MarksError(f"{where}: no \"{key}\" (the marks are on frame \"frame\" of episode \"episode\")")
+        ep = f["episode"]
         if ep not in episodes:
             raise MarksError(f"{where}: episode {short(str(ep))} is not in the dataset")
         if ep in seen_eps:
             raise MarksError(f"{where}: episode {ep} is marked twice (one marked frame per episode)")
         seen_eps.add(ep)
-        t = f.get("frame", 0)
+        t = f["frame"]
         if not isinstance(t, int) or isinstance(t, bool) or t < 0:
             raise MarksError(f"{where}: frame must be a whole number >= 0, not {short(json.dumps(t))}")
         try:
@@ -173,6 +189,10 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
         if missing:
             raise MarksError(f"{where}: no mark for object {missing[0]} (every object named with --objects "
                              "needs a box, points or a label)")
+        extra = [o for o in marks if o not in objects]
+        if extra:
+            raise MarksError(f"{where}: a mark for {short(str(extra[0]))}, which --objects does not name "
+                             f"({', '.join(objects)})")
         labels = np.zeros((H, W), np.int8)
         for k, o in enumerate(objects):
             m = object_mask(image, marks[o], f"{where}: {o}", label_image, seed)

@@ -56,16 +56,31 @@ def test_label_image_is_taken_as_it_is(tmp_path):
     assert (m.labels == 3).any()  # the robot's label comes after the objects'
 
 
+def _frame(**marks) -> dict:
+    """A marked frame: frame 0 of demo_0 unless ``marks`` say otherwise."""
+    return {"episode": "demo_0", "frame": 0, **marks}
+
+
+_BOTH = {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}
+
+
 @pytest.mark.parametrize("marks, message", [
-    ({"objects": {"disc": {"box": [12, 16, 28, 32]}}}, "no mark for object square"),
-    ({"objects": {"disc": {"box": [12, 16, 80, 32]}, "square": {"box": [1, 1, 5, 5]}}}, "not inside the 64x64 image"),
-    ({"objects": {"disc": {"points": [[70, 3]]}, "square": {"box": [1, 1, 5, 5]}}}, "outside the 64x64 image"),
-    ({"objects": {"disc": {"box": [1, 2, 3]}, "square": {"box": [1, 1, 5, 5]}}}, "box must be a list of 4 numbers"),
-    ({"objects": {"disc": {"label": 3}, "square": {"box": [1, 1, 5, 5]}}}, "needs the frame's label_image"),
-    ({"objects": {"disc": {}, "square": {"box": [1, 1, 5, 5]}}}, "exactly one of box, points or label"),
-    ({"episode": "demo_9", "objects": {}}, "episode .demo_9. is not in the dataset"),
-    ({"frames": [{"episode": "demo_0", "objects": {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}},
-                 {"episode": "demo_0", "objects": {}}]}, "marked twice"),
+    (_frame(objects={"disc": {"box": [12, 16, 28, 32]}}), "no mark for object square"),
+    (_frame(objects={"disc": {"box": [12, 16, 80, 32]}, "square": {"box": [1, 1, 5, 5]}}), "not inside the 64x64 image"),
+    (_frame(objects={"disc": {"points": [[70, 3]]}, "square": {"box": [1, 1, 5, 5]}}), "outside the 64x64 image"),
+    (_frame(objects={"disc": {"box": [1, 2, 3]}, "square": {"box": [1, 1, 5, 5]}}), "box must be a list of 4 numbers"),
+    (_frame(objects={"disc": {"label": 3}, "square": {"box": [1, 1, 5, 5]}}), "needs the frame's label_image"),
+    (_frame(objects={"disc": {}, "square": {"box": [1, 1, 5, 5]}}), "exactly one of box, points or label"),
+    (_frame(episode="demo_9", objects={}), "episode .demo_9. is not in the dataset"),
+    ({"frames": [_frame(objects=_BOTH), _frame(objects={})]}, "marked twice"),
+    # unknown keys are named, not taken silently; the frame and its episode are said, not guessed
+    ({"episode": "demo_0", "frme": 120, "objects": _BOTH}, "frame 1: unknown key 'frme'"),
+    ({"frame": 3, "objects": _BOTH}, 'no "episode"'),
+    ({"episode": "demo_1", "objects": _BOTH}, 'no "frame"'),
+    ({"frames": [_frame(objects=_BOTH)], "fps": 20}, "unknown key 'fps' beside"),
+    (_frame(objects={"disc": {"box": [1, 1, 5, 5], "colour": "red"}, "square": {"box": [1, 1, 5, 5]}}),
+     "disc: unknown key 'colour'"),
+    (_frame(objects={**_BOTH, "bwol": {"box": [1, 1, 5, 5]}}), "a mark for 'bwol', which --objects does not name"),
 ])
 def test_bad_marks_are_one_line_errors(tmp_path, marks, message):
     img, _, _ = picture()

@@ -87,10 +87,11 @@ def recipe_of(settings: dict, world: str) -> str:
     from sim.world import world_settings
 
     defaults = PolicyConfig(**world_settings(world, "policy"))
+    plain = PolicyConfig()  # what a setting recorded before it existed was
     names = {f.name for f in fields(PolicyConfig)}
-    return " ".join(f"--{k.replace('_', '-')} {settings[k]:g}" if isinstance(settings[k], float)
-                    else f"--{k.replace('_', '-')} {settings[k]}"
-                    for k in RECIPE if k in names and k in settings and settings[k] != getattr(defaults, k))
+    given = {k: settings.get(k, getattr(plain, k)) for k in RECIPE if k in names}
+    return " ".join(f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float) else f"--{k.replace('_', '-')} {v}"
+                    for k, v in given.items() if v != getattr(defaults, k))
 
 
 def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:

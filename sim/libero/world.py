@@ -116,8 +116,11 @@ class LiberoWorld:
     #: the policy's close-up is LIBERO's own eye-in-hand camera; its position chunks are steered
     #: with OSC_POSE's normalised deltas, one action unit per 2.5 cm of error (the scripted
     #: skills' proportional gains are 1.5-3 cm).  Holding the gripper command (``gripper_hold``
-    #: 0.5) made no difference measured (README, "The closed loop in LIBERO"): not asked for
-    policy_settings = {"wrist_camera": "obs/robot0_eye_in_hand_image", "position_gain": 40.0}
+    #: 0.5) made no difference measured (README, "The closed loop in LIBERO"): not asked for.
+    #: No still chunks in training (``still_chunks`` 0): a chunk spans 0.8 s at 20 Hz, and a policy
+    #: taught the play's pauses hovered where they were (sub-skills from the play's contexts 0.40 ->
+    #: 0.55 over 3 training seeds, docs/libero.md)
+    policy_settings = {"wrist_camera": "obs/robot0_eye_in_hand_image", "position_gain": 40.0, "still_chunks": 0.0}
 
     @classmethod
     def check_available(cls) -> None:

@@ -129,6 +129,7 @@ def test_a_libero_run_trains_an_eye_in_hand_policy_and_reports_beside_the_paper(
     ctx = RunContext(run)
     policy = ctx.policy(views=1)
     assert policy.cfg.wrist_camera == "obs/robot0_eye_in_hand_image" and policy.cfg.position_gain == 40.0
+    assert policy.cfg.still_chunks == 0.0  # the world's: its pauses left out of training
     from sim.libero import LiberoWorld
 
     w = LiberoWorld()

@@ -23,7 +23,6 @@ the policy was not trained on with ``--play`` (the same world) for held-out cont
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -155,8 +154,9 @@ def about(run: str, world: str) -> dict:
     """What a result says of the policy it measured: its world, the play it was trained on (the
     recording's seed and episodes), its training seed and its recipe (``vis2plan train`` options
     away from the world's defaults, "" for the default recipe)."""
-    from common import policy_settings, recipe_of
     from vis2plan.rundir import RunDir
+
+    from common import policy_settings, recipe_of
 
     rd = RunDir(run)
     settings = policy_settings(Path(run)) or {}

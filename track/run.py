@@ -136,6 +136,16 @@ class TrackJob:
             first = play.image(play.episodes[0], 0)
             if first.ndim != 3 or first.shape[2] != 3 or first.dtype != np.uint8:
                 raise TrackError(f"{play_path}: '{cfg.image_key}' must hold RGB uint8 images, not {first.dtype} {first.shape}")
+            ep0 = play.episodes[0]
+            if cfg.segmentation_key == cfg.image_key:
+                raise TrackError(f"--segmentation-key {cfg.segmentation_key} is the images' key: the masks would "
+                                 "replace the frames they are tracked on")
+            if play.has(ep0, cfg.segmentation_key):  # an existing stream is replaced only if it is masks
+                old = play.stream(ep0, cfg.segmentation_key, slice(0, 1))
+                if old.ndim != 3 or old.shape[1:] != first.shape[:2] or not np.issubdtype(old.dtype, np.integer):
+                    raise TrackError(f"--segmentation-key {cfg.segmentation_key} names the dataset's "
+                                     f"{old.dtype} {tuple(old.shape[1:])} stream, not a segmentation; the copy "
+                                     "replaces only masks (choose a new key, e.g. obs/tracked_segmentation)")
 
             def image_of(ep, t):
                 if not 0 <= t < play.num_samples(ep):

@@ -84,6 +84,10 @@ def test_bad_input_is_one_line(tiny_play, tmp_path, capsys, user_marks):
         (["--set", "search=big"], "bad propagate setting"),
         (["--set", "colour=1"], "unknown propagate setting 'colour'"),
         (["--image-key", "obs/none"], "has no 'obs/none' dataset"),
+        # the copy's other data are never overwritten by masks
+        (["--segmentation-key", "actions"], "names the dataset's float"),
+        (["--segmentation-key", "obs/agentview_image"], "is the images' key"),
+        (["--segmentation-key", "obs/robot0_eef_pos"], "not a segmentation"),
     ]
     for extra, message in cases:
         args = {"--objects": ",".join(OBJECTS), "--marks": str(marks), "--out": str(tmp_path / "o.h5")}

@@ -183,13 +183,14 @@ def skills_section(key: tuple, by_recipe: dict) -> str:
     lines += _skill_rows(by_recipe, each=True)
     lines.append("")
     recipes = list(by_recipe)
-    base = by_recipe[recipes[0]]
-    for k in recipes[1:]:
-        seeds = [s for s in by_recipe[k] if s in base]
-        d = [by_recipe[k][s]["table"]["mean"]["learned"] - base[s]["table"]["mean"]["learned"] for s in seeds]
-        if len(d) > 1:
-            lines.append(f"- {_recipe_name(k)} - {_recipe_name(recipes[0])}, mean over sub-skills: {_mean(d):+.3f} "
-                         f"(standard error {_sd(d) / len(d) ** 0.5:.3f}, seeds {', '.join(map(str, seeds))})")
+    for i, a in enumerate(recipes):  # every later recipe against every earlier one, seed by seed
+        for k in recipes[i + 1:]:
+            seeds = [s for s in by_recipe[k] if s in by_recipe[a]]
+            d = [by_recipe[k][s]["table"]["mean"]["learned"] - by_recipe[a][s]["table"]["mean"]["learned"]
+                 for s in seeds]
+            if len(d) > 1:
+                lines.append(f"- {_recipe_name(k)} - {_recipe_name(a)}, mean over sub-skills: {_mean(d):+.3f} "
+                             f"(standard error {_sd(d) / len(d) ** 0.5:.3f}, seeds {', '.join(map(str, seeds))})")
     made = sorted({_made(r) for runs in by_recipe.values() for r in runs.values()})
     lines += ([""] if lines[-1] else []) + [f"Made by {m}." for m in made] + [""]
     return "\n".join(lines)

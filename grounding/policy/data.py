@@ -85,7 +85,6 @@ class PolicyData:
     next_node: np.ndarray | None = None
     node_frames: list | None = None
 
-
     @classmethod
     def load(cls, play, store: FrameStore, objects: list[str], graph=None, progress=None,
              goal_store: FrameStore | None = None, crop: tuple[int, int] | None = None,

@@ -136,7 +136,7 @@ def linked_run(run_path: Path, d: Path) -> Path:
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
 RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
           "encoder", "encoder_steps", "encoder_seed", "feature_views", "frozen_convs",
-          "cross_episode_goals", "still_chunks", "position_scale")
+          "cross_episode_goals", "still_chunks", "position_scale", "chunk", "execute")
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:

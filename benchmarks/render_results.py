@@ -149,7 +149,14 @@ def _skill_rows(by_recipe: dict, each: bool) -> list[str]:
     recipes = list(by_recipe)
     first = next(iter(next(iter(by_recipe.values())).values()))
     skills = list(first["table"]["skills"])
-    out = ["| sub-skill | scripted | " + " | ".join(f"learned, {_recipe_name(k)}" for k in recipes) + " |",
+    every = set().union(*(set(runs) for runs in by_recipe.values()))
+
+    def head(k) -> str:  # a recipe measured on fewer seeds than the others says on which
+        seeds = sorted(by_recipe[k], key=lambda s: (s is None, s))
+        short = set(by_recipe[k]) != every
+        return f"learned, {_recipe_name(k)}" + (f" (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))} only)"
+                                                if short else "")
+    out = ["| sub-skill | scripted | " + " | ".join(head(k) for k in recipes) + " |",
            "|---|---:|" + "---:|" * len(recipes)]
 
     def cell(runs: dict, get) -> str:

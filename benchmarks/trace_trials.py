@@ -16,6 +16,11 @@ A table of the diagnoses per task closes the output.
 
     python benchmarks/trace_trials.py --run runs/bench-grounding --goals final --tasks long --trials 5
     python benchmarks/trace_trials.py --policy ~/.cache/vis2plan/policies/KEY/policy.pt --failed-only
+    python benchmarks/trace_trials.py --tasks bowl_shelf_pan_shelf --trials 1 --sheets /tmp/sheets --every 40
+
+``--sheets DIR`` also writes each printed trial's rollout as a contact sheet
+(``DIR/<task>-trial<k>.png``, a frame every ``--every`` steps, captioned with its step), to see
+what the hand did where the trace says it stuck.
 """
 
 from __future__ import annotations
@@ -85,6 +90,15 @@ def diagnose(result, trace: list[tuple], goal_state: dict | None) -> str:
     return "budget"
 
 
+def write_sheet(path: Path, frames: list, every: int, cols: int = 8) -> Path:
+    """A trial's kept frames (one every ``every`` steps) as a captioned contact sheet at ``path``."""
+    from sim import contact_sheet
+    from sim.preview import write_png
+
+    return write_png(path, contact_sheet(frames, [f"t={(i + 1) * every}" for i in range(len(frames))],
+                                         cols=cols, scale=1))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", default=DEFAULT_RUN, help=f"a trained run (default {DEFAULT_RUN})")
@@ -97,9 +111,19 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="base seed of the trials (default 0: success.py's; trace on "
                                                         "another, say 1, to mend without tuning to the measured trials)")
     ap.add_argument("--failed-only", action="store_true", help="print only the failed trials' traces")
+    ap.add_argument("--sheets", default=None, metavar="DIR",
+                    help="also write each printed trial's rollout as a contact sheet, DIR/<task>-trial<k>.png")
+    ap.add_argument("--every", type=int, default=50, help="with --sheets: steps between its frames (default 50)")
     args = ap.parse_args()
     if args.trials < 1:
         ap.error(f"--trials must be at least 1, not {args.trials}")
+    if args.every < 1:
+        ap.error(f"--every must be at least 1, not {args.every}")
+    if args.sheets:
+        try:
+            Path(args.sheets).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            ap.error(f"--sheets {args.sheets}: cannot make the directory ({e.strerror})")
     run = trained_run(args.run, policy=args.policy is None)
     ctx = RunContext(run.path)
     all_tasks = ctx.tasks("all")
@@ -119,7 +143,8 @@ def main() -> None:
             tally[task.name] = Counter()
             for trial in range(args.trials):
                 loop.trace = []
-                r = run_trial(loop, goal_world, task, ti, trial, seed, goal_cache=goal_cache)
+                r = run_trial(loop, goal_world, task, ti, trial, seed, goal_cache=goal_cache,
+                              record_every=args.every if args.sheets else 0)
                 why = diagnose(r, loop.trace, loop.last_goal_state)
                 tally[task.name][why] += 1
                 if args.failed_only and r.success:
@@ -128,6 +153,9 @@ def main() -> None:
                       f"stages {r.subgoal_rate:.2f}, {r.retries} withdrawals" + (f"; {r.message}" if r.message else ""))
                 for line in describe(loop.trace, loop.graph, names):
                     print(line)
+                if args.sheets and r.frames:
+                    path = write_sheet(Path(args.sheets) / f"{task.name}-trial{trial}.png", r.frames, args.every)
+                    print(f"  sheet: {path}")
     finally:
         loop.close()
         goal_world.close()

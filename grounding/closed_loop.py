@@ -246,14 +246,15 @@ class ClosedLoop:
             while (k < len(goals) - 1 and node is not None and node.id == last_node
                    and all(state[o] == s for o, s in goals[k].items())):
                 k += 1
-            if self.trace is not None and node is not None and node.id != last_node:
-                self.trace.append(("state", steps, dict(state), node.id))
+            if self.trace is not None and (node.id if node is not None else None) != last_node:
+                self.trace.append(("state", steps, dict(state), node.id if node is not None else None))
             # the planner, too, moves on from a state once the labeler has seen the next on two checks
             # in a row: a pan pushed toward the shelf can look in it for a frame, and a plan that moved
             # on at once left it half in for the next object's step
-            if node is None:
-                plan_node = None
-            elif plan_node is None or node.id == last_node:
+            # and it keeps the last state it planned from while the labeller can place no state (an
+            # object under the arm, a bowl at the shelf's edge): planning from nowhere sent the
+            # policy to a dataset image of the state it was in, and the hand froze between the two
+            if node is not None and (plan_node is None or node.id == last_node):
                 plan_node = node
             last_node = node.id if node is not None else None
             if k != k0:

@@ -27,7 +27,7 @@ import h5py
 import numpy as np
 
 from sim.episode import state_codes
-from sim.playdata import PlayDataError, PlayWriter, check_writable, pack_episode
+from sim.playdata import PlayDataError, PlayWriter, check_writable, open_hdf5, pack_episode
 
 #: the file's end-effector positions, by the names LIBERO and robomimic give them
 SOURCE_EEF_POS = ("obs/ee_pos", "obs/robot0_eef_pos")
@@ -71,13 +71,7 @@ def inspect_source(path: str | os.PathLike, world_cls) -> tuple[dict, list[Sourc
     """``(attrs, episodes, image size)`` of a file ``world_cls`` can import; one-line
     :class:`PlayDataError` naming what is wrong otherwise.  Reads no pixels and needs no simulator."""
     path = Path(path)
-    if not path.exists():
-        raise PlayDataError(f"{path}: no such file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise PlayDataError(f"{path}: not a readable HDF5 file ({e})") from None
-    with f:
+    with open_hdf5(path) as f:
         if "data" not in f or not isinstance(f["data"], h5py.Group):
             raise PlayDataError(f"{path}: no 'data' group (expected the robomimic layout data/demo_<i>/...)")
         data = f["data"]

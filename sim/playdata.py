@@ -52,6 +52,20 @@ from sim.names import BadNameError, check_name, short
 _DEMO = re.compile(r"^demo_(\d+)$")
 
 
+
+def open_hdf5(path: Path) -> "h5py.File":
+    """``path`` opened read-only as HDF5, or a one-line :class:`PlayDataError` saying what it is
+    instead (missing, a directory, not HDF5), without h5py's low-level wording and timestamps."""
+    if not path.exists():
+        raise PlayDataError(f"{path}: no such file")
+    if path.is_dir():
+        raise PlayDataError(f"{path}: a directory, not an HDF5 file")
+    try:
+        return h5py.File(path, "r")
+    except OSError as e:
+        why = str(e).split("(", 1)[-1].rstrip(")").split(";")[0].strip() if "(" in str(e) else str(e)
+        raise PlayDataError(f"{path}: not a readable HDF5 file ({why})") from None
+
 class PlayDataError(ValueError):
     """A dataset that cannot be read as ``play.h5``; the message names the file and what is wrong."""
 
@@ -265,12 +279,7 @@ class PlayData:
 
     def __init__(self, path: str | os.PathLike, image_key: str = IMAGE, segmentation_key: str = SEGMENTATION):
         self.path = Path(path)
-        if not self.path.exists():
-            raise PlayDataError(f"{self.path}: no such file")
-        try:
-            self._f = h5py.File(self.path, "r")
-        except OSError as e:
-            raise PlayDataError(f"{self.path}: not a readable HDF5 file ({e})") from None
+        self._f = open_hdf5(self.path)
         if "data" not in self._f:
             self._f.close()
             raise PlayDataError(f"{self.path}: no 'data' group (expected the robomimic layout data/demo_<i>/...)")

@@ -151,6 +151,11 @@ class RunDir:
                 self.path.mkdir(parents=True, exist_ok=True)
             except OSError as e:
                 raise RunError(f"cannot make run directory {self.path}: {e.strerror}") from None
+        elif self.path.exists() and not self.path.is_dir():
+            # say what it is: a play file given where the run was meant is a common slip
+            raise RunError(f"{self.path} is a file, not a run directory"
+                           + (" (a play file: `vis2plan symbolize FILE --objects ... --out RUN` makes a run of it)"
+                              if self.path.suffix in (".h5", ".hdf5") else ""))
         elif not self.path.is_dir():
             raise RunError(f"run directory {self.path} does not exist")
 

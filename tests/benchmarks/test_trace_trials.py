@@ -39,3 +39,14 @@ def test_diagnose(trace, rate, why):
 def test_diagnose_success_and_errors():
     assert trace_trials.diagnose(_result(success=True, rate=1.0), [], GOAL) == "success"
     assert trace_trials.diagnose(_result(message="the goal image maps to no observed state"), [], None) == "error"
+
+
+def test_write_sheet(tmp_path):
+    """--sheets: a trial's kept frames as one captioned PNG, the grid's rows filled out."""
+    import cv2
+    import numpy as np
+
+    frames = [np.full((16, 16, 3), 40 * i, np.uint8) for i in range(5)]
+    path = trace_trials.write_sheet(tmp_path / "task-trial0.png", frames, every=25, cols=4)
+    img = cv2.imread(str(path))
+    assert img.shape[1] == 4 * 16 and img.shape[0] > 2 * 16  # two rows of tiles with their captions

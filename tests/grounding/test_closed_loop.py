@@ -175,3 +175,24 @@ def test_the_planner_moves_on_once_a_new_state_is_seen_twice(small_trained, monk
     states = [ev for ev in learned.trace if ev[0] == "state"]
     assert [ev[3] for ev in states[:4]] == [a.id, b.id, a.id, b.id]  # every change the labeler saw
     assert learned.trace[-1][0] == "end" and len(learned.trace[-1][2]) == len(task.subgoals)
+
+
+def test_the_planner_keeps_its_state_while_the_labeler_places_none(small_trained, monkeypatch):
+    """A check on which the labeler places no state (an object under the arm) leaves the plan where
+    it was: planning from nowhere sent the policy to an image of the state it was already in."""
+    _, task = _reachable_short_task(small_trained)
+    learned = RunContext(small_trained).closed_loop("vis2plan", "learned", "astar", retry_after=0)
+    a, b = learned.graph.nodes[0], learned.graph.nodes[1]
+    lost = {o: None for o in a.state}
+    seen = iter([dict(a.state), lost, dict(a.state), lost, lost, dict(b.state), dict(b.state)]
+                + [dict(b.state)] * 100)
+    monkeypatch.setattr(learned, "label", lambda rgb, seg: next(seen))
+    monkeypatch.setattr(learned, "goal_state", lambda g: dict(b.state))
+    planned = []
+    monkeypatch.setattr(learned, "next_subgoal", lambda rgb, node, *a: (planned.append(node), (None, 0.0))[1])
+    monkeypatch.setattr(learned.policy, "actions", lambda *a, **k: [np.array([0, 0, 0, 0, 0, 0, -1.0])] * 8)
+    learned.trace = []
+    learned.run(task, 2, make_goal_images(task, 2))
+    assert planned[:7] == [a.id] * 6 + [b.id]
+    # the trace says when the labeler lost the state
+    assert [ev[3] for ev in learned.trace if ev[0] == "state"][:4] == [a.id, None, a.id, None]

@@ -132,7 +132,8 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     for bad, says in ((["--encoder", "nope"], "--encoder"), (["--steps", "0"], "--steps"),
                       (["--head", "nope"], "--head"), (["--encoder-seed", "-2"], "--encoder-seed"),
                       (["--frozen-convs", "5"], "--frozen-convs"), (["--still-chunks", "1.5"], "--still-chunks"),
-                      (["--position-scale", "0"], "--position-scale"),
+                      (["--position-scale", "0"], "--position-scale"), (["--chunk", "0"], "--chunk"),
+                      (["--chunk", "8", "--execute", "12"], "--execute 12"),
                       (["--encoder", "frozen", "--frozen-convs", "2", "--keypoints", "4"], "--keypoints"),
                       (["--device", "tpu"], "unknown device"),
                       *([(["--device", "cuda"], "no CUDA GPU")] if not torch.cuda.is_available() else [])):
@@ -141,7 +142,7 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
         assert says in err and "Traceback" not in err
     assert not RunDir(run).model_path("policy").exists()
     args = ["train", str(run), "--what", "policy", "--encoder", "frozen", "--encoder-steps", "20", "--steps", "20",
-            "--feature-views", "2", "--ensemble", "2", "--threads", "1"]
+            "--feature-views", "2", "--ensemble", "2", "--threads", "1", "--chunk", "12", "--execute", "6"]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "pretrained encoder (seed 0): 20 behaviour-cloning steps" in out and "cache" not in out.split("pretrained")[1]
@@ -149,6 +150,7 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     first = torch.load(rd.model_path("policy"), weights_only=True)
     rec = rd.config()["train_policy"]
     assert rec["encoder"] == "frozen" and rec["encoder_steps"] == 20 and rec["feature_views"] == 2
+    assert rec["chunk"] == 12 and rec["execute"] == 6 and first["config"]["chunk"] == 12
     assert main(args) == 0  # again: the encoder from the run's cache, the same policy
     assert capsys.readouterr().out.count("from the run cache") == 2  # the encoder and its features
     again = torch.load(rd.model_path("policy"), weights_only=True)

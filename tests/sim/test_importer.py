@@ -41,7 +41,8 @@ def _one_error(capsys) -> str:
     ("no_states", "has no 'states' dataset"),
     ("another_scene", "KITCHEN_SCENE3_turn_on_the_stove.bddl, not of KITCHEN_SCENE9"),
     ("unnamed_scene", "names no BDDL problem"),
-    ("not_hdf5", "not a readable HDF5 file"),
+    ("not_hdf5", "not a readable HDF5 file (file signature not found)"),
+    ("directory", "src.hdf5: a directory, not an HDF5 file"),
     ("no_demos", "no demo_<i> groups"),
 ])
 def test_bad_files_are_refused_in_one_line_that_names_the_problem(tmp_path, capsys, case, expect):
@@ -54,6 +55,8 @@ def test_bad_files_are_refused_in_one_line_that_names_the_problem(tmp_path, caps
         _file(src, bddl=None)
     elif case == "not_hdf5":
         src.write_text("not a dataset")
+    elif case == "directory":
+        src.mkdir()
     else:
         with h5py.File(src, "w") as f:
             f.create_group("data")

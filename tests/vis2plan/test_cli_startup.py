@@ -45,3 +45,14 @@ def test_commands_take_typed_settings_with_their_parsers_defaults():
         settings("eval", run="runs/x", trails=2)
     with pytest.raises(TypeError, match="needs objects"):
         settings("symbolize", play="p.h5", out="r")
+
+
+def test_a_file_given_as_the_run_says_so(tmp_path, capsys):
+    from vis2plan.cli import main
+
+    play = tmp_path / "play.h5"
+    play.write_bytes(b"")
+    assert main(["train", str(play)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"vis2plan train: error: {play} is a file, not a run directory (a play file: "
+                   "`vis2plan symbolize FILE --objects ... --out RUN` makes a run of it)")

@@ -65,6 +65,11 @@ def add_parser(sub) -> None:
                    help="metres of hand displacement per unit of the policy's predicted position chunk (its weight "
                         f"in the regression's error beside the wrist and gripper commands), default the world's, else "
                         f"{dp.position_scale}")
+    p.add_argument("--chunk", type=positive_int, default=None, metavar="N",
+                   help=f"actions the policy predicts at each decision (default {dp.chunk})")
+    p.add_argument("--execute", type=positive_int, default=None, metavar="N",
+                   help=f"of them, actions executed before the policy is asked again (default {dp.execute}; "
+                        "at most --chunk)")
     p.add_argument("--keep-robot-in-goals", action="store_true",
                    help="train the policy on goal images with the robot in them (an ablation; by default "
                         "the robot is painted out of goals, so they show only where the objects should be)")
@@ -129,6 +134,11 @@ def run(args) -> int:
         raise RunError(f"--still-chunks is a share between 0 and 1, not {args.still_chunks}")
     if args.position_scale is not None and not args.position_scale > 0:
         raise RunError(f"--position-scale is metres per unit, above 0, not {args.position_scale}")
+    from grounding.config import PolicyConfig as Defaults  # light: no torch
+
+    chunk, execute = args.chunk or Defaults.chunk, args.execute or Defaults.execute
+    if execute > chunk:
+        raise RunError(f"--execute {execute} is more actions than the chunk of {chunk} predicts")
     if args.encoder == "frozen" and args.frozen_convs < 4 and args.keypoints:
         raise RunError("--keypoints needs --frozen-convs 4 (the whole encoder frozen) or another --encoder")
     if "policy" in args.what:
@@ -157,7 +167,7 @@ def run(args) -> int:
 
     # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
     world = world_settings(ctx.world_name, "policy")
-    for name in ("still_chunks", "position_scale"):  # given: over the world's
+    for name in ("still_chunks", "position_scale", "chunk", "execute"):  # given: over the world's
         if getattr(args, name) is not None:
             world[name] = getattr(args, name)
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,

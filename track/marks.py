@@ -174,6 +174,8 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
         label_image = None
         if "label_image" in f:
             lp = path.parent / str(f["label_image"])
+            if not lp.is_file():  # said here: OpenCV would print a warning of its own first
+                raise MarksError(f"{where}: label image {lp} " + ("is not a file" if lp.exists() else "does not exist"))
             label_image = cv2.imread(str(lp), cv2.IMREAD_UNCHANGED)
             if label_image is None:
                 raise MarksError(f"{where}: label image {lp} cannot be read as an image")

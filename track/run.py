@@ -80,13 +80,14 @@ def make_method(spec: str, marks: list[MarkedFrame], marked_images: list[np.ndar
     return cls(arg, marks, marked_images, settings=settings, seed=seed, objects=objects)
 
 
-def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path | None) -> str:
+def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path | None, marks: list[MarkedFrame]) -> str:
     st = os.stat(play.path)
     blob = {"data": [str(Path(play.path).resolve()), st.st_size, st.st_mtime_ns], **cfg.to_dict()}
     if marks_path is not None:
         blob["marks_sha"] = hashlib.sha1(marks_path.read_bytes()).hexdigest()
-        for f in sorted(marks_path.parent.glob("*.png")):  # label images the marks may name
-            blob.setdefault("pngs", []).append(hashlib.sha1(f.read_bytes()).hexdigest())
+        # the masks the marks made (from their label images too): only files the marks name count,
+        # not whatever else lies beside them (a FIFO there would hang a read)
+        blob["labels"] = [hashlib.sha1(m.labels.tobytes()).hexdigest() for m in marks]
     blob["code"] = CODE_HASH
     return hashlib.sha1(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -161,7 +162,7 @@ class TrackJob:
             self.images = [play.image(m.episode, m.frame) for m in self.marks]
             self.episodes = list(play.episodes)
             self.frames = {ep: play.num_samples(ep) for ep in play.episodes}
-            self.parts = out.parent / f".{out.name}.parts" / _digest(play, cfg, marks_path)
+            self.parts = out.parent / f".{out.name}.parts" / _digest(play, cfg, marks_path, self.marks)
         # bad settings or a bad checkpoint fail here, before any work
         self.method = make_method(cfg.method, self.marks, self.images, cfg.settings, cfg.seed, cfg.objects)
 

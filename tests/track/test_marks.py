@@ -81,13 +81,17 @@ _BOTH = {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}
     (_frame(objects={"disc": {"box": [1, 1, 5, 5], "colour": "red"}, "square": {"box": [1, 1, 5, 5]}}),
      "disc: unknown key 'colour'"),
     (_frame(objects={**_BOTH, "bwol": {"box": [1, 1, 5, 5]}}), "a mark for 'bwol', which --objects does not name"),
+    # a label image that is not there is said by the marks, before OpenCV's own warning
+    (_frame(objects=_BOTH, label_image="none.png"), "label image .*none.png does not exist"),
+    (_frame(objects=_BOTH, label_image="."), "is not a file"),
 ])
-def test_bad_marks_are_one_line_errors(tmp_path, marks, message):
+def test_bad_marks_are_one_line_errors(tmp_path, capfd, marks, message):
     img, _, _ = picture()
     (tmp_path / "m.json").write_text(json.dumps(marks))
     with pytest.raises(MarksError, match=message) as e:
         load_marks(tmp_path / "m.json", ["disc", "square"], lambda ep, t: img, (H, W), ["demo_0", "demo_1"])
     assert "\n" not in str(e.value)
+    assert "WARN" not in capfd.readouterr().err  # nothing printed beside the one line
 
 
 def test_marks_file_that_is_not_json_or_missing(tmp_path):

@@ -98,3 +98,24 @@ def test_bad_input_is_one_line(tiny_play, tmp_path, capsys, user_marks):
         err = capsys.readouterr().err.strip()
         assert message in err and "\n" not in err and "Traceback" not in err, err
         assert not (tmp_path / "o.h5").exists()
+
+
+def test_only_the_files_the_marks_name_are_read(tiny_play, tmp_path, user_marks):
+    """A FIFO or a directory named *.png beside the marks (named by no mark) neither hangs nor
+    fails the job, and does not change where its parts are kept."""
+    import os
+    import threading
+
+    marks = user_marks(tiny_play, tmp_path / "marks.json")
+    cfg = TrackConfig(objects=OBJECTS, marks=str(marks), workers=1)
+    before = TrackJob(tiny_play, tmp_path / "o.h5", cfg).parts
+    os.mkfifo(tmp_path / "x.png")
+    (tmp_path / "y.png").mkdir()
+    got = []
+    t = threading.Thread(target=lambda: got.append(TrackJob(tiny_play, tmp_path / "o.h5", cfg).parts), daemon=True)
+    t.start()
+    t.join(120)
+    if not got:  # hung on the FIFO: unblock the reader before failing
+        with open(tmp_path / "x.png", "wb"):
+            pass
+    assert got == [before]

@@ -56,3 +56,13 @@ def test_a_file_given_as_the_run_says_so(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err == (f"vis2plan train: error: {play} is a file, not a run directory (a play file: "
                    "`vis2plan symbolize FILE --objects ... --out RUN` makes a run of it)")
+
+
+def test_eval_says_a_wrong_task_or_world_before_the_heavy_imports(small_symbols):
+    for argv, says in ((["--tasks", "nope"], "unknown task 'nope'"), (["--world", "libero"], "recorded in the kitchen")):
+        code = ("import sys\n"
+                "from vis2plan.cli import main\n"
+                f"rc = main(['eval', {str(small_symbols)!r}, *{argv!r}])\n"
+                "print(rc, sorted(m for m in ('torch', 'sklearn', 'matplotlib', 'unified_planning') if m in sys.modules))\n")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        assert r.stdout.strip() == "2 []" and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -68,7 +68,9 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from vis2plan.context import RunContext
 
-    ctx = RunContext(args.run)  # a missing run is said before the heavy imports
+    ctx = RunContext(args.run)  # a missing run, a wrong world or task is said before the heavy imports
+    ctx.check_world(args.world)
+    tasks = ctx.tasks(args.tasks)
 
     import numpy as np
     from tqdm import tqdm
@@ -79,8 +81,6 @@ def run(args) -> int:
     from vis2plan.trials import evaluate_run, prime
 
     check_planner(args.planner)
-    ctx.check_world(args.world)
-    tasks = ctx.tasks(args.tasks)
     run = ctx.run
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
                           method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,

@@ -54,7 +54,13 @@ def _number_list(v, n: int | None, what: str, where: str) -> list[float]:
     if not isinstance(v, list) or (n is not None and len(v) != n) or not all(
             isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
         raise MarksError(f"{where}: {what} must be a list of {n or 'some'} numbers, not {short(json.dumps(v))}")
-    return [float(x) for x in v]
+    try:
+        out = [float(x) for x in v]
+    except OverflowError:  # a 400-digit integer
+        out = [np.inf]
+    if not np.isfinite(out).all():
+        raise MarksError(f"{where}: {what} holds a number too large for pixel coordinates: {short(json.dumps(v))}")
+    return out
 
 
 def grabcut(image: np.ndarray, init: np.ndarray, rect: tuple[int, int, int, int] | None, seed: int,

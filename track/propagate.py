@@ -34,6 +34,8 @@ import numpy as np
 from track.marks import grabcut
 
 BG = 0  # label of the background; objects are 1..K, the robot K + 1
+#: bounds of every setting: a search radius of 10^8 pixels would ask for petabytes before failing
+MAX_PIXELS, MAX_SAMPLES, MAX_FLOAT = 4096, 1_000_000, 1000.0
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,14 @@ class PropagateConfig:
     settle_cut: int = 6  # pixels around a moved object GrabCut cuts it out again in, once at rest (0: never)
 
     def __post_init__(self):
+        import math
+
+        for name, f in self.__dataclass_fields__.items():  # NaN or 1e308 would pass the checks below
+            v = getattr(self, name)
+            if isinstance(v, float) and not (math.isfinite(v) and 0 <= v <= MAX_FLOAT):
+                raise ValueError(f"{name} must be a number from 0 to {MAX_FLOAT:g}, not {v}")
+            if isinstance(v, int) and v > (MAX_SAMPLES if name == "samples" else MAX_PIXELS):
+                raise ValueError(f"{name} must be at most {MAX_SAMPLES if name == 'samples' else MAX_PIXELS}, not {v}")
         if not 2 <= self.bins <= 64:
             raise ValueError(f"bins must be 2..64, not {self.bins}")
         for name in ("search", "samples", "refind_every"):

@@ -81,6 +81,8 @@ _BOTH = {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}
     (_frame(objects={"disc": {"box": [1, 1, 5, 5], "colour": "red"}, "square": {"box": [1, 1, 5, 5]}}),
      "disc: unknown key 'colour'"),
     (_frame(objects={**_BOTH, "bwol": {"box": [1, 1, 5, 5]}}), "a mark for 'bwol', which --objects does not name"),
+    (_frame(objects={"disc": {"box": [1, 1, 5, int("9" * 400)]}, "square": {"box": [1, 1, 5, 5]}}),
+     "box holds a number too large"),
     # a label image that is not there is said by the marks, before OpenCV's own warning
     (_frame(objects=_BOTH, label_image="none.png"), "label image .*none.png does not exist"),
     (_frame(objects=_BOTH, label_image="."), "is not a file"),

@@ -83,6 +83,10 @@ def test_bad_input_is_one_line(tiny_play, tmp_path, capsys, user_marks):
         (["--method", "sam9"], "unknown tracking method 'sam9'"),
         (["--set", "search=big"], "bad propagate setting"),
         (["--set", "colour=1"], "unknown propagate setting 'colour'"),
+        # extreme values are refused before any work (a 10^8-pixel search asked for petabytes)
+        (["--set", "search=100000000"], "search must be at most 4096"),
+        (["--set", "stickiness=nan"], "stickiness must be a number from 0"),
+        (["--set", "object_bias=-1e308"], "object_bias must be a number from 0"),
         (["--image-key", "obs/none"], "has no 'obs/none' dataset"),
         # the copy's other data are never overwritten by masks
         (["--segmentation-key", "actions"], "names the dataset's float"),

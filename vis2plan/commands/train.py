@@ -7,6 +7,8 @@ import sys
 from vis2plan.commands.common import add_executor_args, executor_from_args, name_list, nonneg_int, positive_int
 from vis2plan.rundir import RunError
 
+MAX_BATCH = 65536  # samples per training step: far more than 2 cores or one GPU would take
+
 MODULES = ("predictor", "reachability", "policy")
 
 
@@ -128,6 +130,8 @@ def run(args) -> int:
     from grounding import TrainConfig, loss_curves_png, save_bytes, train_predictor, train_reachability
     from vis2plan.rundir import LOSS_CURVES, METRICS, atomic_write
 
+    if args.batch and args.batch > MAX_BATCH:  # 10^8 asked for 644 GiB before failing
+        raise RunError(f"--batch {args.batch} is more than {MAX_BATCH} samples a step")
     if not 0.0 <= args.cross_episode_goals <= 1.0:
         raise RunError(f"--cross-episode-goals is a share between 0 and 1, not {args.cross_episode_goals}")
     if args.still_chunks is not None and not 0.0 <= args.still_chunks <= 1.0:

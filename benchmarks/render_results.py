@@ -129,6 +129,54 @@ def ab_section(r: dict) -> str:
     return "\n".join(lines)
 
 
+def success_section(r: dict) -> str:
+    """A success.py result: every row's success per task (the mean over its policy seeds), the
+    horizons' averages with each seed's, beside the paper's Table 1 where the world has it."""
+    world = "LIBERO" if r.get("world") == "libero" else str(r.get("world", "?")).capitalize()
+    seeds = [s for s in r["policy_seeds"]]
+    who = (f"policy seeds {', '.join(map(str, seeds))}" if seeds != [None] else "the run's own policy")
+    lines = []
+    for goals, table in r["tables"].items():
+        given = "final goal images only" if goals == "final" else "the stages' goal images in order"
+        lines += [f"## {world}, play seed {r.get('play_seed', '?')} ({r.get('episodes', '?')} episodes), "
+                  f"{_recipe_name(r.get('recipe', ''))}: the success table, {given}", "",
+                  f"{r['trials']} trials per task (trial seed {r.get('trial_seed', 0)}), {who}; each cell the mean "
+                  "over the policy seeds, each seed's average in brackets; `vis2plan-oracle` is the privileged "
+                  "scripted controller following Vis2Plan-A*'s plans"
+                  + ("; *paper*: the paper's Table 1 (LIBERO, mean over 5 seeds)." if r.get("paper") else "."), ""]
+        rows, paper = r["rows"], r.get("paper") or {}
+        lines += ["| task | " + " | ".join(f"`{n}`" for n in rows) + "".join(f" | *paper {p}*" for p in paper) + " |",
+                  "|---|" + "---:|" * (len(rows) + len(paper))]
+
+        def rate(n, s, task, key="success_rate"):
+            return table[n][str(s)][task][key]
+
+        for t in r["tasks"]:
+            cells = [f"{_mean([rate(n, s, t['name']) for s in seeds]):.2f}" for n in rows]
+            cells += [f"{p[t['name']]:.2f}" if t["name"] in p else "" for p in paper.values()]
+            lines.append(f"| {t['name']} | " + " | ".join(cells) + " |")
+        for h in ("short", "long"):
+            names = [t["name"] for t in r["tasks"] if t["horizon"] == h]
+            if not names:
+                continue
+            cells = []
+            for n in rows:
+                per_seed = [_mean([rate(n, s, task) for task in names]) for s in seeds if str(s) in table[n]]
+                cells.append(f"**{_mean(per_seed):.3f}**" + (f" ({' / '.join(f'{v:.2f}' for v in per_seed)})"
+                                                             if len(per_seed) > 1 else ""))
+            for p in paper.values():
+                vals = [p[x] for x in names if x in p]
+                cells.append(f"{p[h]:.3f}" if h in p else f"{_mean(vals):.3f}" if len(vals) == len(names) else "")
+            lines.append(f"| **{h} average** | " + " | ".join(cells) + " |")
+        long = [t["name"] for t in r["tasks"] if t["horizon"] == "long"]
+        if long:
+            cells = [f"{_mean([rate(n, s, x, 'subgoal_rate') for s in seeds if str(s) in table[n] for x in long]):.2f}"
+                     for n in rows]
+            lines.append("| stages reached, long tasks | " + " | ".join(cells + [""] * len(paper)) + " |")
+        lines += ["", f"Made by {_made(r)}.", ""]
+    return "\n".join(lines)
+
+
 def _recipe_name(recipe: str) -> str:
     return f"`{recipe}`" if recipe else "default recipe"
 
@@ -214,7 +262,7 @@ def skills_headline(results: list[dict]) -> str:
     return "\n".join(out).rstrip("\n")
 
 
-RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None}
+RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section}
 SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
 
 

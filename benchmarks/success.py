@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -111,9 +112,14 @@ def main() -> None:
     ap.add_argument("--train-workers", type=int, default=1, help="policy trainings in parallel (default 1)")
     ap.add_argument("--views", type=int, default=None,
                     help="test-time augmentation of the learned policy (default: the eval default)")
+    ap.add_argument("--json", metavar="FILE", help="also write every row's figures per task and policy seed, with "
+                                                   "the command, the machine and the commit (render_results.py "
+                                                   "renders it into docs/results.md)")
     add_trial_args(ap, "; results do not depend on it")
     args = ap.parse_args()
     modes = parse_goals(args.goals)
+    if args.json and not Path(args.json).resolve().parent.is_dir():
+        raise SystemExit(f"--json {args.json}: its directory does not exist")
     run = trained_run(args.run or default_run(args.world), world=args.world)
     ctx = RunContext(run.path)
     ctx.check_world(args.world)
@@ -148,6 +154,19 @@ def main() -> None:
     print(f"all rows in {time.perf_counter() - t0:.0f} s, {ex.workers} {ex.name} workers")
     for g in modes:
         print_table(tables[g], names, tasks, args.trials, seeds, g, PAPER_TABLE if args.world == "libero" else {})
+    if args.json:
+        from policy_skills import about
+
+        from common import record, write_json
+
+        keep = ("success_rate", "subgoal_rate", "mean_steps", "mean_retries", "notes")
+        write_json(args.json, record(
+            benchmark="success", **{k: v for k, v in about(str(run.path), args.world).items() if k != "policy_seed"},
+            run=str(run.path), trials=args.trials, trial_seed=args.seed, policy_seeds=seeds,
+            tasks=[{"name": t.name, "horizon": t.horizon} for t in tasks], rows=names,
+            paper=PAPER_TABLE if args.world == "libero" else {},
+            tables={g: {n: {str(s): {r["name"]: {k: r[k] for k in keep if k in r} for r in per_task}
+                            for s, per_task in tables[g][n].items()} for n in names} for g in modes}))
 
 
 def parse_goals(text: str) -> list[str]:

@@ -110,3 +110,29 @@ def test_the_sub_skill_tables_show_each_recipe_and_seed(tmp_path):
     (tmp_path / "README.md").write_text(f"{render_results.BEGIN}\n{render_results.END}\n")
     with pytest.raises(SystemExit, match="no results markers"):
         render_results.main(args)
+
+
+def _success_result(seeds=(0, 1)) -> dict:
+    tasks = [{"name": "turn_on_stove", "horizon": "short"}, {"name": "stove_pan_bowl", "horizon": "long"}]
+
+    def per_task(s, base):
+        s = s or 0
+        return {"turn_on_stove": {"success_rate": base + 0.1 * s, "subgoal_rate": 1.0},
+                "stove_pan_bowl": {"success_rate": base / 2 + 0.1 * s, "subgoal_rate": 0.5}}
+    return {"benchmark": "success", "command": ["python", "benchmarks/success.py", "--world", "libero"],
+            "commit": "abc", "date": "2026-12-24", "machine": {"cpus": 2}, "world": "libero", "play_seed": 9411,
+            "episodes": 120, "recipe": "", "run": "r", "trials": 10, "trial_seed": 0, "policy_seeds": list(seeds),
+            "tasks": tasks, "rows": ["direct", "vis2plan-astar"],
+            "paper": {"Vis2Plan": {"turn_on_stove": 0.78, "stove_pan_bowl": 0.14}, "GSR": {"turn_on_stove": 0.0, "long": 0.0}},
+            "tables": {"stages": {"direct": {str(s): per_task(s, 0.6) for s in seeds},
+                                  "vis2plan-astar": {str(s): per_task(s, 0.8) for s in seeds}}}}
+
+
+def test_the_success_table_renders_each_row_beside_the_paper(tmp_path):
+    page = render_results.success_section(_success_result())
+    assert "| task | `direct` | `vis2plan-astar` | *paper Vis2Plan* | *paper GSR* |" in page
+    assert "| turn_on_stove | 0.65 | 0.85 | 0.78 | 0.00 |" in page
+    assert "| **long average** | **0.350** (0.30 / 0.40) | **0.450** (0.40 / 0.50) | 0.140 | 0.000 |" in page
+    assert "the stages' goal images in order" in page and "policy seeds 0, 1" in page
+    one = render_results.success_section(_success_result(seeds=(None,)))
+    assert "the run's own policy" in one and "| **short average** | **0.600** | **0.800** | 0.780 | 0.000 |" in one

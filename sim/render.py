@@ -15,7 +15,9 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 # llvmpipe's worker threads cost more than they save on a 128x128 frame (measured 1.9 vs 2.9 ms)
 os.environ.setdefault("LP_NUM_THREADS", "0")
+import atexit  # noqa: E402
 import importlib  # noqa: E402
+import weakref  # noqa: E402
 
 import mujoco  # noqa: E402
 
@@ -28,6 +30,21 @@ def _gl_context_class():
         raise RuntimeError(f"MUJOCO_GL={backend!r}: use egl (headless, default), osmesa or glfw")
     return importlib.import_module(f"mujoco.{backend}").GLContext
 
+#: the renderers not yet closed, closed at exit while EGL is still loaded: left to the garbage
+#: collector at interpreter shutdown, mujoco's GLContext.__del__ ran after its module was torn
+#: down and printed a traceback after every program that rendered
+_LIVE: "weakref.WeakSet[CameraRenderer]" = weakref.WeakSet()
+_AT_EXIT = False
+
+
+def _close_all() -> None:
+    for r in list(_LIVE):
+        try:
+            r.close()
+        except Exception:  # noqa: BLE001 - exit: whatever GL state is left, nothing to report to
+            pass
+
+
 class CameraRenderer:
     """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
 
@@ -39,6 +56,11 @@ class CameraRenderer:
         self.model = model
         self.size = size
         self._gl = _gl_context_class()(size, size)
+        global _AT_EXIT
+        if not _AT_EXIT:  # after the first context: atexit runs it before mujoco's eglTerminate
+            atexit.register(_close_all)
+            _AT_EXIT = True
+        _LIVE.add(self)
         self._make_current()
         self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)

@@ -129,3 +129,13 @@ def test_fumbled_tries_are_recorded_as_part_of_the_sub_skill(env):
             closings = int(np.sum((grip[1:] < 0) & (grip[:-1] >= 0)))
             assert closings == 1 + fumbles, (ep.skills_run, closings)
     assert (b.arrays()["skill"] == sid).sum() > (a.arrays()["skill"] == sid).sum() + 20
+
+
+def test_a_program_that_rendered_exits_quietly():
+    """Renderers left open are closed at exit while EGL is still there: no GLContext traceback."""
+    import subprocess
+    import sys
+
+    code = "from sim.world import make_world\nw = make_world('kitchen')\nw.reset(0)\nw.render()\nprint('ok')\n"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "ok" and "Traceback" not in r.stderr and "Exception ignored" not in r.stderr, r.stderr

@@ -256,6 +256,8 @@ def skills_headline(results: list[dict]) -> str:
     out = []
     for (world, play, episodes), by_recipe in skills_groups(results).items():
         seeds = sorted({s for runs in by_recipe.values() for s in runs if s is not None})
+        # the recipes measured on every seed (results.md shows the others, tried on fewer)
+        by_recipe = {k: v for k, v in by_recipe.items() if sorted(s for s in v if s is not None) == seeds}
         out += [f"*{'LIBERO' if world == 'libero' else world}, play seed {play} ({episodes} episodes), mean over "
                 f"training seeds {', '.join(map(str, seeds))} ([each](docs/results.md)):*", ""]
         out += _skill_rows(by_recipe, each=False) + [""]

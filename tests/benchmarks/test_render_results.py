@@ -104,8 +104,8 @@ def test_the_sub_skill_tables_show_each_recipe_and_seed(tmp_path):
     # a recipe measured on fewer seeds than the others says so in its column's head
     (tmp_path / "results" / "skills-c-0.json").write_text(json.dumps(_skills_result("--chunk 32", 0, 0.3)))
     assert render_results.main(args) == 0
-    assert "learned, `--chunk 32` (seed 0 only) |" in (tmp_path / "README.md").read_text()
-    assert "| learned, default recipe |" in (tmp_path / "README.md").read_text()
+    assert "learned, `--chunk 32` (seed 0 only) |" in (tmp_path / "docs" / "results.md").read_text()
+    assert "--chunk 32" not in (tmp_path / "README.md").read_text()  # the README: recipes on every seed
     # a README without the sub-skill markers is said in one line
     (tmp_path / "README.md").write_text(f"{render_results.BEGIN}\n{render_results.END}\n")
     with pytest.raises(SystemExit, match="no results markers"):

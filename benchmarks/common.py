@@ -90,7 +90,9 @@ def recipe_of(settings: dict, world: str) -> str:
     plain = PolicyConfig()  # what a setting recorded before it existed was
     names = {f.name for f in fields(PolicyConfig)}
     given = {k: settings.get(k, getattr(plain, k)) for k in RECIPE if k in names}
-    return " ".join(f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float) else f"--{k.replace('_', '-')} {v}"
+    def option(k):
+        return "--" + OPTION.get(k, k.replace("_", "-"))
+    return " ".join(f"{option(k)} {v:g}" if isinstance(v, float) else f"{option(k)} {v}"
                     for k, v in given.items() if v != getattr(defaults, k))
 
 
@@ -136,7 +138,9 @@ def linked_run(run_path: Path, d: Path) -> Path:
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
 RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
           "encoder", "encoder_steps", "encoder_seed", "feature_views", "frozen_convs",
-          "cross_episode_goals", "still_chunks", "position_scale", "chunk", "execute")
+          "cross_episode_goals", "still_chunks", "position_scale", "chunk", "execute", "crop_size")
+#: the ``vis2plan train`` option of a recipe setting whose name differs from the field's
+OPTION = {"crop_size": "close-up"}
 
 
 def train_seed(job: tuple) -> tuple[int, int, float]:
@@ -159,7 +163,7 @@ def train_seeds(dirs: dict[int, Path], workers: int, ray: str | None = None, rec
     from executor import make_executor
 
     threads = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    options = [f"--{k.replace('_', '-')}={v}" for k, v in (recipe or {}).items() if k in RECIPE]
+    options = [f"--{OPTION.get(k, k.replace('_', '-'))}={v}" for k, v in (recipe or {}).items() if k in RECIPE]
     todo = [(s, str(d), threads, options) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
     if not todo:
         return

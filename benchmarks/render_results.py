@@ -187,7 +187,12 @@ def skills_groups(results: list[dict]) -> dict:
     for r in results:
         if r["benchmark"] == "policy_skills":
             key = (r.get("world", "?"), r.get("play_seed"), r.get("episodes"))
-            groups.setdefault(key, {}).setdefault(r.get("recipe", ""), {})[r.get("policy_seed")] = r
+            runs = groups.setdefault(key, {}).setdefault(r.get("recipe", ""), {})
+            seed = r.get("policy_seed")
+            if seed in runs:  # one would hide the other: a recipe the JSON does not tell apart
+                raise SystemExit(f"{r.get('file')} and {runs[seed].get('file')}: two sub-skill tables of recipe "
+                                 f"{_recipe_name(r.get('recipe', ''))}, training seed {seed}")
+            runs[seed] = r
     return groups
 
 
@@ -246,6 +251,9 @@ def skills_section(key: tuple, by_recipe: dict) -> str:
             if len(d) > 1:
                 lines.append(f"- {_recipe_name(k)} - {_recipe_name(a)}, mean over sub-skills: {_mean(d):+.3f} "
                              f"(standard error {_sd(d) / len(d) ** 0.5:.3f}, seeds {', '.join(map(str, seeds))})")
+            elif len(d) == 1 and a == "":  # a recipe tried on one seed, against the default's same seed
+                lines.append(f"- {_recipe_name(k)} - {_recipe_name(a)}, mean over sub-skills: {_mean(d):+.3f} "
+                             f"(seed {seeds[0]} only: no standard error)")
     made = sorted({_made(r) for runs in by_recipe.values() for r in runs.values()})
     lines += ([""] if lines[-1] else []) + [f"Made by {m}." for m in made] + [""]
     return "\n".join(lines)

@@ -106,6 +106,11 @@ def test_the_sub_skill_tables_show_each_recipe_and_seed(tmp_path):
     assert render_results.main(args) == 0
     assert "learned, `--chunk 32` (seed 0 only) |" in (tmp_path / "docs" / "results.md").read_text()
     assert "--chunk 32" not in (tmp_path / "README.md").read_text()  # the README: recipes on every seed
+    # two tables of one recipe and seed: one would hide the other
+    (tmp_path / "results" / "skills-d-0.json").write_text(json.dumps(_skills_result("", 0, 0.9)))
+    with pytest.raises(SystemExit, match="skills-d-0.json and skills-a-0.json: two sub-skill tables"):
+        render_results.main(args)
+    (tmp_path / "results" / "skills-d-0.json").unlink()
     # a README without the sub-skill markers is said in one line
     (tmp_path / "README.md").write_text(f"{render_results.BEGIN}\n{render_results.END}\n")
     with pytest.raises(SystemExit, match="no results markers"):

@@ -324,7 +324,10 @@ class RunDir:
 
     # ------------------------------------------------------------------ user files
     def foreign_files(self, name: str, keep: tuple[str, ...] = ()) -> list[str]:
-        """Files in ``RUN/name/`` that vis2plan did not write (and are not in ``keep``)."""
+        """Files in ``RUN/name/`` that vis2plan did not write (and are not in ``keep``); none when
+        ``RUN/name`` is a link (the link goes, what it points to stays, see :meth:`invalidate`)."""
+        if (self.path / name).is_symlink():
+            return []
         return [f for f in _files_under(self.path / name) if f not in keep and not _owned(name, f)]
 
     def _refuse_foreign(self, name: str, keep: tuple[str, ...] = ()) -> None:
@@ -347,7 +350,10 @@ class RunDir:
             self._refuse_foreign(name)
         gone = []
         for name in folders:
-            if (self.path / name).exists():
+            if (self.path / name).is_symlink():  # a folder shared with another run: unlinked, never emptied
+                (self.path / name).unlink()
+                gone.append(f"{name}/ (a link)")
+            elif (self.path / name).exists():
                 shutil.rmtree(self.path / name)
                 gone.append(f"{name}/")
         return gone + [f"[{s}] in config.toml" for s in self.drop_config(*sections)]

@@ -54,3 +54,21 @@ def test_user_files_in_a_dependent_folder_stop_new_symbols(tiny_play, tmp_path, 
     assert len(err) == 1 and "my_plan.txt" in err[0]
     assert (run / "symbols" / "graph.json").read_text() == graph  # nothing was replaced
     assert (run / "plans" / "my_plan.txt").read_text() == "mine"
+
+
+def test_new_symbols_unlink_a_linked_models_folder_and_keep_its_target(tiny_play, tmp_path, capsys):
+    """A models/ (or plans/) that links to another run's is unlinked, never emptied: the new symbols
+    land whole, the other run keeps its files."""
+    run = tmp_path / "run"
+    assert _symbolize(tiny_play, run) == 0
+    shared = tmp_path / "other" / "models"
+    shared.mkdir(parents=True)
+    (shared / "predictor.pt").write_bytes(b"weights")
+    (run / "models").symlink_to(shared)
+    (run / "plans").symlink_to(shared)
+    capsys.readouterr()
+    assert _symbolize(tiny_play, run, "bowl,stove") == 0
+    assert "models/ (a link)" in capsys.readouterr().out
+    assert not (run / "models").exists() and not (run / "plans").is_symlink()
+    assert (shared / "predictor.pt").read_bytes() == b"weights"
+    assert tomllib.loads(RunDir(run).config_path.read_text())["symbolize"]["objects"] == ["bowl", "stove"]

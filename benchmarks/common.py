@@ -90,10 +90,19 @@ def recipe_of(settings: dict, world: str) -> str:
     plain = PolicyConfig()  # what a setting recorded before it existed was
     names = {f.name for f in fields(PolicyConfig)}
     given = {k: settings.get(k, getattr(plain, k)) for k in RECIPE if k in names}
-    def option(k):
-        return "--" + OPTION.get(k, k.replace("_", "-"))
-    return " ".join(f"{option(k)} {v:g}" if isinstance(v, float) else f"{option(k)} {v}"
+    return " ".join(f"{option_name(k)} {v:g}" if isinstance(v, float) else f"{option_name(k)} {v}"
                     for k, v in given.items() if v != getattr(defaults, k))
+
+
+def about(run: str, world: str) -> dict:
+    """What a result says of the policy it measured: its world, the play it was trained on (the
+    recording's seed and episodes), its training seed and its recipe (``vis2plan train`` options
+    away from the world's defaults, "" for the default recipe)."""
+    rd = RunDir(run)
+    settings = policy_settings(Path(run)) or {}
+    play = rd.config().get("benchmark", {})  # a benchmark run's play: its recording's seed and size
+    return {"world": world, "play_seed": play.get("play_seed"), "episodes": play.get("play_episodes"),
+            "policy_seed": settings.get("seed"), "recipe": recipe_of(settings, world)}
 
 
 def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:
@@ -143,6 +152,11 @@ RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "se
 OPTION = {"crop_size": "close-up"}
 
 
+def option_name(setting: str) -> str:
+    """The ``vis2plan train`` option that sets the recipe setting ``setting``."""
+    return "--" + OPTION.get(setting, setting.replace("_", "-"))
+
+
 def train_seed(job: tuple) -> tuple[int, int, float]:
     """Train the policy of seed ``s`` into run ``d`` with ``threads`` threads and the recipe's
     ``options`` (an executor's unit: ``vis2plan train`` in a process of its own, its log beside the
@@ -163,7 +177,7 @@ def train_seeds(dirs: dict[int, Path], workers: int, ray: str | None = None, rec
     from executor import make_executor
 
     threads = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    options = [f"--{OPTION.get(k, k.replace('_', '-'))}={v}" for k, v in (recipe or {}).items() if k in RECIPE]
+    options = [f"{option_name(k)}={v}" for k, v in (recipe or {}).items() if k in RECIPE]
     todo = [(s, str(d), threads, options) for s, d in dirs.items() if not RunDir(d).model_path("policy").exists()]
     if not todo:
         return
@@ -301,3 +315,15 @@ def held_out_setup(run: RunDir):
     ctx = RunContext(run)
     models = ctx.models
     return ctx.graph, models, set(models.metrics["reachability"]["val_episodes"]), ctx.frame_store()
+
+
+def write_sheet(path: Path, frames: list, every: int, cols: int = 8, first: tuple | None = None) -> Path:
+    """A trial's kept frames (one every ``every`` steps) as a captioned contact sheet at ``path``;
+    ``first``: an (image, caption) put before them (the goal image, say)."""
+    from sim import contact_sheet
+    from sim.preview import write_png
+
+    caps = [f"t={(i + 1) * every}" for i in range(len(frames))]
+    if first is not None:
+        frames, caps = [first[0], *frames], [first[1], *caps]
+    return write_png(path, contact_sheet(frames, caps, cols=cols, scale=1))

@@ -155,9 +155,7 @@ def main() -> None:
     for g in modes:
         print_table(tables[g], names, tasks, args.trials, seeds, g, PAPER_TABLE if args.world == "libero" else {})
     if args.json:
-        from policy_skills import about
-
-        from common import record, write_json
+        from common import about, record, write_json
 
         keep = ("success_rate", "subgoal_rate", "mean_steps", "mean_retries", "notes")
         write_json(args.json, record(

@@ -33,7 +33,7 @@ from grounding.closed_loop import run_trial
 from grounding.config import GOAL_MODES
 from vis2plan.context import RunContext
 
-from common import DEFAULT_RUN, trained_run
+from common import DEFAULT_RUN, trained_run, write_sheet
 from success import ROWS, row_settings
 
 
@@ -88,15 +88,6 @@ def diagnose(result, trace: list[tuple], goal_state: dict | None) -> str:
         if not moved:
             return "stuck"
     return "budget"
-
-
-def write_sheet(path: Path, frames: list, every: int, cols: int = 8) -> Path:
-    """A trial's kept frames (one every ``every`` steps) as a captioned contact sheet at ``path``."""
-    from sim import contact_sheet
-    from sim.preview import write_png
-
-    return write_png(path, contact_sheet(frames, [f"t={(i + 1) * every}" for i in range(len(frames))],
-                                         cols=cols, scale=1))
 
 
 def main() -> None:

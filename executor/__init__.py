@@ -57,6 +57,43 @@ class Executor:
         self.close()
 
 
+#: a local worker's ``init`` failure, raised by each of its units (see :func:`_start_worker`)
+_INIT_ERROR: BaseException | None = None
+
+
+def _start_worker(parent: int, init: Callable | None, initargs: tuple) -> None:
+    """A local worker's start: on Linux it is killed when the process that started it dies (a pool
+    whose command was SIGKILLed ran its unit on to the end, tens of seconds), then ``init``. An
+    ``init`` that fails is kept, not raised: a pool replaces a worker that dies starting, forever
+    (hundreds of tracebacks and no end); its units raise the error instead, and the command says it."""
+    global _INIT_ERROR
+    import sys
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+        if os.getppid() != parent:  # it died before the request was made
+            os._exit(1)
+    if init is not None:
+        try:
+            init(*initargs)
+        except Exception as e:  # noqa: BLE001 - whatever it is, the units say it
+            _INIT_ERROR = e
+
+
+def _run_unit(fn_job: tuple):
+    """``fn(job)`` in a local worker, or the error its ``init`` raised."""
+    fn, job = fn_job
+    if _INIT_ERROR is not None:
+        raise _INIT_ERROR
+    return fn(job)
+
+
 class LocalExecutor(Executor):
     """``workers`` spawned processes on this machine (one process: everything in this one)."""
 
@@ -78,8 +115,9 @@ class LocalExecutor(Executor):
             yield from map(fn, jobs)
             return
         # spawn, not fork: a fresh GL context and no inherited threads per process
-        with mp.get_context("spawn").Pool(min(self.workers, len(jobs)), initializer=init, initargs=initargs) as pool:
-            yield from pool.imap(fn, jobs)
+        with mp.get_context("spawn").Pool(min(self.workers, len(jobs)), initializer=_start_worker,
+                                          initargs=(os.getpid(), init, initargs)) as pool:
+            yield from pool.imap(_run_unit, [(fn, job) for job in jobs])
 
 
 def ray_address(ray: str | None) -> str | None:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.playdata import replacing
 from sim.world import GoalImage, GoalStagingError
 
 _SOURCES: dict[str, str] = {}
@@ -60,14 +61,14 @@ def cached_goal_images(world, task, seed: int, cache: Path | str | None) -> list
             return [GoalImage(rgb, seg, st) for rgb, seg, st in zip(z["rgb"], z["segmentation"], states)]
     path.parent.mkdir(parents=True, exist_ok=True)
     # trials in parallel, on several machines sharing the folder: the last rename wins
-    tmp = path.with_name(f".{path.name}.{socket.gethostname()}-{os.getpid()}.tmp.npz")
+    tmp = f".{path.name}.{socket.gethostname()}-{os.getpid()}.tmp.npz"
     try:
         goals = world.goal_images(task, seed)
     except GoalStagingError as e:
-        np.savez(tmp, error=np.array(str(e)))
-        os.replace(tmp, path)
+        with replacing(path, tmp) as t:
+            np.savez(t, error=np.array(str(e)))
         raise
-    np.savez_compressed(tmp, rgb=np.stack([g.rgb for g in goals]), segmentation=np.stack([g.segmentation for g in goals]),
-                        states=np.array(json.dumps([g.sim_state for g in goals])))
-    os.replace(tmp, path)
+    with replacing(path, tmp) as t:
+        np.savez_compressed(t, rgb=np.stack([g.rgb for g in goals]), segmentation=np.stack([g.segmentation for g in goals]),
+                            states=np.array(json.dumps([g.sim_state for g in goals])))
     return goals

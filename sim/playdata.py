@@ -27,6 +27,7 @@ import json
 import os
 import re
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from glob import escape as glob_escape
 from pathlib import Path
@@ -52,6 +53,9 @@ from sim.names import BadNameError, check_name, short
 _DEMO = re.compile(r"^demo_(\d+)$")
 
 
+class PlayDataError(ValueError):
+    """A dataset that cannot be read as ``play.h5``; the message names the file and what is wrong."""
+
 
 def open_hdf5(path: Path) -> "h5py.File":
     """``path`` opened read-only as HDF5, or a one-line :class:`PlayDataError` saying what it is
@@ -63,11 +67,9 @@ def open_hdf5(path: Path) -> "h5py.File":
     try:
         return h5py.File(path, "r")
     except OSError as e:
-        why = str(e).split("(", 1)[-1].rstrip(")").split(";")[0].strip() if "(" in str(e) else str(e)
-        raise PlayDataError(f"{path}: not a readable HDF5 file ({why})") from None
-
-class PlayDataError(ValueError):
-    """A dataset that cannot be read as ``play.h5``; the message names the file and what is wrong."""
+        # h5py says "Unable to synchronously open file (file signature not found)": keep the reason
+        why = re.search(r"\(([^();]*)", str(e))
+        raise PlayDataError(f"{path}: not a readable HDF5 file ({why[1].strip() if why else e})") from None
 
 
 def check_writable(path: str | os.PathLike) -> Path:
@@ -83,6 +85,24 @@ def check_writable(path: str | os.PathLike) -> Path:
     if not os.access(parent, os.W_OK):
         raise PlayDataError(f"cannot write {path}: directory {parent} is not writable")
     return path
+
+
+@contextmanager
+def replacing(path: Path, tmp_name: str | None = None):
+    """Write ``path`` by way of a temporary file beside it: the block writes the path it is given,
+    which then replaces ``path`` in one rename; if the block fails (a full disk, an interrupt) the
+    temporary file is removed and ``path`` is as it was. ``tmp_name``: the temporary file's name
+    (default ``.NAME.<pid>.tmp<suffix>``; the suffix kept, as numpy and OpenCV go by it)."""
+    path = Path(path)
+    tmp = path.with_name(tmp_name or f".{path.name}.{os.getpid()}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException as e:
+        tmp.unlink(missing_ok=True)
+        if isinstance(e, OSError) and e.filename and Path(e.filename).name == tmp.name:
+            e.filename = str(path)  # the error names the file being written, not its temporary name
+        raise
 
 
 def clean_stale_temps(path: Path) -> list[Path]:

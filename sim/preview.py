@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sim.playdata import PlayData, PlayDataError
+from sim.playdata import PlayData, PlayDataError, replacing
 
 
 def _label(tile: np.ndarray, text: str) -> np.ndarray:
@@ -35,10 +35,9 @@ def write_png(path: str | os.PathLike, rgb: np.ndarray) -> Path:
     path = Path(path)
     if path.parent and not path.parent.is_dir():
         raise PlayDataError(f"cannot write {path}: directory {path.parent} does not exist")
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-        raise PlayDataError(f"cannot write {path}")
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+            raise PlayDataError(f"cannot write {path}")
     return path
 
 

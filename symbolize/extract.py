@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from sim.playdata import PlayData
+from sim.playdata import PlayData, replacing
 from symbolize.features import get_extractor
 from symbolize.features.embedded import EmbeddedFeatures, _codes, palette
 from symbolize.tracks import TrackSource, make_tracks
@@ -105,9 +105,8 @@ def extract_all(play: PlayData, objects: list[str], spec: str, cache_dir: Path |
     def store(ep: str, feats: dict[str, np.ndarray]) -> None:
         out[ep] = feats
         if folder is not None:
-            tmp = folder / f".{ep}.tmp.npz"
-            np.savez(tmp, **feats)
-            os.replace(tmp, folder / f"{ep}.npz")
+            with replacing(folder / f"{ep}.npz") as tmp:
+                np.savez(tmp, **feats)
         if progress:
             progress(ep, False)
 

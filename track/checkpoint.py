@@ -22,7 +22,41 @@ def checkpoint_dir(arg: str | None, method: str, holds: str) -> Path:
     if not (path / "config.json").is_file():
         raise track_error(f"{method} checkpoint {path}: not a checkpoint (no config.json; expected a local "
                           f"transformers directory with {holds})")
+    for weights in sorted(path.glob("*.safetensors")):  # said before the seconds of importing transformers
+        why = safetensors_problem(weights)
+        if why:
+            raise track_error(f"{method} checkpoint {path}: {weights.name} is not a safetensors file ({why})")
     return path
+
+
+def safetensors_problem(path: Path) -> str:
+    """What is wrong with the safetensors file ``path`` by its header alone ("" if nothing): the
+    header's length (8 bytes, little-endian), its JSON, and every tensor's bytes within the file."""
+    import json
+
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(8)
+        if len(head) < 8:
+            return f"{size} bytes, shorter than its header"
+        n = int.from_bytes(head, "little")
+        if n > min(size - 8, 100 << 20):
+            return f"its header claims {n} bytes of a {size}-byte file"
+        try:
+            header = json.loads(f.read(n))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            return "its header is not JSON"
+    if not isinstance(header, dict):
+        return "its header is not a JSON object"
+    data = size - 8 - n
+    for name, t in header.items():
+        if name == "__metadata__":
+            continue
+        off = t.get("data_offsets") if isinstance(t, dict) else None
+        if not (isinstance(off, list) and len(off) == 2 and all(isinstance(o, int) for o in off)
+                and 0 <= off[0] <= off[1] <= data):
+            return f"tensor {name[:60]!r} lies outside the file's {data} bytes of data (truncated?)"
+    return ""
 
 
 def quiet_transformers(method: str):
@@ -41,5 +75,9 @@ def load(method: str, path: Path, loader: Callable[[], object]):
     """``loader()``, a failure to load being a one-line error naming the checkpoint."""
     try:
         return loader()
-    except (OSError, ValueError, TypeError, KeyError, RuntimeError) as e:
-        raise track_error(f"{method} checkpoint {path}: cannot load ({str(e).splitlines()[0]})") from None
+    except Exception as e:  # noqa: BLE001 - safetensors' own error is none of the built-in ones
+        if not isinstance(e, (OSError, ValueError, TypeError, KeyError, RuntimeError)) and \
+                not type(e).__module__.startswith("safetensors"):
+            raise
+        first = (str(e).splitlines() or [type(e).__name__])[0]
+        raise track_error(f"{method} checkpoint {path}: cannot load ({first})") from None

@@ -209,6 +209,15 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
         if robot:
             m = object_mask(image, f[ROBOT], f"{where}: robot", label_image, seed)
             labels[m & (labels == 0)] = len(objects) + 1
+        # an object's pixels go to the first mark that covers them: a box as large as the scene
+        # leaves the later ones (or the background) nothing to track from
+        for k, o in enumerate([*objects, *([ROBOT] if robot else [])]):
+            if not (labels == k + 1).any():
+                raise MarksError(f"{where}: {o} keeps no pixel of its own: the marks before it cover it "
+                                 "(a mark outlines one object or boxes it, not the scene)")
+        if not (labels == 0).any():
+            raise MarksError(f"{where}: the marks leave no background: together they cover the whole image "
+                             "(a mark outlines one object or boxes it, not the scene)")
         if i > 0 and robot != out[0].robot:
             raise MarksError(f"{where}: mark the robot on every frame or on none")
         out.append(MarkedFrame(ep, t, labels, list(objects), robot))

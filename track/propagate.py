@@ -115,9 +115,10 @@ def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
 
 
 def _shift(a: np.ndarray, dy: int, dx: int, fill=0) -> np.ndarray:
-    """``a`` moved by (dy, dx): out[y + dy, x + dx] = a[y, x]."""
+    """``a`` moved by (dy, dx): out[y + dy, x + dx] = a[y, x]; always a new array (a state's look
+    is written into as it tracks, and must never be the marked frame itself)."""
     if dy == 0 and dx == 0:
-        return a
+        return a.copy()
     out = np.full_like(a, fill)
     H, W = a.shape[:2]
     ys, yd = (slice(0, H - dy), slice(dy, H)) if dy >= 0 else (slice(-dy, H), slice(0, H + dy))

@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 
 from sim.layout import IMAGE, SEGMENTATION
-from sim.playdata import PlayData, PlayDataError, check_writable, copy_play
+from sim.playdata import PlayData, PlayDataError, check_writable, copy_play, replacing
 from track.marks import ROBOT, MarkedFrame, MarksError, load_marks
 
 #: method name -> "module:class"; ``--method NAME[:PATH]``
@@ -189,9 +189,8 @@ class TrackJob:
                 todo.append(ep)
 
         def keep(ep: str, labels: np.ndarray) -> None:
-            tmp = parts / f".{ep}.tmp.npz"
-            np.savez_compressed(tmp, labels=labels)
-            os.replace(tmp, parts / f"{ep}.npz")
+            with replacing(parts / f"{ep}.npz") as tmp:
+                np.savez_compressed(tmp, labels=labels)
             if progress:
                 progress(ep, len(labels), False)
 

@@ -44,6 +44,24 @@ def _one_line(e: BaseException) -> str:
     return msg
 
 
+def _disk_full(e: BaseException) -> str:
+    """The one line for a write that found the disk (or the quota) full, "" for any other error:
+    the writers remove their temporary files, so it is the user's to free space and run again."""
+    import errno
+
+    seen = set()
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        # h5py's own OSError has no errno, only HDF5's message with "errno = 28" in it
+        if isinstance(e, OSError) and (e.errno in (errno.ENOSPC, errno.EDQUOT) or "No space left" in str(e)
+                                       or "errno = 28," in str(e)):
+            where = f" writing {e.filename}" if getattr(e, "filename", None) else ""
+            return (f"no space left on the device{where}; finished artifacts are kept and nothing is "
+                    "half-written: free some space and run the command again")
+        e = e.__cause__ or e.__context__
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -54,15 +72,21 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        from vis2plan.lock import hold_all
+
+        # a command that writes a run or an output file holds it: a second writer is refused
+        written = getattr(importlib.import_module(module_name(args.command)), "WRITES", ())
+        with hold_all([getattr(args, a, None) for a in written], args.command):
+            return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print(f"vis2plan {args.command}: interrupted; finished artifacts are kept, nothing half-written",
               file=sys.stderr)
         return 130
     except Exception as e:
-        if not isinstance(e, user_errors()) or os.environ.get("VIS2PLAN_DEBUG"):
+        full = _disk_full(e)
+        if not (full or isinstance(e, user_errors())) or os.environ.get("VIS2PLAN_DEBUG"):
             raise
-        print(f"vis2plan {args.command}: error: {_one_line(e)}", file=sys.stderr)
+        print(f"vis2plan {args.command}: error: {full or _one_line(e)}", file=sys.stderr)
         return 2
 
 

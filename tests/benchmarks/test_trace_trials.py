@@ -47,6 +47,13 @@ def test_write_sheet(tmp_path):
     import numpy as np
 
     frames = [np.full((16, 16, 3), 40 * i, np.uint8) for i in range(5)]
-    path = trace_trials.write_sheet(tmp_path / "task-trial0.png", frames, every=25, cols=4)
+    import common
+
+    path = common.write_sheet(tmp_path / "task-trial0.png", frames, every=25, cols=4)
     img = cv2.imread(str(path))
     assert img.shape[1] == 4 * 16 and img.shape[0] > 2 * 16  # two rows of tiles with their captions
+    # policy_skills.py --sheets: the goal image before the rollout, a third row
+    goal = np.full((16, 16, 3), 255, np.uint8)
+    ahead = cv2.imread(str(common.write_sheet(tmp_path / "ctx.png", frames[:4], 25, cols=4, first=(goal, "goal"))))
+    top = ahead[: ahead.shape[0] // 2]
+    assert ahead.shape == img.shape and top[:, :16].mean() > top[:, 16:32].mean() + 50  # white, then black

@@ -62,3 +62,51 @@ def test_bad_addresses_are_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("VIS2PLAN_RAY", "127.0.0.1:1")
     assert main(["play", "--episodes", "1", "--out", str(out)]) == 2
     assert "cannot reach a Ray cluster" in capsys.readouterr().err and not out.exists()
+
+
+def test_local_workers_die_with_the_command_that_started_them(tmp_path):
+    """Issue 49 item 10: after a SIGKILL of the command its workers ran their units on to the end."""
+    import signal
+    import subprocess
+
+    here = str(Path(__file__).parent)
+    driver = subprocess.Popen([sys.executable, "-c",
+                               f"import sys; sys.path.insert(0, {here!r})\nimport units\n"
+                               "from executor import LocalExecutor\n"
+                               f"with LocalExecutor(2) as ex:\n    list(ex.map(units.sleepy, [{str(tmp_path)!r}] * 2))\n"],
+                              stderr=subprocess.DEVNULL)  # the killed driver's resource tracker warns
+    try:
+        deadline = time.time() + 60
+        while len(list(tmp_path.glob("*.pid"))) < 2 and time.time() < deadline:
+            time.sleep(0.1)
+        pids = [int(p.stem) for p in tmp_path.glob("*.pid")]
+        assert len(pids) == 2
+    finally:
+        driver.send_signal(signal.SIGKILL)
+        driver.wait()
+
+    def alive(pid):
+        try:
+            return not open(f"/proc/{pid}/stat").read().split(") ")[1].startswith("Z")  # a zombie is gone
+        except (FileNotFoundError, ProcessLookupError):
+            return False
+
+    deadline = time.time() + 10
+    while any(alive(p) for p in pids) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(p) for p in pids)
+
+
+def test_a_worker_whose_init_fails_is_an_error_of_the_map_not_a_hang():
+    """A pool replaces a worker that dies starting, forever: the map hung with hundreds of
+    tracebacks. Now each unit raises the init's own error, so the command says it in one line."""
+    import subprocess
+
+    here = str(Path(__file__).parent)
+    code = (f"import sys; sys.path.insert(0, {here!r})\nimport units\nfrom executor import LocalExecutor\n"
+            "if __name__ == '__main__':\n    with LocalExecutor(2) as ex:\n        try:\n"
+            "            list(ex.map(units.unit, range(4), units.bad_init, ('t',)))\n"
+            "        except ValueError as e:\n            print('raised', e)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "raised the worker cannot start (t)" in r.stdout, r.stderr[-500:]
+    assert "Traceback" not in r.stderr

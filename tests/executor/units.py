@@ -25,3 +25,16 @@ def threads(_):
     from threadpoolctl import threadpool_info
 
     return os.environ.get("OMP_NUM_THREADS"), sorted({p["num_threads"] for p in threadpool_info()})
+
+
+def sleepy(folder):
+    """Says its pid (a file in ``folder``) and sleeps: a long unit to kill the driver under."""
+    from pathlib import Path
+
+    (Path(folder) / f"{os.getpid()}.pid").write_text("")
+    time.sleep(60)
+    return os.getpid()
+
+
+def bad_init(tag):
+    raise ValueError(f"the worker cannot start ({tag})")

@@ -61,7 +61,7 @@ def _frame(**marks) -> dict:
     return {"episode": "demo_0", "frame": 0, **marks}
 
 
-_BOTH = {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}
+_BOTH = {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [8, 8, 12, 12]}}
 
 
 @pytest.mark.parametrize("marks, message", [
@@ -86,6 +86,10 @@ _BOTH = {"disc": {"box": [1, 1, 5, 5]}, "square": {"box": [1, 1, 5, 5]}}
     # a label image that is not there is said by the marks, before OpenCV's own warning
     (_frame(objects=_BOTH, label_image="none.png"), "label image .*none.png does not exist"),
     (_frame(objects=_BOTH, label_image="."), "is not a file"),
+    # a box as large as the scene leaves the objects after it (or the background) nothing to track
+    (_frame(objects={"disc": {"box": [0, 0, 64, 64]}, "square": {"box": [38, 34, 54, 50]}}),
+     "square keeps no pixel of its own"),
+    (_frame(objects=_BOTH, robot={"box": [0, 0, 64, 64]}), "the marks leave no background"),
 ])
 def test_bad_marks_are_one_line_errors(tmp_path, capfd, marks, message):
     img, _, _ = picture()

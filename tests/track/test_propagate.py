@@ -89,3 +89,18 @@ def test_a_new_episode_is_laid_out_from_the_marked_frame():
     st = p.start(shifted)
     for k in (1, 2):
         assert iou(st.labels == k, np.roll(truth[0] == k, (2, -3), (0, 1))) >= 0.9
+
+
+def test_an_episode_tracks_the_same_whatever_was_tracked_before_it():
+    """Issue 49 item 2: the tracker of the dataset's mark is shared by every unmarked episode a
+    worker tracks; an episode laid out at no shift took the marked image itself as an object's look
+    and tracking wrote into it, so the next episode's masks depended on which came first (and on
+    the worker count)."""
+    frames, truth = scene(60)
+    other, _ = scene(60, seed=1)
+    p = Propagator(frames[0], truth[0], 2, True)
+    marked = p.marked_image.copy()
+    first = p.track(frames)
+    p.track(other[::-1])
+    assert np.array_equal(p.marked_image, marked)
+    assert np.array_equal(p.track(frames), first)

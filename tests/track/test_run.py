@@ -123,3 +123,34 @@ def test_only_the_files_the_marks_name_are_read(tiny_play, tmp_path, user_marks)
         with open(tmp_path / "x.png", "wb"):
             pass
     assert got == [before]
+
+
+@pytest.mark.slow
+def test_the_masks_do_not_depend_on_the_worker_count_or_a_resumption(tmp_path, user_marks):
+    """Issue 49 item 2: the unmarked episodes of one worker shared a tracker that tracking wrote
+    into, so the masks of the second depended on the first (and on how episodes fell to workers)."""
+    from sim import OperatorConfig, PlayConfig, generate_play
+
+    play = tmp_path / "three.h5"
+    generate_play(PlayConfig(episodes=3, seed=12, operator=OperatorConfig(min_skills=1, max_skills=1)), play)
+    rgb = rgb_only_copy(play, tmp_path / "rgb.h5")
+    marks = user_marks(play, tmp_path / "marks.json")
+    masks = {}
+    for workers in (1, 3):
+        out = TrackJob(rgb, tmp_path / f"w{workers}.h5", TrackConfig(objects=OBJECTS, marks=str(marks),
+                                                                     workers=workers)).run()
+        with PlayData(out) as d:
+            masks[workers] = [d.segmentation(ep) for ep in d.episodes]
+
+    def stop_after_second(ep, frames, resumed):
+        if ep == "demo_1":
+            raise KeyboardInterrupt
+
+    cfg = TrackConfig(objects=OBJECTS, marks=str(marks), workers=1)
+    with pytest.raises(KeyboardInterrupt):
+        TrackJob(rgb, tmp_path / "part.h5", cfg).run(stop_after_second)
+    TrackJob(rgb, tmp_path / "part.h5", cfg).run()
+    with PlayData(tmp_path / "part.h5") as d:
+        masks["resumed"] = [d.segmentation(ep) for ep in d.episodes]
+    for k in (3, "resumed"):
+        assert len(masks[k]) == 3 and all(np.array_equal(a, b) for a, b in zip(masks[1], masks[k])), k

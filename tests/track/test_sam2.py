@@ -83,7 +83,17 @@ def test_sam2_bad_checkpoint_and_settings_are_one_line(tiny_play, tmp_path, tiny
     marks = user_marks(tiny_play, tmp_path / "marks.json")
     (tmp_path / "ckpt").mkdir()
     (tmp_path / "ckpt" / "config.json").write_text("{}")
+    import shutil
+
+    cut, junk = tmp_path / "cut", tmp_path / "junk"  # a download cut short, and a file of something else
+    for d in (cut, junk):
+        shutil.copytree(tiny_sam2, d)
+    w = next(cut.glob("*.safetensors"))
+    w.write_bytes(w.read_bytes()[: w.stat().st_size // 2])
+    next(junk.glob("*.safetensors")).write_bytes(b"<html>404 Not Found</html>" * 40)
     for spec, extra, message in [("sam2", [], "needs a local checkpoint"),
+                                 (f"sam2:{cut}", [], "is not a safetensors file (tensor "),
+                                 (f"sam2:{junk}", [], "is not a safetensors file (its header claims"),
                                  (f"sam2:{tmp_path / 'none'}", [], "not a checkpoint"),
                                  (f"sam2:{tmp_path / 'ckpt'}", [], "cannot load"),
                                  (f"sam2:{tiny_sam2}", ["--set", "size=3"], "unknown sam2 setting(s) size"),

@@ -6,6 +6,9 @@ import time
 
 from vis2plan.commands.common import nonneg_int, positive_int
 
+#: the arguments naming what the command writes: it holds them locked while it runs (vis2plan.lock)
+WRITES = ("out",)
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("demo", help="run the whole pipeline and write RUN/report.html",

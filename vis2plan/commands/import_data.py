@@ -7,6 +7,9 @@ import time
 
 from vis2plan.commands.common import add_executor_args, executor_from_args, positive_int
 
+#: the arguments naming what the command writes: it holds them locked while it runs (vis2plan.lock)
+WRITES = ("out",)
+
 
 def add_parser(sub) -> None:
     from sim.world import WORLDS

@@ -15,6 +15,9 @@ from vis2plan.commands.common import (
     workers_of,
 )
 
+#: the arguments naming what the command writes: it holds them locked while it runs (vis2plan.lock)
+WRITES = ("out",)
+
 
 def add_parser(sub) -> None:
     from sim.layout import IMAGE, SEGMENTATION

@@ -17,6 +17,10 @@ def _setting(text: str) -> tuple[str, str]:
     return key.strip(), value.strip()
 
 
+#: the arguments naming what the command writes: it holds them locked while it runs (vis2plan.lock)
+WRITES = ("out",)
+
+
 def add_parser(sub) -> None:
     from sim.layout import IMAGE, SEGMENTATION
 

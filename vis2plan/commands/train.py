@@ -12,6 +12,10 @@ MAX_BATCH = 65536  # samples per training step: far more than 2 cores or one GPU
 MODULES = ("predictor", "reachability", "policy")
 
 
+#: the arguments naming what the command writes: it holds them locked while it runs (vis2plan.lock)
+WRITES = ("run",)
+
+
 def add_parser(sub) -> None:
     from grounding.config import POLICY_ENCODERS, PolicyConfig, TrainConfig
     from grounding.policy.configuration import POLICY_HEADS
@@ -139,8 +143,14 @@ def run(args) -> int:
     if args.position_scale is not None and not args.position_scale > 0:
         raise RunError(f"--position-scale is metres per unit, above 0, not {args.position_scale}")
     from grounding.config import PolicyConfig as Defaults  # light: no torch
+    from sim.world import world_settings
 
-    chunk, execute = args.chunk or Defaults.chunk, args.execute or Defaults.execute
+    # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
+    world = world_settings(ctx.world_name, "policy")
+    for name in ("still_chunks", "position_scale", "chunk", "execute"):  # given: over the world's
+        if getattr(args, name) is not None:
+            world[name] = getattr(args, name)
+    chunk, execute = world.get("chunk", Defaults.chunk), world.get("execute", Defaults.execute)
     if execute > chunk:
         raise RunError(f"--execute {execute} is more actions than the chunk of {chunk} predicts")
     if args.encoder == "frozen" and args.frozen_convs < 4 and args.keypoints:
@@ -167,13 +177,7 @@ def run(args) -> int:
     metrics = run.read_metrics()
     curves = {}
     from grounding.policy import PolicyConfig, policy_bytes, train_candidates
-    from sim.world import world_settings
 
-    # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
-    world = world_settings(ctx.world_name, "policy")
-    for name in ("still_chunks", "position_scale", "chunk", "execute"):  # given: over the world's
-        if getattr(args, name) is not None:
-            world[name] = getattr(args, name)
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
                         objects=list(graph.objects), image_size=store.size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,

@@ -118,6 +118,10 @@ class LocalExecutor(Executor):
         with mp.get_context("spawn").Pool(min(self.workers, len(jobs)), initializer=_start_worker,
                                           initargs=(os.getpid(), init, initargs)) as pool:
             yield from pool.imap(_run_unit, [(fn, job) for job in jobs])
+            # let the workers exit, not be terminated: a terminated worker never unlinks the
+            # semaphores it made (tqdm's lock, say), and the resource tracker warns of them at exit
+            pool.close()
+            pool.join()
 
 
 def ray_address(ray: str | None) -> str | None:

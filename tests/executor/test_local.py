@@ -110,3 +110,18 @@ def test_a_worker_whose_init_fails_is_an_error_of_the_map_not_a_hang():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "raised the worker cannot start (t)" in r.stdout, r.stderr[-500:]
     assert "Traceback" not in r.stderr
+
+
+def test_workers_exit_cleanly_so_nothing_leaks_at_exit():
+    """Issue 49 item 10: "leaked semaphore objects" at the exit of the demo and the benchmarks. A
+    pool's workers were terminated, so a lock one of them made (tqdm's, at its first bar) was never
+    unlinked; they now exit on their own once the map is done."""
+    import subprocess
+
+    here = str(Path(__file__).parent)
+    code = (f"import sys; sys.path.insert(0, {here!r})\nimport units\nfrom executor import LocalExecutor\n"
+            "if __name__ == '__main__':\n    with LocalExecutor(2) as ex:\n"
+            "        print(list(ex.map(units.locking, range(8))))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == str(list(range(8)))
+    assert "leaked" not in r.stderr and "Warning" not in r.stderr, r.stderr[-500:]

@@ -38,3 +38,15 @@ def sleepy(folder):
 
 def bad_init(tag):
     raise ValueError(f"the worker cannot start ({tag})")
+
+
+_LOCKS = []
+
+
+def locking(x):
+    """A unit that makes a process-shared lock and keeps it, as tqdm's first bar does."""
+    import multiprocessing
+
+    if not _LOCKS:
+        _LOCKS.append(multiprocessing.RLock())
+    return x

@@ -79,7 +79,9 @@ def draw_contexts(play, per_skill: int, seed: int) -> dict[str, list[Context]]:
 _W: dict = {}
 
 
-def _init(run: str, play_path: str, cfg) -> None:
+def _init(run: str, play_path: str, cfg, sheets: tuple | None = None) -> None:
+    """A worker's closed loop and play; ``sheets``: (folder, steps between frames) for the contact
+    sheets of the learned policy's failed contexts, or None."""
     import torch
 
     from sim import PlayData
@@ -88,6 +90,8 @@ def _init(run: str, play_path: str, cfg) -> None:
     torch.set_num_threads(1)
     _W["loop"] = RunContext(run).closed_loop("direct", "learned", cfg.planner, cfg=cfg)
     _W["play"] = PlayData(play_path)
+    _W["sheets"] = sheets
+    _W["loop"].record_every = sheets[1] if sheets else 0
 
 
 def _one(job: tuple) -> dict:
@@ -115,22 +119,29 @@ def _one(job: tuple) -> dict:
     try:
         r = loop.run(task, s, [GoalImage(rgb, seg, target)], start=start)
         learned, steps, note = r.success, r.steps, r.message
+        if _W.get("sheets") and not learned:  # what the policy did, beside the goal it was given
+            from common import write_sheet
+
+            folder, every = _W["sheets"]
+            write_sheet(Path(folder) / f"{c.skill}-{c.episode}-{c.start}.png", r.frames, every,
+                        first=(rgb, f"goal {c.episode}:{c.goal}"))
     except Exception as e:  # a goal frame the labeller maps to no state: a failed context, said why
         learned, steps, note = False, 0, str(e).splitlines()[0]
     return {"skill": c.skill, "episode": c.episode, "start": c.start, "goal": c.goal,
             "scripted": bool(scripted), "learned": bool(learned), "steps": int(steps), "note": note}
 
 
-def run_contexts(run: str, play_path: str, cfg, jobs: list, workers: int, progress=None) -> list[dict]:
+def run_contexts(run: str, play_path: str, cfg, jobs: list, workers: int, progress=None,
+                 sheets: tuple | None = None) -> list[dict]:
     from executor import LocalExecutor
 
     ex = LocalExecutor(workers)
     out = []
     if ex.runs_here(len(jobs)):
-        _init(run, play_path, cfg)
+        _init(run, play_path, cfg, sheets)
         results = map(_one, jobs)
     else:
-        results = ex.map(_one, jobs, _init, (run, play_path, cfg))
+        results = ex.map(_one, jobs, _init, (run, play_path, cfg, sheets))
     for r in results:
         out.append(r)
         if progress:
@@ -150,21 +161,6 @@ def table(results: list[dict], skills: list[str]) -> dict:
     return {"skills": rows, "mean": mean}
 
 
-def about(run: str, world: str) -> dict:
-    """What a result says of the policy it measured: its world, the play it was trained on (the
-    recording's seed and episodes), its training seed and its recipe (``vis2plan train`` options
-    away from the world's defaults, "" for the default recipe)."""
-    from vis2plan.rundir import RunDir
-
-    from common import policy_settings, recipe_of
-
-    rd = RunDir(run)
-    settings = policy_settings(Path(run)) or {}
-    play = rd.config().get("benchmark", {})  # a benchmark run's play: its recording's seed and size
-    return {"world": world, "play_seed": play.get("play_seed"), "episodes": play.get("play_episodes"),
-            "policy_seed": settings.get("seed"), "recipe": recipe_of(settings, world)}
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="kitchen", help="the world of the benchmark run (kitchen, libero)")
@@ -175,6 +171,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3000, help="draws the contexts and the trials' seeds")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", metavar="FILE", help="also write the table and every context's outcome")
+    ap.add_argument("--sheets", default=None, metavar="DIR",
+                    help="write each context the learned policy failed as a contact sheet, the goal image first: "
+                         "DIR/<sub-skill>-<episode>-<frame>.png")
+    ap.add_argument("--every", type=int, default=40, help="with --sheets: steps between its frames (default 40)")
+    ap.add_argument("--skills", default=None, help="comma-separated sub-skills to run (default all)")
+    ap.add_argument("--stall-after", type=int, default=None, metavar="STEPS",
+                    help="the closed loop's stall rule (vis2plan eval --stall-after; default the world's): "
+                         "part of the result's recipe")
     args = ap.parse_args()
     from sim import PlayData, PlayDataError
     from vis2plan.context import RunContext
@@ -192,9 +196,19 @@ def main() -> None:
             drawn = draw_contexts(play, args.contexts, args.seed)
     except (RunError, PlayDataError) as e:
         raise SystemExit(f"error: {e}") from None
-    cfg = RunContext(run).eval_config()
+    if args.every < 1:
+        ap.error(f"--every must be at least 1, not {args.every}")
+    cfg = RunContext(run).eval_config(stall_after=args.stall_after)
     skills = list(drawn)
+    # a context's trial seed is its place in the whole table, whichever sub-skills are run
     jobs = [(c, i, k, args.seed) for i, s in enumerate(skills) for k, c in enumerate(drawn[s])]
+    if args.skills:
+        chosen = [s.strip() for s in args.skills.split(",") if s.strip()]
+        unknown = [s for s in chosen if s not in skills]
+        if unknown:
+            ap.error(f"unknown sub-skill {unknown[0]!r}; the play's are {', '.join(skills)}")
+        skills = [s for s in skills if s in chosen]
+        jobs = [j for j in jobs if j[0].skill in chosen]
     print(f"{len(jobs)} contexts from {play_path} ({args.contexts} per sub-skill at most), run {run}", flush=True)
     t0 = time.perf_counter()
     done = [0]
@@ -205,7 +219,10 @@ def main() -> None:
               f"scripted {'ok' if r['scripted'] else '--'}  learned {'ok' if r['learned'] else '--'} "
               f"({r['steps']} steps){'  ' + r['note'] if r['note'] else ''}", flush=True)
 
-    results = run_contexts(run, play_path, cfg, jobs, args.workers, progress)
+    if args.sheets:
+        Path(args.sheets).mkdir(parents=True, exist_ok=True)
+    results = run_contexts(run, play_path, cfg, jobs, args.workers, progress,
+                           (str(Path(args.sheets).resolve()), args.every) if args.sheets else None)
     dt = time.perf_counter() - t0
     t = table(results, skills)
     print(f"\nsub-skill        contexts  scripted  learned   ({dt:.0f} s, {args.workers} workers)")
@@ -214,9 +231,12 @@ def main() -> None:
     if t["mean"]:
         print(f"{'mean':15s}  {'':8s}  {t['mean']['scripted']:8.2f}  {t['mean']['learned']:7.2f}")
     if args.json:
-        from common import record, write_json
+        from common import about, record, write_json
 
-        write_json(args.json, record(benchmark="policy_skills", **about(run, args.world), settings=vars(args),
+        policy = about(run, args.world)
+        if cfg.stall_after != RunContext(run).eval_config().stall_after:  # the loop's setting, beside the policy's
+            policy["recipe"] = f"{policy['recipe']} --stall-after {cfg.stall_after}".strip()
+        write_json(args.json, record(benchmark="policy_skills", **policy, settings=vars(args),
                                      table=t, contexts=results, seconds=dt))
         print(f"wrote {args.json}")
 

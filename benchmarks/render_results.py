@@ -260,14 +260,18 @@ def skills_section(key: tuple, by_recipe: dict) -> str:
 
 
 def skills_headline(results: list[dict]) -> str:
-    """The README's sub-skill table(s): the means over seeds only, a column per recipe."""
+    """The README's sub-skill table(s), before and after: the first recipe measured and the default
+    recipe, the means over seeds only (results.md shows every recipe tried and each seed)."""
     out = []
     for (world, play, episodes), by_recipe in skills_groups(results).items():
         seeds = sorted({s for runs in by_recipe.values() for s in runs if s is not None})
-        # the recipes measured on every seed (results.md shows the others, tried on fewer)
+        # measured on every seed (results.md shows the others, tried on fewer)
         by_recipe = {k: v for k, v in by_recipe.items() if sorted(s for s in v if s is not None) == seeds}
+        first = next(iter(by_recipe), None)
+        by_recipe = {k: v for k, v in by_recipe.items() if k in (first, "")}
         out += [f"*{'LIBERO' if world == 'libero' else world}, play seed {play} ({episodes} episodes), mean over "
-                f"training seeds {', '.join(map(str, seeds))} ([each](docs/results.md)):*", ""]
+                f"training seeds {', '.join(map(str, seeds))} (each seed, and every recipe tried: "
+                "[results](docs/results.md)):*", ""]
         out += _skill_rows(by_recipe, each=False) + [""]
     return "\n".join(out).rstrip("\n")
 

@@ -64,7 +64,7 @@ class ClosedLoop:
                  play, segmentation_ids: dict[str, int], method: str = "vis2plan", controller: str = "learned",
                  solve_path=None, frame_graph=None, record_every: int = 0, lookahead: int = EvalConfig.lookahead,
                  retry_after: int = RETRY_AFTER, world: World | None = None, budget: dict | None = None,
-                 goals: str = EvalConfig.goals):
+                 goals: str = EvalConfig.goals, stall: tuple[int, float] = (EvalConfig.stall_after, EvalConfig.stall_m)):
         if method not in METHODS:
             raise GroundingError(f"unknown method {method!r}; methods are {', '.join(METHODS)}")
         if controller not in CONTROLLERS:
@@ -90,6 +90,7 @@ class ClosedLoop:
         self.lookahead = lookahead
         self.budget = dict(budget or BUDGET)  # steps per trial, by horizon
         self.retry_after = retry_after
+        self.stall_after, self.stall_m = stall  # see EvalConfig.stall_after
         # the world the play data were recorded in: the method steps and observes it, the
         # evaluation reads its predicates, the oracle (diagnosis only) its privileged helpers
         self.env = world or make_world(world_name_of(play))
@@ -193,6 +194,17 @@ class ClosedLoop:
         return self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
                                    goal_boxes, self.env.grip_pos, crop)
 
+    def _stalled(self, hand: list, obs, since: int, step: int) -> bool:
+        """Whether the hand has stayed within ``stall_m`` for the last ``stall_after`` steps, all of
+        them since the last new labelled state (``since``); ``hand`` keeps the checks' positions."""
+        if not self.stall_after:
+            return False
+        hand[:] = [(s, p) for s, p in hand if s >= since] + [(step, np.asarray(obs.robot0_eef_pos, float).copy())]
+        window = [p for s, p in hand if s >= step - self.stall_after]
+        if step - since < self.stall_after or hand[0][0] > step - self.stall_after:
+            return False
+        return max(float(np.linalg.norm(p - hand[-1][1])) for p in window) < self.stall_m
+
     def close(self) -> None:
         """Free the world's renderers."""
         self.env.close()
@@ -233,6 +245,7 @@ class ClosedLoop:
         # budget; progress is a labelled state not seen since the current goal image was taken up
         seen: set = set()
         since, retries = 0, 0
+        hand: list[tuple[int, np.ndarray]] = []  # (step, hand position) at each check since `since`
         self._pursued = None
         last_node = plan_node = None
         while steps < budget and not done:
@@ -263,7 +276,8 @@ class ClosedLoop:
             if node is not None and node.id not in seen:
                 seen.add(node.id)
                 since = steps
-            withdraw = self.controller == "learned" and self.retry_after and steps - since >= self.retry_after
+            withdraw = self.controller == "learned" and (
+                self.retry_after and steps - since >= self.retry_after or self._stalled(hand, obs, since, steps))
             if withdraw:
                 retries += 1
                 if self.trace is not None:
@@ -282,6 +296,7 @@ class ClosedLoop:
             obs = env.observe()
             if withdraw:  # the next try's time starts once the hand is back
                 since = steps
+                hand.clear()
             done = progress.done(env)
         if self.trace is not None:
             self.trace.append(("end", steps, [satisfied(env, task.subgoal(i)) for i in range(len(task.subgoals))]))

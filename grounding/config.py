@@ -216,6 +216,11 @@ class EvalConfig:
     budget_long: int = 1400
     #: steps without a new labelled state before the learned controller withdraws and retries (0: never)
     retry_after: int = 160
+    #: steps without a new labelled state in which the hand stayed within ``stall_m`` of where it
+    #: is before the learned controller withdraws and retries, sooner than ``retry_after`` (a policy
+    #: hovering where the play's operator paused; 0: off). Read from the robot's own proprioception
+    stall_after: int = 0
+    stall_m: float = 0.01
     #: the learned policy's test-time augmentation (see ``DEFAULT_VIEWS``)
     views: int = DEFAULT_VIEWS
     #: the GSR baseline's subgoal: this many frames ahead on its frame path

@@ -217,4 +217,4 @@ class RunContext:
         return ClosedLoop(graph, self.resolver.labeler, grounder, policy, store, play, play.segmentation_ids, method,
                           controller, self.solve_path(planner, cfg.timeout), fg, lookahead=cfg.lookahead,
                           retry_after=cfg.retry_after, budget={"short": cfg.budget_short, "long": cfg.budget_long},
-                          goals=cfg.goals)
+                          goals=cfg.goals, stall=(cfg.stall_after, cfg.stall_m))

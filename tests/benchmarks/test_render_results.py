@@ -100,7 +100,8 @@ def test_the_sub_skill_tables_show_each_recipe_and_seed(tmp_path):
     assert "| turn_stove_on | 1.00 | 0.50 (0.40 / 0.50 / 0.60) | 0.70 (0.60 / 0.70 / 0.80) |" in page
     assert "`--still-chunks 0` - default recipe, mean over sub-skills: +0.150 (standard error 0.000" in page
     readme = (tmp_path / "README.md").read_text()
-    assert "| pan_to_shelf | 0.90 | 0.25 | 0.35 |" in readme and "old" not in readme and readme.endswith("end\n")
+    assert "| pan_to_shelf | 0.90 | 0.25 |" in readme and "old" not in readme and readme.endswith("end\n")
+    assert "--still-chunks 0" not in readme  # the README: before (the first recipe) and the default only
     # a recipe measured on fewer seeds than the others says so in its column's head
     (tmp_path / "results" / "skills-c-0.json").write_text(json.dumps(_skills_result("--chunk 32", 0, 0.3)))
     assert render_results.main(args) == 0

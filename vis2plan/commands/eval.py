@@ -57,6 +57,10 @@ def add_parser(sub) -> None:
                    help="steps without reaching a new labelled state before the learned controller withdraws "
                         f"the hand to near its home pose and tries again (default: the world's; the kitchen's "
                         f"{d.retry_after}, LIBERO's {libero['retry_after']}; 0: never)")
+    p.add_argument("--stall-after", type=nonneg_int, default=None, metavar="STEPS",
+                   help="withdraw and try again sooner, once the hand has stayed within "
+                        f"{d.stall_m * 100:g} cm for STEPS steps without a new labelled state (default: the world's, "
+                        f"else {d.stall_after or 'off'}; 0: off)")
     p.add_argument("--views", type=positive_int, default=d.views, metavar="N",
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
@@ -84,6 +88,7 @@ def run(args) -> int:
     run = ctx.run
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
                           method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
+                          stall_after=args.stall_after,
                           timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long,
                           goals=args.goals)
     with executor_from_args(args) as ex:

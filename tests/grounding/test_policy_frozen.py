@@ -47,7 +47,7 @@ def test_frozen_members_share_the_encoder_and_train_only_their_heads(tiny_data, 
     # view 0 of the bank is the encoder on the images as they are (float16)
     net = tp.net
     with torch.no_grad():
-        f = net.encode(*(torch.from_numpy(a[:5]).permute(0, 3, 1, 2).float() / 255 - 0.5
+        f = net.encode(*(torch.from_numpy(np.array(a[:5])).permute(0, 3, 1, 2).float() / 255 - 0.5
                          for a in (data.store.images, data.goal_store.images, data.crops)))
     assert np.allclose(bank.features(np.arange(5), np.arange(5), None).numpy(), f.numpy(), atol=2e-2)
     again = feature_bank(net, data, cfg)

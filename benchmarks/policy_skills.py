@@ -179,6 +179,9 @@ def main() -> None:
     ap.add_argument("--stall-after", type=int, default=None, metavar="STEPS",
                     help="the closed loop's stall rule (vis2plan eval --stall-after; default the world's): "
                          "part of the result's recipe")
+    ap.add_argument("--carry", type=float, default=None, metavar="M",
+                    help="metres of a position chunk's lag carried into the next (vis2plan eval --carry; default "
+                         "the world's): part of the result's recipe")
     args = ap.parse_args()
     from sim import PlayData, PlayDataError
     from vis2plan.context import RunContext
@@ -198,7 +201,11 @@ def main() -> None:
         raise SystemExit(f"error: {e}") from None
     if args.every < 1:
         ap.error(f"--every must be at least 1, not {args.every}")
-    cfg = RunContext(run).eval_config(stall_after=args.stall_after)
+    from dataclasses import replace
+
+    default = RunContext(run).eval_config()
+    cfg = replace(default, **{k: v for k, v in (("stall_after", args.stall_after), ("carry_m", args.carry))
+                              if v is not None})
     skills = list(drawn)
     # a context's trial seed is its place in the whole table, whichever sub-skills are run
     jobs = [(c, i, k, args.seed) for i, s in enumerate(skills) for k, c in enumerate(drawn[s])]
@@ -234,8 +241,10 @@ def main() -> None:
         from common import about, record, write_json
 
         policy = about(run, args.world)
-        if cfg.stall_after != RunContext(run).eval_config().stall_after:  # the loop's setting, beside the policy's
-            policy["recipe"] = f"{policy['recipe']} --stall-after {cfg.stall_after}".strip()
+        # the loop's settings, beside the policy's
+        for flag, key in (("--stall-after", "stall_after"), ("--carry", "carry_m")):
+            if getattr(cfg, key) != getattr(default, key):
+                policy["recipe"] = f"{policy['recipe']} {flag} {getattr(cfg, key):g}".strip()
         write_json(args.json, record(benchmark="policy_skills", **policy, settings=vars(args),
                                      table=t, contexts=results, seconds=dt))
         print(f"wrote {args.json}")

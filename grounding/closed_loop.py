@@ -44,6 +44,31 @@ def make_goal_images(task: Task, seed: int, world: World | None = None) -> list[
     return (world or make_world()).goal_images(task, seed)
 
 
+class StallWatch:
+    """The stall rule (``EvalConfig.stall_after``): whether the hand has stayed within ``radius``
+    metres for the last ``after`` steps, all of them since the last new labelled state; from the
+    robot's own proprioception, checked once a chunk."""
+
+    def __init__(self, after: int, radius: float):
+        self.after, self.radius = int(after), float(radius)
+        self._seen: list[tuple[int, np.ndarray]] = []  # (step, hand position) at each check
+
+    def clear(self) -> None:
+        """Forget the checks so far (the hand was moved by something else: a withdrawal)."""
+        self._seen = []
+
+    def stalled(self, hand: np.ndarray, since: int, step: int) -> bool:
+        """Whether the hand, at ``hand`` on the check at ``step``, has stalled since ``since``."""
+        if not self.after:
+            return False
+        here = np.asarray(hand, float).copy()
+        self._seen = [(s, p) for s, p in self._seen if s >= since] + [(step, here)]
+        if step - since < self.after or self._seen[0][0] > step - self.after:
+            return False  # the window is not yet covered by checks since the last progress
+        window = [p for s, p in self._seen if s >= step - self.after]
+        return max(float(np.linalg.norm(p - here)) for p in window) < self.radius
+
+
 @dataclass
 class TrialResult:
     task: str
@@ -194,17 +219,6 @@ class ClosedLoop:
         return self.policy.actions(downsample(rgb, self.store_policy.size), goal64, proprio, boxes,
                                    goal_boxes, self.env.grip_pos, crop)
 
-    def _stalled(self, hand: list, obs, since: int, step: int) -> bool:
-        """Whether the hand has stayed within ``stall_m`` for the last ``stall_after`` steps, all of
-        them since the last new labelled state (``since``); ``hand`` keeps the checks' positions."""
-        if not self.stall_after:
-            return False
-        hand[:] = [(s, p) for s, p in hand if s >= since] + [(step, np.asarray(obs.robot0_eef_pos, float).copy())]
-        window = [p for s, p in hand if s >= step - self.stall_after]
-        if step - since < self.stall_after or hand[0][0] > step - self.stall_after:
-            return False
-        return max(float(np.linalg.norm(p - hand[-1][1])) for p in window) < self.stall_m
-
     def close(self) -> None:
         """Free the world's renderers."""
         self.env.close()
@@ -245,7 +259,7 @@ class ClosedLoop:
         # budget; progress is a labelled state not seen since the current goal image was taken up
         seen: set = set()
         since, retries = 0, 0
-        hand: list[tuple[int, np.ndarray]] = []  # (step, hand position) at each check since `since`
+        stall = StallWatch(self.stall_after, self.stall_m)
         self._pursued = None
         last_node = plan_node = None
         while steps < budget and not done:
@@ -277,7 +291,7 @@ class ClosedLoop:
                 seen.add(node.id)
                 since = steps
             withdraw = self.controller == "learned" and (
-                self.retry_after and steps - since >= self.retry_after or self._stalled(hand, obs, since, steps))
+                self.retry_after and steps - since >= self.retry_after or stall.stalled(obs.robot0_eef_pos, since, steps))
             if withdraw:
                 retries += 1
                 if self.trace is not None:
@@ -296,7 +310,7 @@ class ClosedLoop:
             obs = env.observe()
             if withdraw:  # the next try's time starts once the hand is back
                 since = steps
-                hand.clear()
+                stall.clear()
             done = progress.done(env)
         if self.trace is not None:
             self.trace.append(("end", steps, [satisfied(env, task.subgoal(i)) for i in range(len(task.subgoals))]))

@@ -223,6 +223,9 @@ class EvalConfig:
     stall_m: float = 0.01
     #: the learned policy's test-time augmentation (see ``DEFAULT_VIEWS``)
     views: int = DEFAULT_VIEWS
+    #: metres of a position chunk's lag carried into the next chunk (``Policy(carry_m=...)``): its
+    #: targets go on from the last chunk's last target, not from where the hand is; 0: off
+    carry_m: float = 0.0
     #: the GSR baseline's subgoal: this many frames ahead on its frame path
     lookahead: int = 3
     #: steps between the frames kept of each task's first rollout (the contact sheet)

@@ -26,15 +26,13 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
-from contextlib import contextmanager
 from dataclasses import dataclass
-from glob import escape as glob_escape
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from sim.files import clean_stale_temps, replacing, temp_beside, umask_mode  # noqa: F401 (replacing: its old home)
 from sim.layout import (  # noqa: F401
     ACTIONS,
     EEF_POS,
@@ -85,56 +83,6 @@ def check_writable(path: str | os.PathLike) -> Path:
     if not os.access(parent, os.W_OK):
         raise PlayDataError(f"cannot write {path}: directory {parent} is not writable")
     return path
-
-
-@contextmanager
-def replacing(path: Path, tmp_name: str | None = None):
-    """Write ``path`` by way of a temporary file beside it: the block writes the path it is given,
-    which then replaces ``path`` in one rename; if the block fails (a full disk, an interrupt) the
-    temporary file is removed and ``path`` is as it was. ``tmp_name``: the temporary file's name
-    (default ``.NAME.<pid>.tmp<suffix>``; the suffix kept, as numpy and OpenCV go by it)."""
-    path = Path(path)
-    tmp = path.with_name(tmp_name or f".{path.name}.{os.getpid()}.tmp{path.suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException as e:
-        tmp.unlink(missing_ok=True)
-        if isinstance(e, OSError) and e.filename and Path(e.filename).name == tmp.name:
-            e.filename = str(path)  # the error names the file being written, not its temporary name
-        raise
-
-
-def clean_stale_temps(path: Path) -> list[Path]:
-    """Remove ``.NAME.<pid>.*.tmp`` files beside ``path`` left by a writer that was killed (its
-    process is gone); a writer still running keeps its file.  Returns what was removed."""
-    gone = []
-    for tmp in path.parent.glob(f".{glob_escape(path.name)}.*.tmp"):
-        pid = tmp.name[len(path.name) + 2:].split(".", 1)[0]
-        if not pid.isdigit() or _alive(int(pid)):
-            continue
-        try:
-            tmp.unlink()
-            gone.append(tmp)
-        except OSError:
-            pass
-    return gone
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
 
 
 @dataclass
@@ -205,9 +153,7 @@ class PlayWriter:
                  gt_skills: list[str], compression: str | None = "gzip"):
         self.path = check_writable(path)
         clean_stale_temps(self.path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp", dir=self.path.parent)
-        os.close(fd)
-        self._tmp = Path(tmp)
+        self._tmp = temp_beside(self.path)
         self._f = h5py.File(self._tmp, "w")
         self._data = self._f.create_group("data")
         self._data.attrs["env_name"] = env_name
@@ -270,7 +216,7 @@ class PlayWriter:
         """Finish the file and move it into place."""
         self._data.attrs["total"] = self._total
         self._f.close()
-        os.chmod(self._tmp, _umask_mode())  # mkstemp makes 0600; a dataset is meant to be shared
+        os.chmod(self._tmp, umask_mode())  # mkstemp makes 0600; a dataset is meant to be shared
         os.replace(self._tmp, self.path)
         return self.path
 
@@ -509,9 +455,7 @@ def join_play(sources: list[str | os.PathLike], out: str | os.PathLike, progress
                 if p.attrs.get(key) != first.get(key):
                     raise PlayDataError(f"{p.path}: its {key} differ from {files[0].path}'s: not the same world")
         clean_stale_temps(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        try:
+        with replacing(path, suffix="") as tmp:
             with h5py.File(tmp, "w") as f:
                 data = f.create_group("data")
                 for key, value in first.items():
@@ -530,11 +474,6 @@ def join_play(sources: list[str | os.PathLike], out: str | os.PathLike, progress
                         if progress:
                             progress(n, sum(len(q) for q in files))
                 data.attrs["total"] = total
-            os.chmod(tmp, _umask_mode())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
     finally:
         for p in files:
             p.close()
@@ -562,9 +501,7 @@ def copy_play(source: str | os.PathLike, out: str | os.PathLike, leave_out=(), d
     Written to a temporary file renamed into place when complete."""
     path = check_writable(out)
     clean_stale_temps(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with replacing(path, suffix="") as tmp:
         with h5py.File(source, "r") as src, h5py.File(tmp, "w") as f:
             f.attrs.update(src.attrs)
             for name, item in src.items():
@@ -580,11 +517,6 @@ def copy_play(source: str | os.PathLike, out: str | os.PathLike, leave_out=(), d
                 _copy_except(g, data.create_group(ep), set(leave_out))
                 if add is not None:
                     add(ep, data[ep])
-        os.chmod(tmp, _umask_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -180,8 +180,9 @@ class RunContext:
 
         return solve_path
 
-    def policy(self, views: int | None = None, path: str | Path | None = None):
-        """The run's learned policy (``path``: another checkpoint of it, e.g. a training candidate)."""
+    def policy(self, views: int | None = None, path: str | Path | None = None, carry_m: float = 0.0):
+        """The run's learned policy (``path``: another checkpoint of it, e.g. a training candidate;
+        ``views`` and ``carry_m`` as :class:`~grounding.policy.Policy` takes them)."""
         from grounding.policy import DEFAULT_VIEWS, Policy
 
         if path is None:
@@ -190,7 +191,7 @@ class RunContext:
             import torch
 
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views)
+        return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views, carry_m=carry_m)
 
     def closed_loop(self, method: str, controller: str, planner: str, quiet: bool = True,
                     retry_after: int | None = None, views: int | None = None, timeout: float | None = None,
@@ -209,7 +210,7 @@ class RunContext:
                       **{k: v for k, v in (("retry_after", retry_after), ("views", views), ("timeout", timeout))
                          if v is not None})
         graph, play = self.graph, self.play
-        policy = self.policy(cfg.views, policy_path) if controller == "learned" else None
+        policy = self.policy(cfg.views, policy_path, cfg.carry_m) if controller == "learned" else None
         store = self.frame_store(quiet)
         grounder = self.grounder(quiet)
         fg = gsr_graph(store, self.models) if method == "gsr" else \

@@ -17,6 +17,7 @@ from pathlib import Path
 import tomlkit
 import tomllib
 
+from sim.files import replacing
 from sim.names import BadNameError, check_name
 
 
@@ -25,6 +26,7 @@ class RunError(ValueError):
 
 
 def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` whole or not at all (its folders made; :func:`sim.files.replacing`)."""
     path = Path(path)
     for parent in path.parents:
         if parent.exists() and not parent.is_dir():
@@ -32,17 +34,8 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     if path.is_dir():
         raise RunError(f"cannot write {path}: it is a directory")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(path, suffix="") as tmp:
+        tmp.write_bytes(data.encode() if isinstance(data, str) else data)
     return path
 
 

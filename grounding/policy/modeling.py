@@ -134,13 +134,19 @@ class PolicyNet(nn.Module):
 class Policy:
     """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
 
-    def __init__(self, ckpt: dict, seed: int = 0, views: int = DEFAULT_VIEWS):
+    def __init__(self, ckpt: dict, seed: int = 0, views: int = DEFAULT_VIEWS, carry_m: float = 0.0):
         """``views`` > 1: each chunk is the mean of the predictions for the images as they are and
         ``views - 1`` copies shifted at random by up to the training augmentation's ``shift`` pixels
-        (test-time augmentation: a grasp then rests less on where one pixel edge falls)."""
+        (test-time augmentation: a grasp then rests less on where one pixel edge falls).
+        ``carry_m`` > 0: a position chunk's targets start from the last chunk's last target, not
+        from where the hand is, up to this many metres away from it (see :meth:`actions`)."""
         if views < 1:
             raise ValueError(f"views must be at least 1, not {views}")
+        if not carry_m >= 0:
+            raise ValueError(f"carry_m must be at least 0, not {carry_m}")
         self.views = int(views)
+        self.carry_m = float(carry_m)
+        self._target: np.ndarray | None = None  # the last position target steered to (carry_m > 0)
         # checkpoints from before robot-free goals were trained on goals with the robot in them (and
         # had no crop or keypoints): what a checkpoint does not say is what it was trained without
         cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, "encoder": "end-to-end",
@@ -172,6 +178,12 @@ class Policy:
         self.gen = torch.Generator().manual_seed(seed)
         self.view_gen = torch.Generator().manual_seed(seed + 1)
         self._grip = None
+        self.forget_motion()
+
+    def forget_motion(self) -> None:
+        """The chunks so far no longer go on (a new trial, or the hand moved by something else, as
+        the closed loop's withdrawal): the next chunk's targets start from where the hand is."""
+        self._target = None
 
     def _gripper(self, g: float) -> float:
         """The gripper command for the prediction ``g`` (``gripper_hold``: +-1 with hysteresis)."""
@@ -234,13 +246,24 @@ class Policy:
 
     def actions(self, obs64, goal64, proprio, box_obs, box_goal, eef_now, crop=None):
         """Generator of the ``execute`` actions of one chunk; ``eef_now()`` reads the end effector
-        between steps (position chunks steer toward each predicted position in turn)."""
+        between steps (position chunks steer toward each predicted position in turn).
+
+        A steered hand lags its target while it moves (by about a step's motion over the gain); a
+        chunk whose targets start from where the hand is drops the last chunk's lag, so each chunk
+        falls short of the motion it predicts by that much: with ``carry_m`` the targets go on from
+        the last chunk's last target instead (at most ``carry_m`` from the hand, so that a blocked
+        hand does not wind its target up)."""
         chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)
         start = np.asarray(proprio[:3], np.float64)
+        if self.carry_m > 0 and self._target is not None:
+            lag = self._target - start
+            n = float(np.linalg.norm(lag))
+            start = start + (lag if n <= self.carry_m else lag * (self.carry_m / n))
         for k in range(self.cfg.execute):
             a = chunk[k].copy()
             if self.cfg.action_space == "position":
-                error = start + chunk[k, :3] - eef_now()
+                self._target = start + chunk[k, :3]
+                error = self._target - eef_now()
                 a[:3] = np.clip(error * self.cfg.position_gain, -self.high[:3], self.high[:3])
             a[6] = self._gripper(a[6])
             yield a

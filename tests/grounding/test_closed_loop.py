@@ -119,21 +119,18 @@ def test_a_hovering_hand_withdraws_sooner_by_the_stall_rule(small_trained, monke
 
 
 def test_the_stall_rule_needs_the_whole_window_still_and_since_the_last_progress():
-    from types import SimpleNamespace
+    from grounding.closed_loop import StallWatch
 
-    from grounding.closed_loop import ClosedLoop
+    def at(x):
+        return np.array([x, 0.0, 0.5])
 
-    loop = ClosedLoop.__new__(ClosedLoop)  # the rule alone: no world
-    loop.stall_after, loop.stall_m = 40, 0.01
-    at = lambda x: SimpleNamespace(robot0_eef_pos=np.array([x, 0.0, 0.5]))  # noqa: E731
-    hand = []
-    assert [loop._stalled(hand, at(0.0), 0, s) for s in range(0, 56, 8)] == [False] * 5 + [True] * 2
-    hand = []  # 3 mm a check: 1.5 cm over the window
-    assert not any(loop._stalled(hand, at(0.003 * k), 0, 8 * k) for k in range(12))
-    hand = []  # still, but a new state was seen at step 24: the window starts there
-    assert [loop._stalled(hand, at(0.0), 0 if s < 24 else 24, s) for s in range(0, 80, 8)] == [False] * 8 + [True] * 2
-    loop.stall_after = 0
-    assert not loop._stalled([], at(0.0), 0, 400)
+    w = StallWatch(40, 0.01)
+    assert [w.stalled(at(0.0), 0, s) for s in range(0, 56, 8)] == [False] * 5 + [True] * 2
+    w.clear()  # 3 mm a check: 1.5 cm over the window
+    assert not any(w.stalled(at(0.003 * k), 0, 8 * k) for k in range(12))
+    w.clear()  # still, but a new state was seen at step 24: the window starts there
+    assert [w.stalled(at(0.0), 0 if s < 24 else 24, s) for s in range(0, 80, 8)] == [False] * 8 + [True] * 2
+    assert not StallWatch(0, 0.01).stalled(at(0.0), 0, 400)
 
 
 def test_eval_records_its_retry_and_view_settings(small_trained, capsys):

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import torch
 
 from grounding import FrameStore, node_targets, split_episodes
@@ -367,3 +368,35 @@ def test_still_chunks_are_the_pauses_not_a_turning_wrist_or_a_closing_hand():
     half = training_frames(data, [0], PolicyConfig(still_chunks=0.5, seed=3))
     assert np.array_equal(half, training_frames(data, [0], PolicyConfig(still_chunks=0.5, seed=3)))
     assert 74 < len(half) < n and set(range(25, n - 1)) <= set(half)
+
+
+def test_carry_keeps_a_lagging_hands_chunks_from_falling_short():
+    """A hand that lags its targets (it covers half the error a step) falls short by the lag at every
+    chunk whose targets start from where it is; with ``carry_m`` the targets go on from the last
+    chunk's, so the motion predicted is the motion made, and a withdrawal starts afresh."""
+    from dataclasses import asdict
+
+    from grounding.policy import Policy, PolicyConfig, PolicyNet
+
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=0, action_high=[1.0] * 7, position_gain=1.0)
+    ckpt = {"config": asdict(cfg), "state_dict": PolicyNet(cfg, 12).state_dict(), "box_dim": 24}
+    obs = np.zeros((32, 32, 3), np.uint8)
+    step = 0.01  # the chunk: 1 cm a step along x, whatever is seen
+
+    def travel(p, chunks):
+        hand = np.zeros(3)
+        p.chunk = lambda *a: np.c_[step * np.arange(1, cfg.chunk + 1), np.zeros((cfg.chunk, 6))]
+        for _ in range(chunks):
+            for a in p.actions(obs, obs, np.r_[hand, np.zeros(6)], np.zeros(12), np.zeros(12), lambda: hand):
+                hand = hand + 0.5 * a[:3]
+        return hand[0]
+
+    expected = 5 * cfg.execute * step
+    plain, carried = Policy(ckpt), Policy(ckpt, carry_m=0.05)
+    short = travel(plain, 5)
+    assert short < expected - 4 * step  # a step's lag lost at every chunk
+    assert abs(travel(carried, 5) - expected) < 1.5 * step  # only the last chunk's own lag
+    carried.forget_motion()  # afresh: the first chunk starts where the hand is, as without carry
+    assert abs(travel(carried, 1) - travel(Policy(ckpt), 1)) < 1e-9
+    with pytest.raises(ValueError, match="carry_m"):
+        Policy(ckpt, carry_m=-1.0)

@@ -33,6 +33,14 @@ def nonneg_int(text: str) -> int:
     return _whole(text, 0, "must not be negative")
 
 
+def nonneg_float(text: str) -> float:
+    """A finite number >= 0."""
+    v = number(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {v:g}")
+    return v
+
+
 def timeout(text: str) -> float:
     from planners.request import PlannerError, check_timeout
 

@@ -7,6 +7,7 @@ import sys
 from vis2plan.commands.common import (
     add_executor_args,
     executor_from_args,
+    nonneg_float,
     nonneg_int,
     planner_help,
     positive_int,
@@ -61,6 +62,10 @@ def add_parser(sub) -> None:
                    help="withdraw and try again sooner, once the hand has stayed within "
                         f"{d.stall_m * 100:g} cm for STEPS steps without a new labelled state (default: the world's, "
                         f"else {d.stall_after or 'off'}; 0: off)")
+    p.add_argument("--carry", type=nonneg_float, default=None, metavar="M",
+                   help="a position chunk's targets go on from the last chunk's last target, up to M metres from "
+                        "the hand, instead of starting where the (lagging) hand is (default: the world's, else "
+                        f"{d.carry_m:g}: off)")
     p.add_argument("--views", type=positive_int, default=d.views, metavar="N",
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
@@ -88,7 +93,7 @@ def run(args) -> int:
     run = ctx.run
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
                           method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
-                          stall_after=args.stall_after,
+                          stall_after=args.stall_after, carry_m=args.carry,
                           timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long,
                           goals=args.goals)
     with executor_from_args(args) as ex:

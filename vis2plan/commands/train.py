@@ -71,6 +71,10 @@ def add_parser(sub) -> None:
                    help="metres of hand displacement per unit of the policy's predicted position chunk (its weight "
                         f"in the regression's error beside the wrist and gripper commands), default the world's, else "
                         f"{dp.position_scale}")
+    p.add_argument("--action-space", choices=("position", "delta"), default=None,
+                   help="what the policy's chunk is: the hand's future positions relative to now, steered toward "
+                        "in turn (position), or the play's own actions as recorded (delta); default the "
+                        f"world's, else {dp.action_space}")
     p.add_argument("--chunk", type=positive_int, default=None, metavar="N",
                    help=f"actions the policy predicts at each decision (default {dp.chunk})")
     p.add_argument("--execute", type=positive_int, default=None, metavar="N",
@@ -147,7 +151,7 @@ def run(args) -> int:
 
     # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
     world = world_settings(ctx.world_name, "policy")
-    for name in ("still_chunks", "position_scale", "chunk", "execute"):  # given: over the world's
+    for name in ("still_chunks", "position_scale", "chunk", "execute", "action_space"):  # given: over the world's
         if getattr(args, name) is not None:
             world[name] = getattr(args, name)
     chunk, execute = world.get("chunk", Defaults.chunk), world.get("execute", Defaults.execute)

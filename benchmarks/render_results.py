@@ -276,7 +276,25 @@ def skills_headline(results: list[dict]) -> str:
     return "\n".join(out).rstrip("\n")
 
 
-RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section}
+def replay_section(r: dict) -> str:
+    """A replay_ceiling.py result: per sub-skill, the share of contexts the play's own motion
+    completes under each execution scheme."""
+    t = r["table"]
+    schemes = list(t["mean"])
+    cfg = r.get("settings", {})
+    out = [f"## {r.get('world', '?').capitalize()}: the play's own motion replayed, by execution scheme", "",
+           f"From {_made(r)}; {len(r.get('contexts', []))} contexts of the play, chunks of "
+           f"{cfg.get('execute', '?')} actions, position gain {r.get('position_gain', '?')}, carry at most "
+           f"{cfg.get('carry', '?')} m. No network: the ceiling of each way of acting (see the script's docstring).", "",
+           "| sub-skill | " + " | ".join(f"`{s}`" for s in schemes) + " |",
+           "|---|" + "---:|" * len(schemes)]
+    for name, row in list(t["skills"].items()) + [("**mean**", t["mean"])]:
+        out.append(f"| {name} | " + " | ".join(f"{row[s]:.2f}" for s in schemes) + " |")
+    return "\n".join(out) + "\n"
+
+
+RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section,
+          "replay_ceiling": replay_section}
 SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
 
 

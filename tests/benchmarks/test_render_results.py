@@ -142,3 +142,13 @@ def test_the_success_table_renders_each_row_beside_the_paper(tmp_path):
     assert "the stages' goal images in order" in page and "policy seeds 0, 1" in page
     one = render_results.success_section(_success_result(seeds=(None,)))
     assert "the run's own policy" in one and "| **short average** | **0.600** | **0.800** | 0.780 | 0.000 |" in one
+
+
+def test_the_replay_ceiling_renders_every_scheme_per_sub_skill():
+    r = {"benchmark": "replay_ceiling", "world": "libero", "command": ["python", "replay_ceiling.py"],
+         "position_gain": 40.0, "settings": {"execute": 8, "carry": 0.05}, "contexts": [{}] * 2,
+         "table": {"skills": {"pan_to_shelf": {"actions": 1.0, "chunks": 0.2}},
+                   "mean": {"actions": 1.0, "chunks": 0.2}}}
+    text = render_results.replay_section(r)
+    assert "| `actions` | `chunks` |" in text
+    assert "| pan_to_shelf | 1.00 | 0.20 |" in text and "| **mean** | 1.00 | 0.20 |" in text

@@ -82,10 +82,11 @@ def main() -> None:
         ap.error(f"unknown scheme {bad[0]!r}; use {', '.join(SCHEMES)}")
     if args.execute < 1:
         ap.error(f"--execute must be at least 1, not {args.execute}")
+    from policy_skills import draw_contexts
+
     from grounding.closed_loop import trial_seed
     from grounding.config import PolicyConfig
     from grounding.policy.data import action_high
-    from policy_skills import draw_contexts
     from sim import PlayData, PlayDataError
     from sim.task import satisfied
     from sim.world import UnknownWorld, make_world, world_settings
@@ -127,7 +128,7 @@ def main() -> None:
     table = {s: {scheme: float(np.mean([r[scheme] for r in results if r["skill"] == s])) for scheme in schemes}
              for s in drawn if drawn[s]}
     mean = {scheme: float(np.mean([row[scheme] for row in table.values()])) for scheme in schemes}
-    print(f"\nsub-skill        " + "".join(f"{s:>14s}" for s in schemes) + f"   ({dt:.0f} s)")
+    print("\nsub-skill        " + "".join(f"{s:>14s}" for s in schemes) + f"   ({dt:.0f} s)")
     for s, row in table.items():
         print(f"{s:15s}  " + "".join(f"{row[x]:14.2f}" for x in schemes))
     print(f"{'mean':15s}  " + "".join(f"{mean[x]:14.2f}" for x in schemes))

@@ -138,6 +138,10 @@ class PolicyConfig:
     #: is past this margin on the other side; 0 sends the prediction as it is (the kitchen's command
     #: is the fingers' opening)
     gripper_hold: float = 0.0
+    #: how the regression head learns the gripper command: "mse" as the other values, or "bce" as
+    #: open or shut (a gripper that acts on the command's sign: robosuite's), its prediction then
+    #: ``2 * sigmoid(logit) - 1`` (see :class:`grounding.policy.heads.RegressionHead`)
+    gripper_loss: str = "mse"
     #: learned keypoints (a spatial softmax) in each image encoder, beside the flattened features:
     #: where the gripper is relative to a rim or a handle, to a fraction of a pixel; 0 for none
     keypoints: int = 0

@@ -13,18 +13,37 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+#: how :class:`RegressionHead` learns the gripper command (``PolicyConfig.gripper_loss``)
+GRIPPER_LOSSES = ("mse", "bce")
+
 
 class RegressionHead(nn.Sequential):
-    """Predicts the chunk directly (mean squared error)."""
+    """Predicts the chunk directly (mean squared error); with ``cfg.gripper_loss`` "bce" each step's
+    gripper command is a logit instead, trained as open or shut (binary cross-entropy) and given as
+    ``2 * sigmoid - 1``: its sign the class, its size the confidence."""
 
     def __init__(self, cond_dim: int, act_dim: int, cfg):
         super().__init__(nn.Linear(cond_dim, 512), nn.ReLU(), nn.Linear(512, act_dim))
+        if cfg.gripper_loss not in GRIPPER_LOSSES:
+            raise ValueError(f"unknown gripper loss {cfg.gripper_loss!r}; use {' or '.join(GRIPPER_LOSSES)}")
+        # every step's 7th value is its gripper command
+        self._grip = torch.arange(act_dim) % 7 == 6 if cfg.gripper_loss == "bce" else None
 
     def loss(self, c: torch.Tensor, target: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        return F.mse_loss(self(c), target)
+        pred = self(c)
+        if self._grip is None:
+            return F.mse_loss(pred, target)
+        g = self._grip.to(pred.device)
+        squared = F.mse_loss(pred[:, ~g], target[:, ~g], reduction="sum")
+        crossed = F.binary_cross_entropy_with_logits(pred[:, g], (target[:, g] > 0).float(), reduction="sum")
+        return (squared + crossed) / pred.numel()
 
     def sample(self, c: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        return self(c)
+        out = self(c)
+        if self._grip is not None:
+            g = self._grip.to(out.device)
+            out = torch.where(g, torch.tanh(out / 2), out)  # tanh(x / 2) = 2 sigmoid(x) - 1
+        return out
 
 
 class FlowHead(nn.Sequential):
@@ -34,6 +53,8 @@ class FlowHead(nn.Sequential):
     def __init__(self, cond_dim: int, act_dim: int, cfg):
         super().__init__(nn.Linear(cond_dim + act_dim + 16, 512), nn.ReLU(), nn.Linear(512, 512), nn.ReLU(),
                          nn.Linear(512, act_dim))
+        if cfg.gripper_loss != "mse":
+            raise ValueError("the flow head learns the gripper command as the rest (gripper_loss 'mse')")
         self.act_dim = act_dim
         self.steps = cfg.flow_steps
 

@@ -400,3 +400,33 @@ def test_carry_keeps_a_lagging_hands_chunks_from_falling_short():
     assert abs(travel(carried, 1) - travel(Policy(ckpt), 1)) < 1e-9
     with pytest.raises(ValueError, match="carry_m"):
         Policy(ckpt, carry_m=-1.0)
+
+
+def test_the_gripper_as_open_or_shut_is_learned_as_a_class():
+    """gripper_loss "bce": every step's gripper value is a logit trained by cross-entropy and given as
+    2 sigmoid - 1 (its sign the class); the other values are regressed as before."""
+    from grounding.policy import PolicyConfig
+    from grounding.policy.heads import make_head
+
+    torch.manual_seed(0)
+    gen = torch.Generator().manual_seed(0)
+    cfg = PolicyConfig(chunk=2, gripper_loss="bce")
+    head = make_head(cfg, 4, 14)
+    c = torch.randn(64, 4)
+    target = torch.zeros(64, 14)
+    target[:, 6] = target[:, 13] = torch.where(c[:, 0] > 0, 1.0, -1.0)  # shut when the first input is positive
+    target[:, 0] = 0.5 * c[:, 1]
+    opt = torch.optim.Adam(head.parameters(), 1e-2)
+    for _ in range(300):
+        opt.zero_grad()
+        head.loss(c, target, gen).backward()
+        opt.step()
+    out = head.sample(c, gen)
+    assert out[:, [6, 13]].abs().max() <= 1 and torch.equal(out[:, 6] > 0, c[:, 0] > 0)
+    assert torch.allclose(out[:, 0], target[:, 0], atol=0.1)
+    plain = make_head(PolicyConfig(chunk=2), 4, 14)  # mse: the gripper's value as it is
+    assert torch.equal(plain.sample(c, gen), plain(c))
+    with pytest.raises(ValueError, match="gripper loss"):
+        make_head(PolicyConfig(chunk=2, gripper_loss="hinge"), 4, 14)
+    with pytest.raises(ValueError, match="flow head"):
+        make_head(PolicyConfig(chunk=2, head="flow", gripper_loss="bce"), 4, 14)

@@ -35,6 +35,10 @@ def add_parser(sub) -> None:
                         f"reachability {d.reach_steps}, policy {dp.steps} per member of its --ensemble)")
     p.add_argument("--head", choices=sorted(POLICY_HEADS), default=dp.head,
                    help=f"the policy's action head (default {dp.head})")
+    p.add_argument("--gripper-loss", choices=("mse", "bce"), default=None,
+                   help="how the regression head learns the gripper command: as the other values (mse), or as "
+                        "open or shut, a logit (bce: for a gripper that acts on the command's sign, robosuite's); "
+                        f"default the world's, else {dp.gripper_loss}")
     p.add_argument("--encoder", choices=POLICY_ENCODERS, default=dp.encoder,
                    help=f"how the policy's members get their image features (default {dp.encoder}): frozen, one "
                         "encoder trained end to end by behaviour cloning for --encoder-steps, then frozen, its "
@@ -151,7 +155,7 @@ def run(args) -> int:
 
     # the world's camera and action conventions (LIBERO's eye-in-hand camera, OSC's units)
     world = world_settings(ctx.world_name, "policy")
-    for name in ("still_chunks", "position_scale", "chunk", "execute", "action_space"):  # given: over the world's
+    for name in ("still_chunks", "position_scale", "chunk", "execute", "action_space", "gripper_loss"):  # given: over the world's
         if getattr(args, name) is not None:
             world[name] = getattr(args, name)
     chunk, execute = world.get("chunk", Defaults.chunk), world.get("execute", Defaults.execute)

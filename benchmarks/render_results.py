@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).resolve().parent / "results"
 BEGIN, END = "<!-- results:begin (benchmarks/render_results.py) -->", "<!-- results:end -->"
 RECIPE_ROW, BASELINE_ROW = "vis2plan-astar", "direct"
+WORLD_NAMES = {"kitchen": "Kitchen", "libero": "LIBERO"}
 
 
 def load(folder: Path) -> list[dict]:
@@ -282,7 +283,7 @@ def replay_section(r: dict) -> str:
     t = r["table"]
     schemes = list(t["mean"])
     cfg = r.get("settings", {})
-    out = [f"## {r.get('world', '?').capitalize()}: the play's own motion replayed, by execution scheme", "",
+    out = [f"## {WORLD_NAMES.get(r.get('world'), r.get('world', '?'))}: the play's own motion replayed, by execution scheme", "",
            f"From {_made(r)}; {len(r.get('contexts', []))} contexts of the play, chunks of "
            f"{cfg.get('execute', '?')} actions, position gain {r.get('position_gain', '?')}, carry at most "
            f"{cfg.get('carry', '?')} m. No network: the ceiling of each way of acting (see the script's docstring).", "",

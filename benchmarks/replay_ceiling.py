@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from grounding.policy.steering import chunk_start, steer
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 SCHEMES = ("actions", "positions", "chunks", "chunks+carry")
@@ -39,9 +41,9 @@ def replay(env, actions: np.ndarray, hand: np.ndarray, scheme: str, gain: float,
            execute: int, carry_m: float) -> None:
     """Replay ``actions`` (T, 7) whose hand positions after each step are ``hand[1:]`` (``hand[0]``:
     before the first) under ``scheme``."""
-    def steer(a, target):
+    def go(a, target):
         a = a.copy()
-        a[:3] = np.clip((target - env.grip_pos()) * gain, -high[:3], high[:3])
+        a[:3] = steer(target, env.grip_pos(), gain, high)
         env.apply_action(a)
 
     if scheme == "actions":
@@ -49,18 +51,14 @@ def replay(env, actions: np.ndarray, hand: np.ndarray, scheme: str, gain: float,
             env.apply_action(a)
     elif scheme == "positions":
         for t, a in enumerate(actions):
-            steer(a, hand[t + 1])
+            go(a, hand[t + 1])
     else:
         last = None
         for t0 in range(0, len(actions), execute):
-            start = env.grip_pos().copy()
-            if scheme == "chunks+carry" and last is not None:
-                lag = last - start
-                n = float(np.linalg.norm(lag))
-                start = start + (lag if n <= carry_m else lag * carry_m / n)
+            start = chunk_start(env.grip_pos(), last if scheme == "chunks+carry" else None, carry_m)
             for t in range(t0, min(t0 + execute, len(actions))):
                 last = start + hand[t + 1] - hand[t0]
-                steer(actions[t], last)
+                go(actions[t], last)
 
 
 def main() -> None:

@@ -38,6 +38,10 @@ SEED_STRIDE = 10000
 
 #: ``PolicyConfig.encoder``: how the ensemble's members get their image features
 POLICY_ENCODERS = ("frozen", "finetune", "end-to-end")
+#: ``PolicyConfig.action_space``: what a chunk is (see there)
+ACTION_SPACES = ("position", "delta")
+#: ``PolicyConfig.gripper_loss``: how the regression head learns the gripper command
+GRIPPER_LOSSES = ("mse", "bce")
 
 
 @dataclass

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.playdata import replacing
+from sim.files import replacing
 from sim.world import GoalImage, GoalStagingError
 
 _SOURCES: dict[str, str] = {}

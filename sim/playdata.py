@@ -32,7 +32,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from sim.files import clean_stale_temps, replacing, temp_beside, umask_mode  # noqa: F401 (replacing: its old home)
+from sim.files import clean_stale_temps, replacing, temp_beside, umask_mode
 from sim.layout import (  # noqa: F401
     ACTIONS,
     EEF_POS,

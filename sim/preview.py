@@ -8,7 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sim.playdata import PlayData, PlayDataError, replacing
+from sim.files import replacing
+from sim.playdata import PlayData, PlayDataError
 
 
 def _label(tile: np.ndarray, text: str) -> np.ndarray:

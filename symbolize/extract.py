@@ -10,7 +10,8 @@ from typing import Callable
 
 import numpy as np
 
-from sim.playdata import PlayData, replacing
+from sim.files import replacing
+from sim.playdata import PlayData
 from symbolize.features import get_extractor
 from symbolize.features.embedded import EmbeddedFeatures, _codes, palette
 from symbolize.tracks import TrackSource, make_tracks

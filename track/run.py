@@ -21,8 +21,9 @@ from typing import Callable
 import h5py
 import numpy as np
 
+from sim.files import replacing
 from sim.layout import IMAGE, SEGMENTATION
-from sim.playdata import PlayData, PlayDataError, check_writable, copy_play, replacing
+from sim.playdata import PlayData, PlayDataError, check_writable, copy_play
 from track.marks import ROBOT, MarkedFrame, MarksError, load_marks
 
 #: method name -> "module:class"; ``--method NAME[:PATH]``

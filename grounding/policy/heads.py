@@ -13,8 +13,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-#: how :class:`RegressionHead` learns the gripper command (``PolicyConfig.gripper_loss``)
-GRIPPER_LOSSES = ("mse", "bce")
+from grounding.config import GRIPPER_LOSSES
 
 
 class RegressionHead(nn.Sequential):

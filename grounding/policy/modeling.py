@@ -25,6 +25,7 @@ from grounding.nets import ConvEncoder, random_shift, to_tensor
 from grounding.policy.configuration import DEFAULT_VIEWS, PolicyConfig
 from grounding.policy.data import gripper_crop, wrist_view
 from grounding.policy.heads import make_head
+from grounding.policy.steering import chunk_start, steer
 
 PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + finger qpos (2)
 
@@ -254,17 +255,12 @@ class Policy:
         the last chunk's last target instead (at most ``carry_m`` from the hand, so that a blocked
         hand does not wind its target up)."""
         chunk = self.chunk(obs64, goal64, proprio, box_obs, box_goal, crop)
-        start = np.asarray(proprio[:3], np.float64)
-        if self.carry_m > 0 and self._target is not None:
-            lag = self._target - start
-            n = float(np.linalg.norm(lag))
-            start = start + (lag if n <= self.carry_m else lag * (self.carry_m / n))
+        start = chunk_start(proprio[:3], self._target, self.carry_m)
         for k in range(self.cfg.execute):
             a = chunk[k].copy()
             if self.cfg.action_space == "position":
                 self._target = start + chunk[k, :3]
-                error = self._target - eef_now()
-                a[:3] = np.clip(error * self.cfg.position_gain, -self.high[:3], self.high[:3])
+                a[:3] = steer(self._target, eef_now(), self.cfg.position_gain, self.high)
             a[6] = self._gripper(a[6])
             yield a
 

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from grounding.config import POLICY_ENCODERS
+from grounding.config import ACTION_SPACES, POLICY_ENCODERS
 from grounding.data import code_bytes, split_episodes, write_whole
 from grounding.nets import fit, one_cycle, shifted
 from grounding.policy.configuration import PolicyConfig
@@ -430,6 +430,8 @@ def train_ensemble(data: PolicyData, cfg: PolicyConfig, progress: Callable | Non
     kept in and read from the folder ``cache`` where given)."""
     if cfg.encoder not in POLICY_ENCODERS:
         raise ValueError(f"unknown policy encoder {cfg.encoder!r}; use {' or '.join(POLICY_ENCODERS)}")
+    if cfg.action_space not in ACTION_SPACES:
+        raise ValueError(f"unknown action space {cfg.action_space!r}; use {' or '.join(ACTION_SPACES)}")
     if cfg.encoder == "frozen" and cfg.frozen_convs not in (1, 2, 3, 4):
         raise ValueError(f"frozen_convs counts the encoder's shared convolutions, 1 to 4, not {cfg.frozen_convs}")
     if cfg.encoder == "frozen" and cfg.frozen_convs < 4 and cfg.keypoints:

@@ -110,7 +110,7 @@ def test_members_train_their_own_top_on_the_shared_convolutions(tiny_data):
     from grounding.policy.modeling import map_shape
 
     assert bank.obs.shape[2] == int(np.prod(map_shape(net.encoder, 3)))
-    images = [torch.from_numpy(a[:5]).permute(0, 3, 1, 2).float() / 255 - 0.5
+    images = [torch.from_numpy(np.array(a[:5])).permute(0, 3, 1, 2).float() / 255 - 0.5
               for a in (data.store.images, data.goal_store.images, data.crops)]
     with torch.no_grad():
         maps = net.encode(*images, convs=3)

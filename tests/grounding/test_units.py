@@ -430,3 +430,22 @@ def test_the_gripper_as_open_or_shut_is_learned_as_a_class():
         make_head(PolicyConfig(chunk=2, gripper_loss="hinge"), 4, 14)
     with pytest.raises(ValueError, match="flow head"):
         make_head(PolicyConfig(chunk=2, head="flow", gripper_loss="bce"), 4, 14)
+
+
+def test_an_unknown_action_space_is_refused_before_any_training():
+    from grounding.policy import PolicyConfig
+    from grounding.policy.training import train_ensemble
+
+    with pytest.raises(ValueError, match="unknown action space 'joint'; use position or delta"):
+        train_ensemble(None, PolicyConfig(action_space="joint"))
+
+
+def test_steering_measures_from_the_hand_or_carries_a_bounded_lag():
+    from grounding.policy.steering import chunk_start, steer
+
+    hand, last = np.zeros(3), np.array([0.03, 0.0, 0.04])  # 5 cm behind its target
+    assert np.array_equal(chunk_start(hand, None, 0.05), hand)
+    assert np.array_equal(chunk_start(hand, last, 0.0), hand)  # no carry: from the hand
+    assert np.allclose(chunk_start(hand, last, 0.1), last)  # within the limit: the whole lag
+    assert np.allclose(chunk_start(hand, last, 0.01), [0.006, 0.0, 0.008])  # beyond it: cut to the limit
+    assert np.allclose(steer(np.array([0.1, -0.01, 0.0]), hand, 20.0, np.ones(7) * 0.5), [0.5, -0.2, 0.0])

@@ -6,7 +6,8 @@ import errno
 import numpy as np
 import pytest
 
-from sim.playdata import PlayWriter, replacing
+from sim.files import replacing
+from sim.playdata import PlayWriter
 from vis2plan.cli import main
 
 

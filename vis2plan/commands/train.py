@@ -17,7 +17,7 @@ WRITES = ("run",)
 
 
 def add_parser(sub) -> None:
-    from grounding.config import POLICY_ENCODERS, PolicyConfig, TrainConfig
+    from grounding.config import ACTION_SPACES, GRIPPER_LOSSES, POLICY_ENCODERS, PolicyConfig, TrainConfig
     from grounding.policy.configuration import POLICY_HEADS
 
     d, dp = TrainConfig(), PolicyConfig()
@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
                         f"reachability {d.reach_steps}, policy {dp.steps} per member of its --ensemble)")
     p.add_argument("--head", choices=sorted(POLICY_HEADS), default=dp.head,
                    help=f"the policy's action head (default {dp.head})")
-    p.add_argument("--gripper-loss", choices=("mse", "bce"), default=None,
+    p.add_argument("--gripper-loss", choices=GRIPPER_LOSSES, default=None,
                    help="how the regression head learns the gripper command: as the other values (mse), or as "
                         "open or shut, a logit (bce: for a gripper that acts on the command's sign, robosuite's); "
                         f"default the world's, else {dp.gripper_loss}")
@@ -75,7 +75,7 @@ def add_parser(sub) -> None:
                    help="metres of hand displacement per unit of the policy's predicted position chunk (its weight "
                         f"in the regression's error beside the wrist and gripper commands), default the world's, else "
                         f"{dp.position_scale}")
-    p.add_argument("--action-space", choices=("position", "delta"), default=None,
+    p.add_argument("--action-space", choices=ACTION_SPACES, default=None,
                    help="what the policy's chunk is: the hand's future positions relative to now, steered toward "
                         "in turn (position), or the play's own actions as recorded (delta); default the "
                         f"world's, else {dp.action_space}")

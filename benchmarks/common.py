@@ -147,7 +147,7 @@ def linked_run(run_path: Path, d: Path) -> Path:
 #: the recipe's settings a seed's training takes from the run's own policy (selection by rollouts)
 RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
           "encoder", "encoder_steps", "encoder_seed", "feature_views", "frozen_convs",
-          "cross_episode_goals", "still_chunks", "position_scale", "chunk", "execute", "crop_size", "action_space",
+          "keyframe_goals", "cross_episode_goals", "still_chunks", "position_scale", "chunk", "execute", "crop_size", "action_space",
           "gripper_loss")
 #: the ``vis2plan train`` option of a recipe setting whose name differs from the field's
 OPTION = {"crop_size": "close-up"}

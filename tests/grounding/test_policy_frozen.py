@@ -132,6 +132,7 @@ def test_train_frozen_from_the_command_line(small_symbols, tmp_path, capsys):
     for bad, says in ((["--encoder", "nope"], "--encoder"), (["--steps", "0"], "--steps"),
                       (["--head", "nope"], "--head"), (["--encoder-seed", "-2"], "--encoder-seed"),
                       (["--frozen-convs", "5"], "--frozen-convs"), (["--still-chunks", "1.5"], "--still-chunks"),
+                      (["--keyframe-goals", "-0.1"], "--keyframe-goals"),
                       (["--position-scale", "0"], "--position-scale"), (["--chunk", "0"], "--chunk"),
                       (["--batch", "100000000"], "--batch 100000000 is more than"),
                       (["--chunk", "8", "--execute", "12"], "--execute 12"),

@@ -63,6 +63,11 @@ def add_parser(sub) -> None:
     p.add_argument("--device", default=dp.device, metavar="DEVICE",
                    help=f"where the policy trains (default {dp.device}; cuda on a machine with a GPU, the members "
                         "then in turn on it; the checkpoint and inference stay on the CPU)")
+    p.add_argument("--keyframe-goals", type=float, default=dp.keyframe_goals, metavar="P",
+                   help="share of the policy's training goals that are the next keyframe (the end of the transition "
+                        "under way, the kind of subgoal Vis2Plan gives it); the rest are the frame "
+                        f"{dp.horizon_min}-{dp.horizon_max} steps "
+                        f"ahead (default {dp.keyframe_goals})")
     p.add_argument("--cross-episode-goals", type=float, default=dp.cross_episode_goals, metavar="P",
                    help="share of the policy's keyframe goals replaced by a keyframe of the same graph node from "
                         "any episode, as the subgoal images Vis2Plan grounds its plans in are (default "
@@ -144,6 +149,8 @@ def run(args) -> int:
 
     if args.batch and args.batch > MAX_BATCH:  # 10^8 asked for 644 GiB before failing
         raise RunError(f"--batch {args.batch} is more than {MAX_BATCH} samples a step")
+    if not 0.0 <= args.keyframe_goals <= 1.0:
+        raise RunError(f"--keyframe-goals is a share between 0 and 1, not {args.keyframe_goals}")
     if not 0.0 <= args.cross_episode_goals <= 1.0:
         raise RunError(f"--cross-episode-goals is a share between 0 and 1, not {args.cross_episode_goals}")
     if args.still_chunks is not None and not 0.0 <= args.still_chunks <= 1.0:
@@ -194,7 +201,8 @@ def run(args) -> int:
                         select_seeds=args.select_seeds, ensemble=args.ensemble,
                         member_workers=args.member_workers, encoder=args.encoder,
                         encoder_steps=args.encoder_steps, feature_views=args.feature_views,
-                        frozen_convs=args.frozen_convs, device=args.device, encoder_seed=args.encoder_seed, cross_episode_goals=args.cross_episode_goals,
+                        frozen_convs=args.frozen_convs, device=args.device, encoder_seed=args.encoder_seed,
+                        keyframe_goals=args.keyframe_goals, cross_episode_goals=args.cross_episode_goals,
                         **world)
     if "policy" in args.what and pcfg.rolls_out():  # before any training: what the rollouts need
         from vis2plan.selection import check_selectable

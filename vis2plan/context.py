@@ -117,21 +117,23 @@ class RunContext:
 
         return int(self.run.config().get("train", {}).get("image_size", TrainConfig.image_size))
 
-    def frame_store(self, quiet: bool = True, robot_free: bool = False, executor=None):
-        """Every dataset frame at the learned modules' image size (``robot_free``: robot painted out);
-        ``executor``: where the episodes are read when they are not cached yet (see ``FrameStore.load``)."""
+    def frame_store(self, quiet: bool = True, robot_free: bool = False, executor=None, size: int | None = None):
+        """Every dataset frame at ``size`` pixels (None: the learned modules' image size; the policy
+        may have its own), ``robot_free``: the robot painted out; ``executor``: where the episodes are
+        read when they are not cached yet (see ``FrameStore.load``)."""
         from tqdm import tqdm
 
         from grounding import FrameStore
         from sim.layout import robot_ids
 
-        key = ("_store_free" if robot_free else "_store")
+        size = size or self.image_size
+        key = f"_store_free_{size}" if robot_free else f"_store_{size}"
         if key not in self.__dict__:
             play = self.play
             ids = robot_ids(play.segmentation_ids) if robot_free else None
             desc = "goal scenes (robot painted out)" if robot_free else "frames"
             with tqdm(total=len(play.episodes), desc=desc, unit="ep", file=sys.stderr, disable=quiet) as bar:
-                self.__dict__[key] = FrameStore.load(play, self.image_size, self.run.cache,
+                self.__dict__[key] = FrameStore.load(play, size, self.run.cache,
                                                      progress=lambda k, n: bar.update(1), robot_ids=ids,
                                                      executor=executor)
         return self.__dict__[key]
@@ -142,9 +144,10 @@ class RunContext:
         :meth:`frame_store`)."""
         from grounding.policy import PolicyData
 
-        goals = self.frame_store(quiet, robot_free=True, executor=executor) if cfg.robot_free_goals else None
+        goals = self.frame_store(quiet, robot_free=True, executor=executor, size=cfg.image_size) \
+            if cfg.robot_free_goals else None
         crop = (cfg.crop_window, cfg.crop_size) if cfg.crop_size else None
-        return PolicyData.load(self.play, self.frame_store(quiet), cfg.objects, self.graph, goal_store=goals,
+        return PolicyData.load(self.play, self.frame_store(quiet, size=cfg.image_size), cfg.objects, self.graph, goal_store=goals,
                                crop=crop, wrist_camera=cfg.wrist_camera, cache_dir=self.run.cache)
 
     def grounder(self, quiet: bool = True):
@@ -153,7 +156,12 @@ class RunContext:
         from grounding.data import keyframe_occlusion
 
         if "_grounder" not in self.__dict__:
-            self.__dict__["_grounder"] = Grounder(self.graph, self.frame_store(quiet), self.models,
+            models = self.models
+            if models.image_size != self.image_size:
+                raise RunError(f"the run's predictor and reachability network were trained on {models.image_size} px "
+                               f"images, but its config's [train] image_size is {self.image_size}: retrain them "
+                               f"(vis2plan train RUN --what predictor,reachability) or set it back")
+            self.__dict__["_grounder"] = Grounder(self.graph, self.frame_store(quiet), models,
                                                   occlusion=keyframe_occlusion(self.play, self.graph))
         return self.__dict__["_grounder"]
 
@@ -213,9 +221,11 @@ class RunContext:
         policy = self.policy(cfg.views, policy_path, cfg.carry_m) if controller == "learned" else None
         store = self.frame_store(quiet)
         grounder = self.grounder(quiet)
+        # the policy's inputs at its own image size (it may differ from C's and R's)
+        store_policy = self.frame_store(quiet, size=policy.cfg.image_size) if policy is not None else store
         fg = gsr_graph(store, self.models) if method == "gsr" else \
             uvd_graph(store, self.models) if method == "uvd" else None
-        return ClosedLoop(graph, self.resolver.labeler, grounder, policy, store, play, play.segmentation_ids, method,
+        return ClosedLoop(graph, self.resolver.labeler, grounder, policy, store_policy, play, play.segmentation_ids, method,
                           controller, self.solve_path(planner, cfg.timeout), fg, lookahead=cfg.lookahead,
                           retry_after=cfg.retry_after, budget={"short": cfg.budget_short, "long": cfg.budget_long},
                           goals=cfg.goals, stall=(cfg.stall_after, cfg.stall_m))

@@ -221,3 +221,25 @@ def test_the_planner_keeps_its_state_while_the_labeler_places_none(small_trained
     assert planned[:7] == [a.id] * 6 + [b.id]
     # the trace says when the labeler lost the state
     assert [ev[3] for ev in learned.trace if ev[0] == "state"][:4] == [a.id, None, a.id, None]
+
+
+def test_the_policy_sees_images_of_its_own_size(small_trained, tmp_path, capsys):
+    """``vis2plan train --policy-image-size``: the policy's scene images need not be C's and R's; the
+    closed loop gives each its own, and a config whose size C and R were not trained on is one line."""
+    import shutil
+
+    from vis2plan.rundir import RunDir, RunError
+
+    shutil.copytree(small_trained.path, tmp_path / "run", ignore=shutil.ignore_patterns("cache"))
+    run = RunDir(tmp_path / "run")
+    assert main(["train", str(run.path), "--what", "policy", "--steps", "20", "--encoder-steps", "10",
+                 "--ensemble", "1", "--policy-image-size", "32"]) == 0
+    size = run.config()["train"]["image_size"]
+    assert run.config()["train_policy"]["image_size"] == 32 != size
+    _, task = _reachable_short_task(run)
+    loop = RunContext(run).closed_loop("vis2plan", "learned", "astar")
+    assert (loop.store_policy.size, loop.grounder.store.size, loop.policy.cfg.image_size) == (32, size, 32)
+    assert loop.run(task, 3, make_goal_images(task, 1)).steps > 0
+    run.update_config("train", {**run.config()["train"], "image_size": 32})  # C and R were not trained on 32
+    with pytest.raises(RunError, match=f"trained on {size} px images, but its config's \\[train\\] image_size is 32"):
+        RunContext(run).grounder()

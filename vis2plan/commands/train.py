@@ -63,6 +63,9 @@ def add_parser(sub) -> None:
     p.add_argument("--device", default=dp.device, metavar="DEVICE",
                    help=f"where the policy trains (default {dp.device}; cuda on a machine with a GPU, the members "
                         "then in turn on it; the checkpoint and inference stay on the CPU)")
+    p.add_argument("--policy-image-size", type=positive_int, default=None, metavar="PX",
+                   help="side in pixels of the policy's scene images, observation and goal (default: the "
+                        "predictor's and reachability network's, the config's [train] image_size)")
     p.add_argument("--keyframe-goals", type=float, default=dp.keyframe_goals, metavar="P",
                    help="share of the policy's training goals that are the next keyframe (the end of the transition "
                         "under way, the kind of subgoal Vis2Plan gives it); the rest are the frame "
@@ -194,7 +197,7 @@ def run(args) -> int:
     from grounding.policy import PolicyConfig, policy_bytes, train_candidates
 
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
-                        objects=list(graph.objects), image_size=store.size,
+                        objects=list(graph.objects), image_size=args.policy_image_size or store.size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
                         crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
                         select_tasks=args.select_tasks, select_seed=args.select_seed,

@@ -148,9 +148,9 @@ def linked_run(run_path: Path, d: Path) -> Path:
 RECIPE = ("steps", "select", "select_trials", "select_tasks", "select_seed", "select_seeds", "ensemble", "member_workers",
           "encoder", "encoder_steps", "encoder_seed", "feature_views", "frozen_convs",
           "keyframe_goals", "cross_episode_goals", "still_chunks", "position_scale", "chunk", "execute", "crop_size", "action_space",
-          "gripper_loss")
+          "gripper_loss", "image_size")
 #: the ``vis2plan train`` option of a recipe setting whose name differs from the field's
-OPTION = {"crop_size": "close-up"}
+OPTION = {"crop_size": "close-up", "image_size": "policy-image-size"}
 
 
 def option_name(setting: str) -> str:

@@ -294,8 +294,40 @@ def replay_section(r: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def goal_use_section(results: list[dict]) -> str:
+    """policy_goal_use.py results of one world, play and recipe (one per training seed): the held-out
+    error with the policy's own goal, another sample's and the observation as goal."""
+    first = results[0]
+    seeds = [r.get("policy_seed") for r in results]
+    kinds = list(first["goals"])
+    dims = list(first["goals"][kinds[0]]["per_dim"])
+    out = [f"## {WORLD_NAMES.get(first.get('world'), first.get('world', '?'))}, play seed {first.get('play_seed', '?')}: "
+           f"what the policy's goal tells it ({_recipe_name(first.get('recipe', ''))})", "",
+           f"Held-out error of the executed actions (normalized units), {first['samples']} frames of the held-out "
+           "episodes per training seed, each with its episode's next keyframe as goal; then the same frames with "
+           "another frame's goal, and with the observation as its own goal. Per dimension: the mean over seeds.", "",
+           "| goal | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | " + " | ".join(dims) + " |",
+           "|---|" + "---:|" * (len(seeds) + 1 + len(dims))]
+    for k in kinds:
+        maes = [r["goals"][k]["mae"] for r in results]
+        per = [_mean([r["goals"][k]["per_dim"][d] for r in results]) for d in dims]
+        out.append(f"| {k} | " + " | ".join(f"{m:.4f}" for m in maes) + f" | {_mean(maes):.4f} | "
+                   + " | ".join(f"{v:.3f}" for v in per) + " |")
+    out += ["", "Made by " + "; ".join(_made(r) for r in results) + "."]
+    return "\n".join(out) + "\n"
+
+
+def goal_use_groups(results: list[dict]) -> list[list[dict]]:
+    """The policy_goal_use results by (world, play seed, recipe), each group in training-seed order."""
+    groups: dict = {}
+    for r in results:
+        if r["benchmark"] == "policy_goal_use":
+            groups.setdefault((r.get("world"), r.get("play_seed"), r.get("recipe", "")), []).append(r)
+    return [sorted(g, key=lambda r: (r.get("policy_seed") is None, r.get("policy_seed"))) for g in groups.values()]
+
+
 RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section,
-          "replay_ceiling": replay_section}
+          "replay_ceiling": replay_section, "policy_goal_use": None}
 SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
 
 
@@ -304,7 +336,8 @@ def results_page(results: list[dict]) -> str:
             "[Experiments](experiments.md)", "",
             "Rendered by `benchmarks/render_results.py` from the JSON the benchmarks wrote "
             "(`benchmarks/results/`); do not edit by hand.", ""]
-    sections = [RENDER[r["benchmark"]](r) for r in results if r["benchmark"] != "policy_skills"]
+    sections = [RENDER[r["benchmark"]](r) for r in results if RENDER[r["benchmark"]] is not None]
+    sections += [goal_use_section(g) for g in goal_use_groups(results)]
     sections += [skills_section(k, v) for k, v in skills_groups(results).items()]
     return "\n".join(head) + "\n" + "\n".join(sections)
 

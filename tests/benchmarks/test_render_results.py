@@ -152,3 +152,18 @@ def test_the_replay_ceiling_renders_every_scheme_per_sub_skill():
     text = render_results.replay_section(r)
     assert "| `actions` | `chunks` |" in text
     assert "| pan_to_shelf | 1.00 | 0.20 |" in text and "| **mean** | 1.00 | 0.20 |" in text
+
+
+def test_goal_use_renders_one_table_per_recipe_with_each_seed():
+    def result(seed, true, other):
+        goals = {"true goal": {"mae": true, "per_dim": {"x": true, "grip": true}},
+                 "another sample's goal": {"mae": other, "per_dim": {"x": other, "grip": other}}}
+        return {"benchmark": "policy_goal_use", "world": "libero", "play_seed": 9411, "recipe": "",
+                "policy_seed": seed, "samples": 100, "goals": goals, "command": ["python", "policy_goal_use.py"]}
+
+    groups = render_results.goal_use_groups([result(1, 0.04, 0.08), result(0, 0.02, 0.06)])
+    assert len(groups) == 1 and [r["policy_seed"] for r in groups[0]] == [0, 1]
+    text = render_results.goal_use_section(groups[0])
+    assert "| goal | seed 0 | seed 1 | mean | x | grip |" in text
+    assert "| true goal | 0.0200 | 0.0400 | 0.0300 | 0.030 | 0.030 |" in text
+    assert "| another sample's goal | 0.0600 | 0.0800 | 0.0700 | 0.070 | 0.070 |" in text

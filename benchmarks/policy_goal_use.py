@@ -1,10 +1,10 @@
 """How much the learned policy's chunk depends on its goal image: its held-out error per action
 dimension with the true goal, with another sample's goal, and with the observation itself as goal.
 
-Frames are drawn from the episodes the policy held out (its first member's), each with the episode's
-own next keyframe as goal (the kind of subgoal Vis2Plan hands it); the chunk predicted is the
-ensemble's mean, the error that of its executed actions against the recorded ones (normalized
-units, as training reports them). A policy that ignored its goal would be as good with another
+Frames are drawn from the episodes the policy's first member held out, each with the episode's own
+next keyframe as goal (the kind of subgoal Vis2Plan hands it); the chunk is that member's (the
+others split the play by their own seeds and trained on some of those episodes), the error that of
+its executed actions against the recorded ones (normalized units, as training reports them). A policy that ignored its goal would be as good with another
 sample's goal as with its own; the gap is what the goal tells it. Offline and cheap: no simulator.
 
     python benchmarks/policy_goal_use.py --run RUN [--samples 3000] [--json out.json]
@@ -54,7 +54,7 @@ def goal_use(ctx, samples: int, seed: int, batch: int = 500) -> dict:
             b = slice(s, s + batch)
             inputs = _batch_tensors(data, idx[b], goals[b], cfg, gen, augment=False)
             with torch.no_grad():
-                pred = torch.stack([net.sample(net.condition(*inputs), gen) for net in pol.nets]).mean(0).numpy()
+                pred = pol.net.sample(pol.net.condition(*inputs), gen).numpy()
             out.append(np.abs(pred[:, :n] - target[b, :n]).reshape(-1, cfg.execute, 7).mean(1))
         return np.concatenate(out)
 

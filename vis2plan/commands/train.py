@@ -191,13 +191,14 @@ def run(args) -> int:
     if args.steps:
         cfg = replace(cfg, predictor_steps=args.steps, reach_steps=args.steps)
     loader = executor_from_args(args)  # the frames' and goal scenes' first reading, episode by episode
-    store = ctx.frame_store(quiet=False, executor=loader)
+    # C's and R's frames; the policy reads its own (at its own size) through ctx.policy_data
+    store = ctx.frame_store(quiet=False, executor=loader) if {"predictor", "reachability"} & set(args.what) else None
     metrics = run.read_metrics()
     curves = {}
     from grounding.policy import PolicyConfig, policy_bytes, train_candidates
 
     pcfg = PolicyConfig(**batch, seed=args.seed, threads=args.threads, head=args.head,
-                        objects=list(graph.objects), image_size=args.policy_image_size or store.size,
+                        objects=list(graph.objects), image_size=args.policy_image_size or ctx.image_size,
                         robot_free_goals=not args.keep_robot_in_goals, keypoints=args.keypoints,
                         crop_size=args.close_up, select=args.select, select_trials=args.select_trials,
                         select_tasks=args.select_tasks, select_seed=args.select_seed,

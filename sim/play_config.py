@@ -21,6 +21,11 @@ class OperatorConfig:
     #: learned policy recovered from more missed grasps on long tasks but pushed the knob worse
     #: (see the closing note of the policy issue), so the default data stay as they were measured
     fumble_prob: float = 0.0
+    #: std (metres per step) of a disturbance added to the hand's motion command at every step of
+    #: a sub-skill, independently per step (as DART does): the hand strays from the scripted path
+    #: and the closed-loop skill steers it back, so play shows corrections from off the path. The
+    #: actions recorded are the disturbed ones, the commands the robot was given. Off by default
+    perturb: float = 0.0
 
 
 @dataclass

@@ -16,6 +16,7 @@ def run(*args, cwd=None):
     (["play", "--bogus"], "unrecognized arguments: --bogus"),
     (["play", "--skills", "9-3"], "MIN-MAX"),
     (["play", "--fumbles", "1.5"], "--fumbles: must be between 0 and 1"),
+    (["play", "--perturb", "-0.01"], "--perturb"),
     (["play", "--out", "/nonexistent-dir/p.h5"], "directory /nonexistent-dir does not exist"),
     (["play", "--episodes", "2", "--preview", "p.png", "--preview-episode", "5"], "not among the 2 episodes"),
     (["play", "--out", "/etc/hostname/p.h5"], "/etc/hostname is not a directory"),

@@ -13,7 +13,7 @@ import numpy as np
 
 from sim.episode import Episode, EpisodeFailed, state_codes
 from sim.kitchen import predicates
-from sim.kitchen.env import TASK_OBJECTS, KitchenEnv
+from sim.kitchen.env import ACTION_HIGH, TASK_OBJECTS, KitchenEnv
 from sim.kitchen.skills import SKILLS, feasible_skills, fumble, run_skill, skill_effect
 from sim.play_config import OperatorConfig
 
@@ -30,10 +30,15 @@ class PlayOperator:
     objects = TASK_OBJECTS
     state_names = predicates.OBJECT_STATES
     open_grip = _OPEN
+    #: metres of hand motion per unit of an action's first three entries, and the largest entry
+    #: the world takes; the disturbance of ``OperatorConfig.perturb`` is scaled and bounded by them
+    metres_per_action = 1.0
+    action_high = float(ACTION_HIGH[0])
 
     def __init__(self, env: KitchenEnv, config: OperatorConfig | None = None):
         self.env = env
         self.config = config or OperatorConfig()
+        self._disturb = np.random.default_rng(0)
 
     # ------------------------------------------------------------------------------ the world's hooks
     def fallen(self) -> str | None:
@@ -94,6 +99,15 @@ class PlayOperator:
             obs = self._record_and_step(ep, obs, a, -1)
         return obs
 
+    def disturbed(self, action: np.ndarray) -> np.ndarray:
+        """``action`` with the hand's motion disturbed by ``OperatorConfig.perturb`` (unchanged at 0)."""
+        if self.config.perturb <= 0:
+            return action
+        a = np.array(action, np.float64)
+        a[:3] += self._disturb.normal(0.0, self.config.perturb / self.metres_per_action, 3)
+        a[:3] = np.clip(a[:3], -self.action_high, self.action_high)  # recorded as the robot took it
+        return a
+
     # ------------------------------------------------------------------------------ episodes
     def run_skill(self, ep: Episode, obs, name: str, rng: np.random.Generator):
         """Execute one sub-skill, recording it, and check that it achieved its predicate."""
@@ -106,7 +120,7 @@ class PlayOperator:
             if env.object_states() != before:
                 raise EpisodeFailed(f"a fumbled {name} changed the scene", name)
         for a in self.skill_actions(name, rng):
-            obs = self._record_and_step(ep, obs, a, sid)
+            obs = self._record_and_step(ep, obs, self.disturbed(a), sid)
         for _ in range(self.config.settle_steps):
             a = np.zeros(7)
             a[6] = self.open_grip if skill_effect(name)[0] != "stove" else -self.open_grip
@@ -124,6 +138,7 @@ class PlayOperator:
     def episode(self, seed: int) -> Episode:
         """Record one episode of 5 to 15 random feasible sub-skills with pauses in between."""
         rng = np.random.default_rng(seed)
+        self._disturb = np.random.default_rng([seed, 1])  # its own stream: the draws of rng stay as they were
         env, cfg = self.env, self.config
         obs = env.reset(seed=int(rng.integers(2**31)))
         ep = Episode(seed=seed)

@@ -15,6 +15,8 @@ class LiberoPlayOperator(PlayOperator):
     """Drives a :class:`LiberoWorld` like a teleoperator and records the episode."""
 
     open_grip = skills.OPEN
+    metres_per_action = skills.OSC_STEP
+    action_high = 1.0
 
     def __init__(self, env: LiberoWorld, config=None):
         super().__init__(env, config)

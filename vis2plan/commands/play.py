@@ -9,6 +9,7 @@ from vis2plan.commands.common import (
     add_executor_args,
     executor_from_args,
     int_range,
+    nonneg_float,
     nonneg_int,
     positive_int,
     probability,
@@ -41,6 +42,10 @@ def add_parser(sub) -> None:
                    help="chance that a sub-skill is first fumbled (the hand stops beside the handle, rim "
                         "or lever and shuts on nothing) and then tried again, so that a policy sees how to "
                         f"recover from a missed grasp (default {OperatorConfig.fumble_prob:g}: none)")
+    p.add_argument("--perturb", type=nonneg_float, default=OperatorConfig.perturb, metavar="M",
+                   help="std in metres of a disturbance added to the hand's motion command at every step of "
+                        "a sub-skill (as DART does), so that play shows the scripted skill steering back "
+                        f"from off its path (default {OperatorConfig.perturb:g}: none; 0.01 is about 1 cm)")
     from sim.world import WORLDS
 
     p.add_argument("--world", choices=sorted(WORLDS), default=PlayConfig.world,
@@ -68,7 +73,8 @@ def run(args) -> int:
     check_available(args.world)  # before the progress bar: one line, nothing else
     lo, hi = args.skills
     cfg = PlayConfig(episodes=args.episodes, seed=args.seed, workers=workers_of(args), world=args.world,
-                     operator=OperatorConfig(min_skills=lo, max_skills=hi, fumble_prob=args.fumbles))
+                     operator=OperatorConfig(min_skills=lo, max_skills=hi, fumble_prob=args.fumbles,
+                                             perturb=args.perturb))
     t0 = time.perf_counter()
     with executor_from_args(args) as ex, tqdm(total=cfg.episodes, unit="ep", desc="play", file=sys.stderr) as bar:
         frames = 0

@@ -131,6 +131,28 @@ def test_fumbled_tries_are_recorded_as_part_of_the_sub_skill(env):
     assert (b.arrays()["skill"] == sid).sum() > (a.arrays()["skill"] == sid).sum() + 20
 
 
+def test_a_disturbed_operator_strays_and_still_achieves_its_sub_skills(env):
+    """--perturb: every sub-skill step's motion command is disturbed (and recorded as given), the
+    hand strays from the undisturbed path, the closed-loop skill still gets there; pauses and the
+    gripper command are left alone, and 0 changes nothing."""
+    cfg = dict(min_skills=2, max_skills=2, min_pause_s=0.5, max_pause_s=0.6)
+    a = PlayOperator(env, OperatorConfig(**cfg)).episode(21)
+    again = PlayOperator(env, OperatorConfig(**cfg, perturb=0.0)).episode(21)
+    b = PlayOperator(env, OperatorConfig(**cfg, perturb=0.004)).episode(21)
+    assert np.array_equal(a.arrays()["actions"], again.arrays()["actions"])
+    # its own random stream: the same first sub-skill is drawn (later ones may differ: the skill's
+    # own draws follow its steps, which the disturbance changes)
+    assert len(b.skills_run) == 2 and b.skills_run[0] == a.skills_run[0]
+    x, y = a.arrays(), b.arrays()
+    pause = x["skill"] < 0
+    first = int(np.argmax(~pause))  # the first pause is the same in both; the sub-skill is not
+    assert np.array_equal(x["actions"][:first], y["actions"][:first])
+    n = min(len(x["actions"]), len(y["actions"])) - first
+    moves = y["actions"][first:first + n, :3] - x["actions"][first:first + n, :3]
+    assert np.abs(moves).max() > 0.004 and np.array_equal(y["actions"][first:first + 5, 6], x["actions"][first:first + 5, 6])
+    assert np.linalg.norm(y["robot0_eef_pos"][first:first + n] - x["robot0_eef_pos"][first:first + n], axis=1).max() > 0.003
+
+
 def test_a_program_that_rendered_exits_quietly():
     """Renderers left open are closed at exit while EGL is still there: no GLContext traceback."""
     import subprocess

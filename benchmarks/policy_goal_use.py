@@ -32,7 +32,7 @@ def goal_use(ctx, samples: int, seed: int, batch: int = 500) -> dict:
     import torch
 
     from grounding.policy import Policy
-    from grounding.policy.training import _batch_tensors, _sample
+    from grounding.policy.training import batch_inputs, sample_targets
 
     pol = Policy(ctx.run.load_checkpoint("policy"), views=1)
     cfg = pol.cfg
@@ -44,7 +44,7 @@ def goal_use(ctx, samples: int, seed: int, batch: int = 500) -> dict:
     frames = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in held])
     rng = np.random.default_rng(seed)
     idx = np.sort(rng.choice(frames, min(samples, len(frames)), replace=False))
-    goal, target = _sample(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=0.0), rng)
+    goal, target = sample_targets(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=0.0), rng)
     gen = torch.Generator().manual_seed(seed)
     n = cfg.execute * 7
 
@@ -52,7 +52,7 @@ def goal_use(ctx, samples: int, seed: int, batch: int = 500) -> dict:
         out = []
         for s in range(0, len(idx), batch):
             b = slice(s, s + batch)
-            inputs = _batch_tensors(data, idx[b], goals[b], cfg, gen, augment=False)
+            inputs = batch_inputs(data, idx[b], goals[b], cfg, gen, augment=False)
             with torch.no_grad():
                 pred = pol.net.sample(pol.net.condition(*inputs), gen).numpy()
             out.append(np.abs(pred[:, :n] - target[b, :n]).reshape(-1, cfg.execute, 7).mean(1))

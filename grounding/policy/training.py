@@ -38,7 +38,15 @@ STILL_M, STILL_ROTATION = 0.005, 0.05
 
 
 def still_frames(data: PolicyData, chunk: int) -> np.ndarray:
-    """(N,) whether each frame's chunk of ``chunk`` actions is still (see :data:`STILL_M`)."""
+    """(N,) whether each frame's chunk of ``chunk`` actions is still (see :data:`STILL_M`); worked
+    out once per ``data`` and chunk (every member of an ensemble asks)."""
+    memo = data.__dict__.setdefault("_still_frames", {})
+    if chunk not in memo:
+        memo[chunk] = _still_frames(data, chunk)
+    return memo[chunk]
+
+
+def _still_frames(data: PolicyData, chunk: int) -> np.ndarray:
     store = data.store
     idx = np.arange(len(data.actions))
     end = np.repeat(store.offsets[1:] - 1, np.diff(store.offsets))
@@ -62,7 +70,9 @@ def training_frames(data: PolicyData, episodes, cfg: PolicyConfig) -> np.ndarray
     return idx[~still | keep]
 
 
-def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
+def sample_targets(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random.Generator):
+    """Training goals and targets of frames ``idx``: each frame's goal frame (a keyframe or a frame
+    10-120 steps on, by ``cfg``) and its chunk of actions flattened, (n,) and (n, chunk * 7)."""
     store = data.store
     ep = np.searchsorted(store.offsets, idx, side="right") - 1
     end = store.offsets[ep + 1] - 1
@@ -87,7 +97,9 @@ def _sample(data: PolicyData, idx: np.ndarray, cfg: PolicyConfig, rng: np.random
     return goal, chunk.reshape(len(idx), -1)
 
 
-def _batch_tensors(data: PolicyData, idx, goal, cfg, gen, augment: bool):
+def batch_inputs(data: PolicyData, idx, goal, cfg, gen, augment: bool):
+    """The network's inputs for frames ``idx`` with goals ``goal`` (images randomly shifted by
+    ``cfg.shift`` pixels when ``augment``)."""
     pad = cfg.shift if augment else 0
     obs = shifted(data.store.images[idx], pad, gen)
     g = shifted((data.goal_store or data.store).images[goal], pad, gen)
@@ -245,11 +257,11 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
         if step in keep:  # the weights after ``step`` steps, before this one changes them
             snapshots[step] = {k: v.detach().to("cpu", copy=True) for k, v in net.state_dict().items()}
         idx = rng.choice(train_idx, cfg.batch)
-        goal, target = _sample(data, idx, cfg, rng)
+        goal, target = sample_targets(data, idx, cfg, rng)
         c = (net.condition_from(net.finish(*_on(cfg, bank.features(idx, goal, rng)), convs),
                                 *_vectors(data, idx, goal, cfg))
              if bank is not None
-             else net.condition(*_batch_tensors(data, idx, goal, cfg, gen, True)))
+             else net.condition(*batch_inputs(data, idx, goal, cfg, gen, True)))
         return net.loss(c, *_on(cfg, torch.from_numpy(target)), gen)
 
     t0 = time.perf_counter()
@@ -260,12 +272,12 @@ def train_policy(data: PolicyData, cfg: PolicyConfig, progress: Callable | None 
     if len(val_eps):  # held-out action error of the first executed actions
         val_idx = np.concatenate([np.arange(store.offsets[e], store.offsets[e + 1]) for e in val_eps])
         idx = rng.choice(val_idx, min(1024, len(val_idx)), replace=False)
-        goal, target = _sample(data, idx, cfg, rng)
+        goal, target = sample_targets(data, idx, cfg, rng)
         with torch.no_grad():
             c = (net.condition_from(net.finish(*_on(cfg, bank.features(idx, goal, None)), convs),
                                     *_vectors(data, idx, goal, cfg))
                  if bank is not None
-                 else net.condition(*_batch_tensors(data, idx, goal, cfg, gen, False)))
+                 else net.condition(*batch_inputs(data, idx, goal, cfg, gen, False)))
             pred = net.sample(c, gen).cpu().numpy()
         k = cfg.execute * 7
         err = np.abs(pred[:, :k] - target[:, :k]).reshape(-1, cfg.execute, 7).mean((0, 1))

@@ -179,14 +179,14 @@ def test_finetune_members_start_from_the_encoder_and_train_it_on(tiny_data):
 
 
 def test_cross_episode_goals_are_keyframes_of_the_same_node(tiny_data):
-    from grounding.policy.training import _sample
+    from grounding.policy.training import sample_targets
 
     data, cfg = tiny_data
     idx = np.nonzero(data.next_node >= 0)[0]
     rng = np.random.default_rng(0)
-    own, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=0.0), rng)
+    own, _ = sample_targets(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=0.0), rng)
     assert np.array_equal(own, data.next_keyframe[idx])
-    cross, _ = _sample(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=1.0), rng)
+    cross, _ = sample_targets(data, idx, replace(cfg, keyframe_goals=1.0, cross_episode_goals=1.0), rng)
     for i, g in zip(idx, cross):
         assert g in data.node_frames[data.next_node[i]]  # a keyframe of the node the frame is heading to
     ep = data.store.episode_of()

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from vis2plan.commands import run_command
-from vis2plan.rundir import PLAY, RunDir
+from vis2plan.rundir import PLAY, RunDir, RunError
 
 DEFAULT_RUN = "runs/bench-grounding"
 #: play episodes of the benchmark run: long tasks need the rarely reached scenes more often than
@@ -94,15 +94,45 @@ def recipe_of(settings: dict, world: str) -> str:
                     for k, v in given.items() if v != getattr(defaults, k))
 
 
+#: the operator's settings (``sim.OperatorConfig``) a recipe names when a play was recorded away from
+#: their defaults, by their ``vis2plan play`` option
+PLAY_OPTIONS = {"fumble_prob": "fumbles", "perturb": "perturb"}
+
+
+def play_recipe(play_path: Path) -> str:
+    """The ``vis2plan play`` options (of :data:`PLAY_OPTIONS`) a recording was made with away from
+    their defaults, as ``play --perturb 0.01``; "" for the default play (or a file that does not say)."""
+    import json
+    from dataclasses import asdict
+
+    import h5py
+
+    from sim.play_config import OperatorConfig
+
+    try:
+        with h5py.File(play_path, "r") as f:
+            operator = json.loads(f["data"].attrs["env_args"]).get("operator", {})
+    except (OSError, KeyError, ValueError, TypeError):
+        return ""
+    plain = asdict(OperatorConfig())
+    return " ".join(f"play --{option} {operator[k]:g}" for k, option in PLAY_OPTIONS.items()
+                    if k in operator and operator[k] != plain[k])
+
+
 def about(run: str, world: str) -> dict:
     """What a result says of the policy it measured: its world, the play it was trained on (the
-    recording's seed and episodes), its training seed and its recipe (``vis2plan train`` options
-    away from the world's defaults, "" for the default recipe)."""
+    recording's seed and episodes), its training seed and its recipe (the play's options and the
+    ``vis2plan train`` options away from the world's defaults, "" for the default recipe)."""
     rd = RunDir(run)
     settings = policy_settings(Path(run)) or {}
     play = rd.config().get("benchmark", {})  # a benchmark run's play: its recording's seed and size
+    try:
+        recorded = play_recipe(rd.play_path())
+    except RunError:  # not symbolized yet: no play to ask
+        recorded = ""
+    recipe = " ".join(r for r in (recorded, recipe_of(settings, world)) if r)
     return {"world": world, "play_seed": play.get("play_seed"), "episodes": play.get("play_episodes"),
-            "policy_seed": settings.get("seed"), "recipe": recipe_of(settings, world)}
+            "policy_seed": settings.get("seed"), "recipe": recipe}
 
 
 def check_reused(run_path: Path, dirs: dict[int, Path]) -> None:

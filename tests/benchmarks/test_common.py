@@ -9,9 +9,9 @@ import h5py
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
-from common import play_recipe  # noqa: E402
-
 from sim import OperatorConfig  # noqa: E402
+
+from common import play_recipe  # noqa: E402
 
 
 def _play(path: Path, operator: dict | None) -> Path:

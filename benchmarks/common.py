@@ -102,17 +102,14 @@ PLAY_OPTIONS = {"fumble_prob": "fumbles", "perturb": "perturb"}
 def play_recipe(play_path: Path) -> str:
     """The ``vis2plan play`` options (of :data:`PLAY_OPTIONS`) a recording was made with away from
     their defaults, as ``play --perturb 0.01``; "" for the default play (or a file that does not say)."""
-    import json
     from dataclasses import asdict
 
-    import h5py
-
-    from sim.play_config import OperatorConfig
+    from sim import OperatorConfig, PlayData
 
     try:
-        with h5py.File(play_path, "r") as f:
-            operator = json.loads(f["data"].attrs["env_args"]).get("operator", {})
-    except (OSError, KeyError, ValueError, TypeError):
+        with PlayData(play_path) as play:
+            operator = play.env_args.get("operator", {})
+    except (OSError, ValueError, TypeError):  # no file, not a play file (PlayDataError), bad JSON
         return ""
     plain = asdict(OperatorConfig())
     return " ".join(f"play --{option} {operator[k]:g}" for k, option in PLAY_OPTIONS.items()

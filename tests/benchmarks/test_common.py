@@ -6,6 +6,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import h5py
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
@@ -17,6 +18,9 @@ from common import play_recipe  # noqa: E402
 def _play(path: Path, operator: dict | None) -> Path:
     with h5py.File(path, "w") as f:
         g = f.create_group("data")
+        ep = g.create_group("demo_0")  # the least PlayData reads: one episode's images and actions
+        ep.create_dataset("actions", data=np.zeros((2, 7), np.float32))
+        ep.create_dataset("obs/agentview_image", data=np.zeros((2, 8, 8, 3), np.uint8))
         if operator is not None:
             g.attrs["env_args"] = json.dumps({"operator": operator, "world": "libero"})
     return path

@@ -182,6 +182,9 @@ def main() -> None:
     ap.add_argument("--carry", type=float, default=None, metavar="M",
                     help="metres of a position chunk's lag carried into the next (vis2plan eval --carry; default "
                          "the world's): part of the result's recipe")
+    ap.add_argument("--workspace", type=float, default=None, metavar="M",
+                    help="keep the policy's position targets inside the play's hand positions grown by M metres "
+                         "(vis2plan eval --workspace; default the world's: unbounded): part of the result's recipe")
     args = ap.parse_args()
     from sim import PlayData, PlayDataError
     from vis2plan.context import RunContext
@@ -204,7 +207,8 @@ def main() -> None:
     from dataclasses import replace
 
     default = RunContext(run).eval_config()
-    cfg = replace(default, **{k: v for k, v in (("stall_after", args.stall_after), ("carry_m", args.carry))
+    cfg = replace(default, **{k: v for k, v in (("stall_after", args.stall_after), ("carry_m", args.carry),
+                                                               ("workspace_m", args.workspace))
                               if v is not None})
     skills = list(drawn)
     # a context's trial seed is its place in the whole table, whichever sub-skills are run
@@ -242,7 +246,7 @@ def main() -> None:
 
         policy = about(run, args.world)
         # the loop's settings, beside the policy's
-        for flag, key in (("--stall-after", "stall_after"), ("--carry", "carry_m")):
+        for flag, key in (("--stall-after", "stall_after"), ("--carry", "carry_m"), ("--workspace", "workspace_m")):
             if getattr(cfg, key) != getattr(default, key):
                 policy["recipe"] = f"{policy['recipe']} {flag} {getattr(cfg, key):g}".strip()
         write_json(args.json, record(benchmark="policy_skills", **policy, settings=vars(args),

@@ -234,6 +234,9 @@ class EvalConfig:
     #: metres of a position chunk's lag carried into the next chunk (``Policy(carry_m=...)``): its
     #: targets go on from the last chunk's last target, not from where the hand is; 0: off
     carry_m: float = 0.0
+    #: a position chunk's targets kept inside the box of the play's hand positions grown by this many
+    #: metres (the workspace the play covered: a real robot's workspace limits); None: unbounded
+    workspace_m: float | None = None
     #: the GSR baseline's subgoal: this many frames ahead on its frame path
     lookahead: int = 3
     #: steps between the frames kept of each task's first rollout (the contact sheet)

@@ -188,9 +188,23 @@ class RunContext:
 
         return solve_path
 
-    def policy(self, views: int | None = None, path: str | Path | None = None, carry_m: float = 0.0):
+    def workspace(self, margin_m: float) -> tuple:
+        """(low, high): the box of every hand position in the run's play, grown by ``margin_m`` metres."""
+        import numpy as np
+
+        play = self.play
+        hands = [play.proprio(ep).get("eef_pos") for ep in play.episodes]
+        if any(h is None for h in hands):
+            raise RunError(f"{play.path}: an episode has no hand positions (obs/robot0_eef_pos): "
+                           "no workspace to keep the policy in")
+        pos = np.concatenate(hands)
+        return pos.min(0) - margin_m, pos.max(0) + margin_m
+
+    def policy(self, views: int | None = None, path: str | Path | None = None, carry_m: float = 0.0,
+               workspace_m: float | None = None):
         """The run's learned policy (``path``: another checkpoint of it, e.g. a training candidate;
-        ``views`` and ``carry_m`` as :class:`~grounding.policy.Policy` takes them)."""
+        ``views`` and ``carry_m`` as :class:`~grounding.policy.Policy` takes them; ``workspace_m``:
+        its targets kept within the play's hand positions grown by that much, see :meth:`workspace`)."""
         from grounding.policy import DEFAULT_VIEWS, Policy
 
         if path is None:
@@ -199,7 +213,8 @@ class RunContext:
             import torch
 
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views, carry_m=carry_m)
+        return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views, carry_m=carry_m,
+                      workspace=None if workspace_m is None else self.workspace(workspace_m))
 
     def closed_loop(self, method: str, controller: str, planner: str, quiet: bool = True,
                     retry_after: int | None = None, views: int | None = None, timeout: float | None = None,
@@ -218,7 +233,7 @@ class RunContext:
                       **{k: v for k, v in (("retry_after", retry_after), ("views", views), ("timeout", timeout))
                          if v is not None})
         graph, play = self.graph, self.play
-        policy = self.policy(cfg.views, policy_path, cfg.carry_m) if controller == "learned" else None
+        policy = self.policy(cfg.views, policy_path, cfg.carry_m, cfg.workspace_m) if controller == "learned" else None
         store = self.frame_store(quiet)
         grounder = self.grounder(quiet)
         # the policy's inputs at its own image size (it may differ from C's and R's)

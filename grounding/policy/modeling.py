@@ -135,7 +135,8 @@ class PolicyNet(nn.Module):
 class Policy:
     """Inference: observation + goal image -> the next ``execute`` actions (de-normalized)."""
 
-    def __init__(self, ckpt: dict, seed: int = 0, views: int = DEFAULT_VIEWS, carry_m: float = 0.0):
+    def __init__(self, ckpt: dict, seed: int = 0, views: int = DEFAULT_VIEWS, carry_m: float = 0.0,
+                 workspace: tuple[np.ndarray, np.ndarray] | None = None):
         """``views`` > 1: each chunk is the mean of the predictions for the images as they are and
         ``views - 1`` copies shifted at random by up to the training augmentation's ``shift`` pixels
         (test-time augmentation: a grasp then rests less on where one pixel edge falls).
@@ -147,6 +148,8 @@ class Policy:
             raise ValueError(f"carry_m must be at least 0, not {carry_m}")
         self.views = int(views)
         self.carry_m = float(carry_m)
+        #: (low, high) corners of the box a position target is kept in (None: unbounded)
+        self.workspace = None if workspace is None else (np.asarray(workspace[0], float), np.asarray(workspace[1], float))
         self._target: np.ndarray | None = None  # the last position target steered to (carry_m > 0)
         # checkpoints from before robot-free goals were trained on goals with the robot in them (and
         # had no crop or keypoints): what a checkpoint does not say is what it was trained without
@@ -260,6 +263,8 @@ class Policy:
             a = chunk[k].copy()
             if self.cfg.action_space == "position":
                 self._target = start + chunk[k, :3]
+                if self.workspace is not None:
+                    self._target = np.clip(self._target, *self.workspace)
                 a[:3] = steer(self._target, eef_now(), self.cfg.position_gain, self.high)
             a[6] = self._gripper(a[6])
             yield a

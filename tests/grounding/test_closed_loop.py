@@ -53,6 +53,17 @@ def test_same_seed_same_rollout(small_trained):
     assert np.array_equal(sa, learned.env.get_state())
 
 
+def test_the_workspace_is_the_box_of_the_plays_hand_positions(small_trained):
+    """``--workspace M``: the policy's targets are kept in the box the play's hands covered, grown by M
+    (read from the robot's own proprioception, as a real robot's log has it)."""
+    ctx = RunContext(small_trained)
+    hands = np.concatenate([ctx.play.proprio(ep)["eef_pos"] for ep in ctx.play.episodes])
+    lo, hi = ctx.workspace(0.02)
+    assert np.allclose(lo, hands.min(0) - 0.02) and np.allclose(hi, hands.max(0) + 0.02)
+    assert np.allclose(ctx.policy(workspace_m=0.02).workspace[1], hi)
+    assert ctx.policy().workspace is None
+
+
 def test_a_goal_image_with_no_observed_state(small_trained):
     loop = RunContext(small_trained).closed_loop("vis2plan", "oracle", "astar")
     g = small_trained.graph()

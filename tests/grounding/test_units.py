@@ -402,6 +402,31 @@ def test_carry_keeps_a_lagging_hands_chunks_from_falling_short():
         Policy(ckpt, carry_m=-1.0)
 
 
+def test_a_workspace_keeps_position_targets_inside_the_plays_box():
+    """``workspace``: a chunk heading out of the box the play's hands covered is steered to its wall
+    and no further; inside it nothing changes."""
+    from dataclasses import asdict
+
+    from grounding.policy import Policy, PolicyConfig, PolicyNet
+
+    cfg = PolicyConfig(image_size=32, width=8, crop_size=0, action_high=[1.0] * 7, position_gain=1.0)
+    ckpt = {"config": asdict(cfg), "state_dict": PolicyNet(cfg, 12).state_dict(), "box_dim": 24}
+    obs = np.zeros((32, 32, 3), np.uint8)
+
+    def travel(p, step):
+        hand = np.zeros(3)
+        p.chunk = lambda *a: np.c_[np.zeros((cfg.chunk, 2)), step * np.arange(1, cfg.chunk + 1), np.zeros((cfg.chunk, 4))]
+        for _ in range(4):
+            for a in p.actions(obs, obs, np.r_[hand, np.zeros(6)], np.zeros(12), np.zeros(12), lambda: hand):
+                hand = hand + a[:3]  # a hand that reaches its target each step
+        return hand[2]
+
+    box = (np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 0.1]))
+    assert travel(Policy(ckpt), 0.01) > 0.3  # up and away, 1 cm a step
+    assert abs(travel(Policy(ckpt, workspace=box), 0.01) - 0.1) < 1e-9  # stopped at the box's top
+    assert abs(travel(Policy(ckpt, workspace=box), -0.01) - travel(Policy(ckpt), -0.01)) < 1e-9
+
+
 def test_the_gripper_as_open_or_shut_is_learned_as_a_class():
     """gripper_loss "bce": every step's gripper value is a logit trained by cross-entropy and given as
     2 sigmoid - 1 (its sign the class); the other values are regressed as before."""

@@ -66,6 +66,9 @@ def add_parser(sub) -> None:
                    help="a position chunk's targets go on from the last chunk's last target, up to M metres from "
                         "the hand, instead of starting where the (lagging) hand is (default: the world's, else "
                         f"{d.carry_m:g}: off)")
+    p.add_argument("--workspace", type=nonneg_float, default=None, metavar="M",
+                   help="keep a position chunk's targets inside the box of the play's hand positions grown by M "
+                        "metres (the workspace play covered; default unbounded)")
     p.add_argument("--views", type=positive_int, default=d.views, metavar="N",
                    help="the learned policy's chunk is the mean over N views of its images: as they are and "
                         f"N-1 shifted by a few pixels (test-time augmentation; default {DEFAULT_VIEWS}; 1: none)")
@@ -94,7 +97,7 @@ def run(args) -> int:
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
                           method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
                           stall_after=args.stall_after, carry_m=args.carry,
-                          timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long,
+                          workspace_m=args.workspace, timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long,
                           goals=args.goals)
     with executor_from_args(args) as ex:
         if ex.runs_here(len(tasks) * cfg.trials):  # built here: its bars shown, its errors said first

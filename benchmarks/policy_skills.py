@@ -184,8 +184,10 @@ def main() -> None:
                          "the world's): part of the result's recipe")
     ap.add_argument("--workspace", type=float, default=None, metavar="M",
                     help="keep the policy's position targets inside the play's hand positions grown by M metres "
-                         "(vis2plan eval --workspace; default the world's: unbounded): part of the result's recipe")
+                         "(vis2plan eval --workspace; default unbounded): part of the result's recipe")
     args = ap.parse_args()
+    if args.workspace is not None and args.workspace < 0:
+        ap.error(f"--workspace must be at least 0 metres, not {args.workspace:g}")
     from sim import PlayData, PlayDataError
     from vis2plan.context import RunContext
     from vis2plan.rundir import RunDir, RunError

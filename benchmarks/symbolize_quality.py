@@ -2,7 +2,8 @@
 (targets at every size and seed: ARI >= 0.95 per object, keyframe F1 >= 0.9, node count = distinct
 ground-truth state combinations at rest).
 
-For each size and seed a play set is generated (kept in --data, reused by later runs), symbolized
+For each size and seed a play set is generated (kept in --data, reused by later runs; a seed's
+smaller sets are the first episodes of its largest, which is all that is recorded), symbolized
 (never touching gt/) and scored:
   * per object, the adjusted Rand index of the state clusters at keyframes vs gt/object_states;
   * keyframe precision / recall / F1 against ground-truth rest periods (maximal runs of
@@ -42,6 +43,7 @@ import numpy as np
 from sklearn.metrics import adjusted_rand_score
 
 from sim import PlayConfig, PlayData, generate_play
+from sim.playdata import copy_play
 from symbolize import SymbolizeConfig, symbolize
 from symbolize.config import with_world_settings
 
@@ -149,12 +151,18 @@ def _int_list(text: str) -> list[int]:
     return out
 
 
-def play_set(folder: str, episodes: int, seed: int, fumbles: float, workers: int, world: str = "kitchen") -> str:
-    """The play set of (world, episodes, seed, fumbles), generated once into ``folder``."""
+def play_set(folder: str, episodes: int, seed: int, fumbles: float, workers: int, world: str = "kitchen",
+             whole: int | None = None) -> str:
+    """The play set of (world, episodes, seed, fumbles), generated once into ``folder``.  With
+    ``whole`` > ``episodes`` it is the first episodes of the set of ``whole`` (recorded first if it
+    is not there): an episode is a pure function of (seed, index), so the file is the same, and a
+    sweep over sizes records each seed's largest set alone."""
     from dataclasses import replace
 
     prefix = "play" if world == "kitchen" else f"play_{world}"
     path = os.path.join(folder, f"{prefix}_e{episodes}_s{seed}" + (f"_f{fumbles:g}" if fumbles else "") + ".h5")
+    if not os.path.exists(path) and whole is not None and whole > episodes:
+        copy_play(play_set(folder, whole, seed, fumbles, workers, world), path, episodes=episodes)
     if not os.path.exists(path):
         os.makedirs(folder, exist_ok=True)
         cfg = PlayConfig(episodes=episodes, seed=seed, workers=workers, world=world)
@@ -206,7 +214,7 @@ def main() -> None:
           + f" {'kf F1':>6s} {'nodes':>9s} {'feat fps':>9s}")
     for n in args.sizes:
         for seed in args.seeds:
-            path = play_set(args.data, n, seed, args.fumbles, args.workers, args.world)
+            path = play_set(args.data, n, seed, args.fumbles, args.workers, args.world, whole=max(args.sizes))
             with tempfile.TemporaryDirectory() as tmp, PlayData(path) as play:
                 for name in rows:  # later rows reuse the first's cached features
                     # the row's own settings as a user's, the rest as `vis2plan symbolize` fills them in

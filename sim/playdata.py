@@ -358,10 +358,16 @@ class PlayData:
     def gripper_qpos(self, ep: str) -> np.ndarray:
         return self._read(ep, GRIPPER)
 
-    def proprio(self, ep: str) -> dict[str, np.ndarray]:
-        """Whichever of eef position, eef orientation and gripper opening the episode has."""
+    def proprio(self, ep: str, only: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+        """Whichever of eef position, eef orientation and gripper opening the episode has (``only``:
+        of those names, just these, e.g. ``("eef_pos",)``: the rest is not read)."""
         g = self._group(ep)
         keys = {"eef_pos": EEF_POS, "eef_quat": EEF_QUAT, "gripper_qpos": GRIPPER}
+        if only is not None:
+            unknown = set(only) - set(keys)
+            if unknown:
+                raise ValueError(f"no proprioception named {sorted(unknown)}; there are {sorted(keys)}")
+            keys = {name: keys[name] for name in only}
         return {name: g[key][:] for name, key in keys.items() if key in g}
 
     def has(self, ep: str, key: str) -> bool:
@@ -494,11 +500,17 @@ def _copy_except(src: h5py.Group, dst: h5py.Group, skip: set[str]) -> None:
 
 
 def copy_play(source: str | os.PathLike, out: str | os.PathLike, leave_out=(), drop_attrs=(), attrs=None,
-              add=None) -> Path:
+              add=None, episodes: int | None = None) -> Path:
     """A copy of the play file ``source`` without the episodes' members ``leave_out`` (paths inside
     an episode: ``gt``, ``obs/agentview_segmentation``) and the data attributes ``drop_attrs``,
-    with ``attrs`` set on ``data`` and ``add(episode, group)`` called on each episode's copy.
+    with ``attrs`` set on ``data`` and ``add(episode, group)`` called on each episode's copy;
+    ``episodes``: only ``demo_0`` ... ``demo_{episodes-1}`` (a recording's episode is a pure
+    function of its seed and index, so these are what a recording of that many would hold).
     Written to a temporary file renamed into place when complete."""
+    if episodes is not None:
+        with PlayData(source) as p:
+            if not 1 <= episodes <= len(p):
+                raise PlayDataError(f"{source}: holds {len(p)} episodes, cannot keep the first {episodes}")
     path = check_writable(out)
     clean_stale_temps(path)
     with replacing(path, suffix="") as tmp:
@@ -510,13 +522,19 @@ def copy_play(source: str | os.PathLike, out: str | os.PathLike, leave_out=(), d
             data = f.create_group("data")
             data.attrs.update({k: v for k, v in src["data"].attrs.items() if k not in drop_attrs})
             data.attrs.update(attrs or {})
+            total = 0
             for ep, g in src["data"].items():
                 if not isinstance(g, h5py.Group) or not _DEMO.match(ep):
                     src["data"].copy(g, data, name=ep)
                     continue
+                if episodes is not None and int(_DEMO.match(ep).group(1)) >= episodes:
+                    continue
                 _copy_except(g, data.create_group(ep), set(leave_out))
+                total += int(g.attrs.get("num_samples", 0))
                 if add is not None:
                     add(ep, data[ep])
+            if episodes is not None:
+                data.attrs["total"] = total
     return path
 
 

@@ -188,17 +188,22 @@ class RunContext:
 
         return solve_path
 
-    def workspace(self, margin_m: float) -> tuple:
-        """(low, high): the box of every hand position in the run's play, grown by ``margin_m`` metres."""
+    @cached_property
+    def _hand_box(self) -> tuple:
+        """(low, high) of every hand position in the run's play (those positions alone are read)."""
         import numpy as np
 
         play = self.play
-        hands = [play.proprio(ep).get("eef_pos") for ep in play.episodes]
+        hands = [play.proprio(ep, only=("eef_pos",)).get("eef_pos") for ep in play.episodes]
         if any(h is None for h in hands):
             raise RunError(f"{play.path}: an episode has no hand positions (obs/robot0_eef_pos): "
                            "no workspace to keep the policy in")
-        pos = np.concatenate(hands)
-        return pos.min(0) - margin_m, pos.max(0) + margin_m
+        return np.min([h.min(0) for h in hands], axis=0), np.max([h.max(0) for h in hands], axis=0)
+
+    def workspace(self, margin_m: float) -> tuple:
+        """(low, high): the box of every hand position in the run's play, grown by ``margin_m`` metres."""
+        lo, hi = self._hand_box
+        return lo - margin_m, hi + margin_m
 
     def policy(self, views: int | None = None, path: str | Path | None = None, carry_m: float = 0.0,
                workspace_m: float | None = None):
@@ -213,6 +218,9 @@ class RunContext:
             import torch
 
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        space = ckpt["config"].get("action_space", "position")
+        if workspace_m is not None and space != "position":
+            raise RunError(f"--workspace bounds position targets; this policy predicts {space} chunks")
         return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views, carry_m=carry_m,
                       workspace=None if workspace_m is None else self.workspace(workspace_m))
 

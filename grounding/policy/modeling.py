@@ -141,7 +141,9 @@ class Policy:
         ``views - 1`` copies shifted at random by up to the training augmentation's ``shift`` pixels
         (test-time augmentation: a grasp then rests less on where one pixel edge falls).
         ``carry_m`` > 0: a position chunk's targets start from the last chunk's last target, not
-        from where the hand is, up to this many metres away from it (see :meth:`actions`)."""
+        from where the hand is, up to this many metres away from it (see :meth:`actions`).
+        ``workspace`` (low, high): a position chunk's targets are kept in that box (refused for a
+        policy of delta chunks, which has no targets)."""
         if views < 1:
             raise ValueError(f"views must be at least 1, not {views}")
         if not carry_m >= 0:
@@ -156,6 +158,10 @@ class Policy:
         cfg = PolicyConfig(**{"robot_free_goals": False, "crop_size": 0, "keypoints": 0, "encoder": "end-to-end",
                               "frozen_convs": 4, **ckpt["config"]})
         self.cfg = cfg
+        if self.workspace is not None and cfg.action_space != "position":
+            # a delta chunk has no target to keep in a box: refused rather than silently unbounded
+            raise ValueError(f"a workspace bound needs a policy of position chunks; this one predicts "
+                             f"{cfg.action_space} chunks")
         # the action bounds it was trained with
         self.high = np.asarray(cfg.action_high or _legacy_action_high(), dtype=float)
         box_dim = int(ckpt["box_dim"]) // 2

@@ -53,7 +53,7 @@ def test_same_seed_same_rollout(small_trained):
     assert np.array_equal(sa, learned.env.get_state())
 
 
-def test_the_workspace_is_the_box_of_the_plays_hand_positions(small_trained):
+def test_the_workspace_is_the_box_of_the_plays_hand_positions(small_trained, tmp_path):
     """``--workspace M``: the policy's targets are kept in the box the play's hands covered, grown by M
     (read from the robot's own proprioception, as a real robot's log has it)."""
     ctx = RunContext(small_trained)
@@ -62,6 +62,16 @@ def test_the_workspace_is_the_box_of_the_plays_hand_positions(small_trained):
     assert np.allclose(lo, hands.min(0) - 0.02) and np.allclose(hi, hands.max(0) + 0.02)
     assert np.allclose(ctx.policy(workspace_m=0.02).workspace[1], hi)
     assert ctx.policy().workspace is None
+    # a policy of delta chunks has no targets to bound: refused in one line, not ignored
+    import torch
+
+    from vis2plan.rundir import RunError
+
+    ckpt = small_trained.load_checkpoint("policy")
+    ckpt["config"] = {**ckpt["config"], "action_space": "delta"}
+    torch.save(ckpt, tmp_path / "delta.pt")
+    with pytest.raises(RunError, match="predicts delta chunks"):
+        ctx.policy(path=tmp_path / "delta.pt", workspace_m=0.02)
 
 
 def test_a_goal_image_with_no_observed_state(small_trained):

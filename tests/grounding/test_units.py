@@ -405,7 +405,7 @@ def test_carry_keeps_a_lagging_hands_chunks_from_falling_short():
 def test_a_workspace_keeps_position_targets_inside_the_plays_box():
     """``workspace``: a chunk heading out of the box the play's hands covered is steered to its wall
     and no further; inside it nothing changes."""
-    from dataclasses import asdict
+    from dataclasses import asdict, replace
 
     from grounding.policy import Policy, PolicyConfig, PolicyNet
 
@@ -425,6 +425,9 @@ def test_a_workspace_keeps_position_targets_inside_the_plays_box():
     assert travel(Policy(ckpt), 0.01) > 0.3  # up and away, 1 cm a step
     assert abs(travel(Policy(ckpt, workspace=box), 0.01) - 0.1) < 1e-9  # stopped at the box's top
     assert abs(travel(Policy(ckpt, workspace=box), -0.01) - travel(Policy(ckpt), -0.01)) < 1e-9
+    delta = {**ckpt, "config": asdict(replace(cfg, action_space="delta"))}
+    with pytest.raises(ValueError, match="position chunks"):  # a delta chunk has no target to bound
+        Policy(delta, workspace=box)
 
 
 def test_the_gripper_as_open_or_shut_is_learned_as_a_class():

@@ -6,6 +6,7 @@ import pytest
 
 from sim import EpisodeFailed, OperatorConfig, PlayConfig, PlayData, PlayDataError, PlayWriter, generate_play
 from sim.kitchen import PlayOperator
+from sim.playdata import copy_play
 
 
 def test_layout_matches_design(tiny_play):
@@ -178,3 +179,34 @@ def test_merged_play_holds_every_episode_in_order(tiny_play, tmp_path):
     with pytest.raises(PlayDataError, match="segmentation_ids differ"):
         merge_play([tiny_play, other], tmp_path / "bad.h5")
     assert not (tmp_path / "bad.h5").exists() and not list(tmp_path.glob(".bad.h5*"))
+
+
+def test_proprio_reads_only_what_is_asked(tiny_play):
+    """``proprio(ep, only=...)``: just the named streams (the workspace reads hand positions alone)."""
+    with PlayData(tiny_play) as play:
+        full = play.proprio("demo_0")
+        hands = play.proprio("demo_0", only=("eef_pos",))
+        assert list(hands) == ["eef_pos"] and np.array_equal(hands["eef_pos"], full["eef_pos"])
+        with pytest.raises(ValueError, match="no proprioception named"):
+            play.proprio("demo_0", only=("elbow",))
+
+
+def test_the_first_episodes_of_a_recording_are_a_shorter_recording(tiny_play, tmp_path):
+    """``copy_play(..., episodes=n)``: the first n episodes of a recording hold exactly what a
+    recording of n episodes with its seed holds (so a benchmark sweeping sizes records the largest
+    once); more episodes than the file has are refused in one line."""
+    short = tmp_path / "one.h5"
+    generate_play(PlayConfig(episodes=1, seed=11, operator=OperatorConfig(min_skills=2, max_skills=2)), short)
+    head = copy_play(tiny_play, tmp_path / "head.h5", episodes=1)
+    with h5py.File(short, "r") as a, h5py.File(head, "r") as b:
+        assert list(b["data"]) == ["demo_0"]
+        assert dict(a["data"].attrs) == dict(b["data"].attrs)  # the total too
+        names = []
+        a["data/demo_0"].visit(names.append)
+        for name in names:
+            x, y = a["data/demo_0"][name], b["data/demo_0"][name]
+            if isinstance(x, h5py.Dataset):
+                assert np.array_equal(x[()], y[()]), name
+    with pytest.raises(PlayDataError, match="holds 2 episodes"):
+        copy_play(tiny_play, tmp_path / "more.h5", episodes=3)
+    assert not (tmp_path / "more.h5").exists()

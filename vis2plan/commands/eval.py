@@ -95,10 +95,10 @@ def run(args) -> int:
     check_planner(args.planner)
     run = ctx.run
     cfg = ctx.eval_config(tasks=args.tasks, trials=args.trials, seed=args.seed, planner=args.planner,
-                          method=args.method, controller=args.policy, retry_after=args.retry_after, views=args.views,
-                          stall_after=args.stall_after, carry_m=args.carry,
-                          workspace_m=args.workspace, timeout=args.timeout, budget_short=args.budget_short, budget_long=args.budget_long,
-                          goals=args.goals)
+                          method=args.method, controller=args.policy, retry_after=args.retry_after,
+                          views=args.views, stall_after=args.stall_after, carry_m=args.carry,
+                          workspace_m=args.workspace, timeout=args.timeout, budget_short=args.budget_short,
+                          budget_long=args.budget_long, goals=args.goals)
     with executor_from_args(args) as ex:
         if ex.runs_here(len(tasks) * cfg.trials):  # built here: its bars shown, its errors said first
             prime(run.path, cfg, ctx.closed_loop(cfg.method, cfg.controller, cfg.planner, quiet=False, cfg=cfg))

@@ -326,8 +326,34 @@ def goal_use_groups(results: list[dict]) -> list[list[dict]]:
     return [sorted(g, key=lambda r: (r.get("policy_seed") is None, r.get("policy_seed"))) for g in groups.values()]
 
 
+def symbols_section(r: dict) -> str:
+    """A symbolize_quality.py result: per method, how many play sets met every target and the worst
+    figures; then the first method's figures set by set."""
+    objects, rows = r["objects"], r["rows"]
+    total = len(next(iter(rows.values())))
+    fumbled = f", the operator fumbling {r['fumbles']:g} of its sub-skills" if r.get("fumbles") else ""
+    out = [f"## {WORLD_NAMES.get(r.get('world'), r.get('world', '?'))}: symbols against the ground truth, "
+           f"{total} play sets{fumbled}", "",
+           f"From {_made(r)}: play seeds {', '.join(map(str, r['seeds']))}, {', '.join(map(str, r['sizes']))} "
+           "episodes each. Targets on every set: ARI >= 0.95 per object, keyframe F1 >= 0.9, nodes = the "
+           "ground truth's state combinations at rest.", "",
+           "| method | sets meeting every target | " + " | ".join(f"worst ARI {o}" for o in objects)
+           + " | worst F1 | nodes exact |", "|---|---:|" + "---:|" * (len(objects) + 2)]
+    for name, rs in rows.items():
+        out.append(f"| {name} | {sum(x['meets'] for x in rs)}/{total} | "
+                   + " | ".join(f"{min(x['ari'][o] for x in rs):.3f}" for o in objects)
+                   + f" | {min(x['f1'] for x in rs):.3f} | {sum(x['nodes'] == x['gt_combos'] for x in rs)}/{total} |")
+    first = next(iter(rows))
+    out += ["", f"Set by set, {first}:", "", "| episodes | seed | " + " | ".join(f"ARI {o}" for o in objects)
+            + " | kf F1 | nodes / truth |", "|---:|---:|" + "---:|" * (len(objects) + 2)]
+    for x in rows[first]:
+        out.append(f"| {x['episodes']} | {x['seed']} | " + " | ".join(f"{x['ari'][o]:.3f}" for o in objects)
+                   + f" | {x['f1']:.3f} | {x['nodes']} / {x['gt_combos']} |")
+    return "\n".join(out) + "\n"
+
+
 RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section,
-          "replay_ceiling": replay_section, "policy_goal_use": None}
+          "replay_ceiling": replay_section, "policy_goal_use": None, "symbolize_quality": symbols_section}
 SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
 
 

@@ -24,6 +24,7 @@ repeats the first and the fifth changes nothing.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]
+                                           [--json benchmarks/results/symbols-....json]
     .venv-libero/bin/python benchmarks/symbolize_quality.py --world libero   # 40 episodes, seed 9405
 
 In LIBERO (``--world libero``) the ground truth is LIBERO's BDDL predicates and play is recorded at
@@ -189,6 +190,7 @@ def main() -> None:
     ap.add_argument("--fumbles", type=float, default=0.0, help="the operator's fumble rate (vis2plan play --fumbles)")
     ap.add_argument("--data", default="runs/bench-symbols", help="where the play sets are kept")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--json", metavar="FILE", help="also write every set's figures (rendered by render_results.py)")
     ap.add_argument("--rows", default="all", help=f"comma-separated subset of the methods, by number "
                     f"(1-{len(ROWS)}: " + "; ".join(f"{i + 1} {n}" for i, n in enumerate(ROWS)) + ")")
     args = ap.parse_args()
@@ -222,7 +224,7 @@ def main() -> None:
                     cfg, _ = with_world_settings(SymbolizeConfig(objects=objects, workers=args.workers, **changes),
                                                  play, set(changes))
                     r = evaluate(play, cfg, os.path.join(tmp, "cache"))
-                    results[name].append(r)
+                    results[name].append({**r, "episodes": n, "seed": seed})
                     fps = f"{r['fps']:9.0f}" if name == rows[0] else f"{'':9s}"
                     print(f"{n:8d} {seed:5d}  {name:36s} " + " ".join(f"{r['ari'][o]:9.3f}" for o in objects)
                           + f" {r['f1']:6.3f} {r['nodes']:4d}/{r['gt_combos']:<4d} {fps}"
@@ -237,6 +239,12 @@ def main() -> None:
               f"{sum(r['nodes'] == r['gt_combos'] for r in rs)}/{total}")
     fps = [r["fps"] for r in results[rows[0]]]
     print(f"  feature extraction: {min(fps):.0f}-{max(fps):.0f} frames/s (target >= 2000 on 2 cores)")
+    if args.json:
+        from common import record, write_json
+
+        write_json(args.json, record(benchmark="symbolize_quality", world=args.world, objects=objects,
+                                     sizes=args.sizes, seeds=args.seeds, fumbles=args.fumbles, own_settings=own,
+                                     rows={name: [{**r, "meets": meets(r)} for r in rs] for name, rs in results.items()}))
 
 
 if __name__ == "__main__":

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+#: the choices of :attr:`SymbolizeConfig.repeat_keyframe`
+REPEAT_KEYFRAMES = ("first", "stillest")
+
 
 @dataclass
 class SymbolizeConfig:
@@ -73,6 +76,10 @@ class SymbolizeConfig:
     #: missed grasp, a second peak in one pause), is that stable state seen again and is dropped
     #: (needs ``link_states``)
     merge_repeats: bool = True
+    #: which of a stable state's keyframes stands for it when repeats are merged: ``first`` (the
+    #: state as first seen at rest; a later stillness in the same state is the next sub-skill's
+    #: try, such as the pause after a missed grasp) or ``stillest`` (the highest smoothed S_t)
+    repeat_keyframe: str = "first"
     #: largest number of states tried per object (silhouette chooses among 2..max_states)
     max_states: int = 8
     #: the fewest states whose silhouette is within this of the best are chosen (0: the best; a
@@ -134,6 +141,8 @@ class SymbolizeConfig:
         need("workers", lambda v: v >= 1 and v == int(v), "a whole number of at least 1")
         need("plot_episodes", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more")
         need("seed", lambda v: v >= 0 and v == int(v), "a whole number, 0 or more")
+        if self.repeat_keyframe not in REPEAT_KEYFRAMES:
+            raise SymbolizeError(f"repeat-keyframe must be {' or '.join(REPEAT_KEYFRAMES)}, not {self.repeat_keyframe!r}")
         if self.linkage not in ("average", "complete", "single"):
             raise SymbolizeError(f"linkage must be average, complete or single, not {self.linkage!r}")
 

@@ -154,8 +154,9 @@ def symbolize(play: PlayData, cfg: SymbolizeConfig, cache_dir: str | Path | None
 
     described: dict[str, dict[str, np.ndarray]] = {}  # per episode and object with parts, its views' parts
     for ep in play.episodes:
-        if cfg.merge_repeats:  # one keyframe per stable state, its stillest
-            kept, views[ep] = views[ep].without_repeats(curves[ep].smooth[curves[ep].keyframes])
+        if cfg.merge_repeats:  # one keyframe per stable state: its first, or its stillest
+            still = curves[ep].smooth[curves[ep].keyframes] if cfg.repeat_keyframe == "stillest" else None
+            kept, views[ep] = views[ep].without_repeats(still)
             curves[ep].keyframes = curves[ep].keyframes[kept]
         if cfg.min_view_px > 1 and views[ep].visible_px is not None:  # every object in sight in its view
             keep(ep, np.all([views[ep].visible_px[o] >= cfg.min_view_px for o in cfg.objects], axis=0))

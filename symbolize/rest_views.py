@@ -67,10 +67,9 @@ class RestViews:
 
     def without_repeats(self, stillness: np.ndarray | None = None) -> tuple[np.ndarray, "RestViews"]:
         """``(kept, views)``: one keyframe per stable state.  A keyframe and the :attr:`repeat` s
-        after it are one stable state; the one kept is the stillest by ``stillness`` (n,) (the
-        smoothed S_t at each keyframe; the first of equals), or the first without it: the brief
-        halt that ends a skill comes before the pause it opens, which is stiller.  The link into a
-        kept keyframe is the one into its stable state from the state before."""
+        after it are one stable state; the one kept is the first, or with ``stillness`` (n,) (the
+        smoothed S_t at each keyframe) the stillest, the first of equals.  The link into a kept
+        keyframe is the one into its stable state from the state before."""
         n = len(self.repeat)
         starts = np.nonzero(~self.repeat)[0]
         ends = np.r_[starts[1:], n]

@@ -24,6 +24,12 @@ class KitchenWorld(KitchenEnv):
     object_state_names = OBJECT_STATES
     skills = tuple(SKILLS)
     action_high = tuple(float(v) for v in ACTION_HIGH)  # |action| bounds per dimension
+    #: a lower peak prominence (0.3, not 0.6): the pauses of 0.5 s the operator makes, often hovering,
+    #: stand out from the motion around them by less than 0.6 of S_t, and the extra peaks a lower
+    #: bar lets through in one stable state are merged as its repeats; the objects' parts (the
+    #: knob: a stove under the pan shows its state by nothing else).  Measured over 15 fumbled and 9
+    #: unfumbled play sets of new seeds (docs/symbolize.md)
+    symbolize_settings = {"min_prominence": 0.3, "state_parts": True}
 
     def __init__(self, image_size: int = 128, render: bool = True):
         super().__init__(image_size=image_size, render=render)

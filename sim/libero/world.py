@@ -107,7 +107,7 @@ class LiberoWorld:
     #: halts inside a skill last 5-8 frames); the kitchen keeps the toolkit's defaults (README, "The
     #: LIBERO world")
     symbolize_settings = {"hold_rule": True, "features": "embedded:support-only", "state_parts": True,
-                          "min_view_px": 12, "robot_min_still": 10}
+                          "min_view_px": 12, "robot_min_still": 10, "repeat_keyframe": "stillest"}
     #: trials of ``vis2plan eval`` at LIBERO's 20 Hz: 600 steps for a short task and 2000 for a long
     #: one (30 s and 100 s: 300 and 1000 steps at the paper's 10 Hz, inside its 140-400 and 500-1400;
     #: a scripted sub-skill takes 60-200 steps), and the learned controller's retry after 320 steps

@@ -167,3 +167,17 @@ def test_goal_use_renders_one_table_per_recipe_with_each_seed():
     assert "| goal | seed 0 | seed 1 | mean | x | grip |" in text
     assert "| true goal | 0.0200 | 0.0400 | 0.0300 | 0.030 | 0.030 |" in text
     assert "| another sample's goal | 0.0600 | 0.0800 | 0.0700 | 0.070 | 0.070 |" in text
+
+
+def test_the_symbols_table_counts_the_sets_meeting_every_target():
+    def one(n, seed, ari, f1, nodes):
+        return {"episodes": n, "seed": seed, "ari": {"bowl": 1.0, "pan": ari}, "f1": f1, "nodes": nodes,
+                "gt_combos": 16, "meets": ari >= 0.95 and f1 >= 0.9 and nodes == 16}
+    r = {"benchmark": "symbolize_quality", "command": ["python", "benchmarks/symbolize_quality.py"], "commit": "abc",
+         "machine": {"cpus": 2}, "world": "kitchen", "objects": ["bowl", "pan"], "sizes": [6, 12], "seeds": [1],
+         "fumbles": 0.25, "rows": {"vis2plan": [one(6, 1, 1.0, 0.95, 16), one(12, 1, 0.93, 0.97, 15)],
+                                   "baseline": [one(6, 1, 0.8, 0.5, 16), one(12, 1, 0.9, 0.6, 16)]}}
+    text = render_results.symbols_section(r)
+    assert "fumbling 0.25" in text and "| vis2plan | 1/2 | 1.000 | 0.930 | 0.950 | 1/2 |" in text
+    assert "| baseline | 0/2 | 0.800 | 0.500 | 2/2 |" not in text and "| baseline | 0/2 | 1.000 | 0.800 | 0.500 | 2/2 |" in text
+    assert "| 12 | 1 | 1.000 | 0.930 | 0.970 | 15 / 16 |" in text

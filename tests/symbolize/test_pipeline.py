@@ -185,3 +185,24 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
     assert main(["symbolize", str(tiny_play), "--out", str(tmp_path / "kitchen"), *common]) == 0
     kitchen = RunDir(tmp_path / "kitchen").config()["symbolize"]
     assert (kitchen["hold_rule"], kitchen["features"], kitchen["world_settings"]) == (False, "embedded", "")
+
+
+def test_a_stable_state_seen_again_is_kept_as_first_seen_or_stillest(tmp_path):
+    """``repeat_keyframe``: of a stable state's keyframes in a row the first is kept (a later
+    stillness in that state is the next sub-skill's try: here every sub-skill is first fumbled),
+    or with ``stillest`` the highest S_t; the states kept are the same either way, and a choice it
+    does not know is one line."""
+    from sim import OperatorConfig, PlayConfig, generate_play
+
+    path = tmp_path / "fumbled.h5"
+    generate_play(PlayConfig(episodes=3, seed=5, workers=2,
+                             operator=OperatorConfig(min_skills=4, max_skills=4, fumble_prob=1.0)), path)
+    with PlayData(path) as play:
+        runs = {pick: symbolize(play, SymbolizeConfig(objects=["bowl", "pan", "stove"], repeat_keyframe=pick),
+                                cache_dir=str(tmp_path / "cache")) for pick in ("first", "stillest")}
+    first, still = ([(k.episode, k.t, k.node) for k in runs[p].graph.keyframes] for p in ("first", "stillest"))
+    assert len(first) == len(still) and first != still
+    assert all(a[0] == b[0] and a[1] <= b[1] for a, b in zip(first, still))
+    assert len(runs["first"].graph.nodes) == len(runs["stillest"].graph.nodes)
+    with pytest.raises(SymbolizeError, match="repeat-keyframe must be first or stillest"):
+        SymbolizeConfig(objects=["bowl"], repeat_keyframe="last").check()

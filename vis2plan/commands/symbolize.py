@@ -21,7 +21,7 @@ WRITES = ("out",)
 
 def add_parser(sub) -> None:
     from sim.layout import IMAGE, SEGMENTATION
-    from symbolize.config import SymbolizeConfig
+    from symbolize.config import REPEAT_KEYFRAMES, SymbolizeConfig
     from symbolize.tracks import TRACK_SOURCES
 
     d = SymbolizeConfig()
@@ -52,8 +52,9 @@ def add_parser(sub) -> None:
     g.add_argument("--sigma", type=number, default=d.sigma, help=f"Gaussian smoothing of S_t, frames (default {d.sigma})")
     g.add_argument("--nms-window", type=positive_int, default=d.nms_window,
                    help=f"minimum frames between keyframes (default {d.nms_window})")
-    g.add_argument("--min-prominence", type=number, default=d.min_prominence,
-                   help=f"minimum peak prominence of smoothed S_t (default {d.min_prominence})")
+    g.add_argument("--min-prominence", type=number, default=None,
+                   help=f"minimum peak prominence of smoothed S_t (default {d.min_prominence}, or what the "
+                        f"dataset's world asks for: the kitchen 0.3)")
     g.add_argument("--min-width", type=number, default=d.min_width,
                    help=f"minimum peak width in frames (default {d.min_width})")
     g.add_argument("--robot-weight", type=number, default=d.robot_weight,
@@ -94,6 +95,11 @@ def add_parser(sub) -> None:
                    help="keep a keyframe that shows every object as the keyframe before it did (by "
                         "default it is that stable state seen again, e.g. a pause after a missed grasp, "
                         "and is dropped)")
+    g.add_argument("--repeat-keyframe", choices=REPEAT_KEYFRAMES, default=None,
+                   help="the keyframe kept for a stable state seen several times in a row: its first "
+                        "(a later stillness in it is the next sub-skill's try, such as the pause after a "
+                        f"missed grasp) or its stillest (default {d.repeat_keyframe}, or what the dataset's "
+                        "world asks for: LIBERO stillest)")
     g.add_argument("--max-states", type=positive_int, default=d.max_states,
                    help=f"largest number of states tried per object (default {d.max_states})")
     g.add_argument("--min-silhouette", type=number, default=d.min_silhouette,
@@ -127,9 +133,11 @@ def run(args) -> int:
     # what the command line gave; the rest may come from the dataset's world, once it is read
     given = {k: v for k, v in (("features", args.features), ("hold_rule", args.hold_rule),
                                ("state_parts", args.state_parts), ("min_view_px", args.min_view_px),
-                               ("robot_min_still", args.robot_min_still)) if v is not None}
+                               ("robot_min_still", args.robot_min_still),
+                               ("min_prominence", args.min_prominence),
+                               ("repeat_keyframe", args.repeat_keyframe)) if v is not None}
     cfg = SymbolizeConfig(objects=args.objects, tracks=args.tracks, sigma=args.sigma,
-                          nms_window=args.nms_window, min_prominence=args.min_prominence,
+                          nms_window=args.nms_window,
                           min_width=args.min_width, robot_weight=args.robot_weight, robot_speed=args.robot_speed,
                           robot_still=args.robot_still,
                           hold_low=args.hold_low, hold_high=args.hold_high,

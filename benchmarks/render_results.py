@@ -326,6 +326,33 @@ def goal_use_groups(results: list[dict]) -> list[list[dict]]:
     return [sorted(g, key=lambda r: (r.get("policy_seed") is None, r.get("policy_seed"))) for g in groups.values()]
 
 
+def _symbols_rows(r: dict) -> list[str]:
+    """Per method of a symbolize_quality result: the sets meeting every target, the worst figures."""
+    objects, rows = r["objects"], r["rows"]
+    total = len(next(iter(rows.values())))
+    out = ["| method | sets meeting every target | " + " | ".join(f"worst ARI {o}" for o in objects)
+           + " | worst F1 | nodes exact |", "|---|---:|" + "---:|" * (len(objects) + 2)]
+    for name, rs in rows.items():
+        out.append(f"| {name} | {sum(x['meets'] for x in rs)}/{total} | "
+                   + " | ".join(f"{min(x['ari'][o] for x in rs):.3f}" for o in objects)
+                   + f" | {min(x['f1'] for x in rs):.3f} | {sum(x['nodes'] == x['gt_combos'] for x in rs)}/{total} |")
+    return out
+
+
+def symbols_headline(results: list[dict]) -> str:
+    """The README's symbol tables: each symbolize_quality result's methods, worst figures over its sets."""
+    out = []
+    for r in results:
+        if r["benchmark"] != "symbolize_quality":
+            continue
+        n = len(next(iter(r["rows"].values())))
+        fumbled = f", the operator fumbling {r['fumbles']:g} of its sub-skills" if r.get("fumbles") else ""
+        out += [f"*{WORLD_NAMES.get(r.get('world'), r.get('world', '?'))}, {n} play sets of "
+                f"{', '.join(map(str, r['sizes']))} episodes, seeds {', '.join(map(str, r['seeds']))}{fumbled} "
+                f"(`{_command(r)}`; each set: [results](docs/results.md)):*", ""] + _symbols_rows(r) + [""]
+    return "\n".join(out).rstrip("\n")
+
+
 def symbols_section(r: dict) -> str:
     """A symbolize_quality.py result: per method, how many play sets met every target and the worst
     figures; then the first method's figures set by set."""
@@ -337,12 +364,7 @@ def symbols_section(r: dict) -> str:
            f"From {_made(r)}: play seeds {', '.join(map(str, r['seeds']))}, {', '.join(map(str, r['sizes']))} "
            "episodes each. Targets on every set: ARI >= 0.95 per object, keyframe F1 >= 0.9, nodes = the "
            "ground truth's state combinations at rest.", "",
-           "| method | sets meeting every target | " + " | ".join(f"worst ARI {o}" for o in objects)
-           + " | worst F1 | nodes exact |", "|---|---:|" + "---:|" * (len(objects) + 2)]
-    for name, rs in rows.items():
-        out.append(f"| {name} | {sum(x['meets'] for x in rs)}/{total} | "
-                   + " | ".join(f"{min(x['ari'][o] for x in rs):.3f}" for o in objects)
-                   + f" | {min(x['f1'] for x in rs):.3f} | {sum(x['nodes'] == x['gt_combos'] for x in rs)}/{total} |")
+           ] + _symbols_rows(r)
     first = next(iter(rows))
     out += ["", f"Set by set, {first}:", "", "| episodes | seed | " + " | ".join(f"ARI {o}" for o in objects)
             + " | kf F1 | nodes / truth |", "|---:|---:|" + "---:|" * (len(objects) + 2)]
@@ -355,6 +377,7 @@ def symbols_section(r: dict) -> str:
 RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section,
           "replay_ceiling": replay_section, "policy_goal_use": None, "symbolize_quality": symbols_section}
 SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
+SYMBOLS_BEGIN, SYMBOLS_END = "<!-- symbols:begin (benchmarks/render_results.py) -->", "<!-- symbols:end -->"
 
 
 def results_page(results: list[dict]) -> str:
@@ -422,6 +445,8 @@ def main(argv: list[str] | None = None) -> int:
     readme = with_headline(readme_path.read_text(), headline(results))
     if skills_groups(results):
         readme = with_headline(readme, skills_headline(results), SKILLS_BEGIN, SKILLS_END)
+    if SYMBOLS_BEGIN in readme:
+        readme = with_headline(readme, symbols_headline(results), SYMBOLS_BEGIN, SYMBOLS_END)
     stale = [p.relative_to(root).as_posix() for p, text in ((page_path, page), (readme_path, readme))
              if not p.exists() or p.read_text() != text]
     if args.check:

@@ -18,9 +18,9 @@ keyframe), the paper's objects-only S_t (``robot_weight=0``) as a baseline, the 
 objects' parts (:mod:`symbolize.parts`: links needing a part in sight, parts clustered beside the
 features, keyframes dropped whose views show none of an object's parts or an object by fewer than
 12 pixels) and the toolkit's defaults.  Every row starts from the world's own settings, as
-``vis2plan symbolize`` does (the kitchen has none; LIBERO's are the hold rule, support-only
-surroundings, the parts and a robot still for 0.5 s at its 20 Hz), so in the kitchen the last row
-repeats the first and the fifth changes nothing.
+``vis2plan symbolize`` does (the kitchen's are a peak prominence of 0.3 and the parts; LIBERO's
+the hold rule, support-only surroundings, the parts, a robot still for 0.5 s at its 20 Hz and a
+stable state's stillest keyframe), so the last row is the toolkit's prominence of 0.6 without parts.
 
     python benchmarks/symbolize_quality.py [--sizes 6,12,20,40,120] [--seeds 9001,9002,9003]
                                            [--fumbles 0.25] [--data runs/bench-symbols] [--rows 1,3]

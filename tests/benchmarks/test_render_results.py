@@ -181,3 +181,6 @@ def test_the_symbols_table_counts_the_sets_meeting_every_target():
     assert "fumbling 0.25" in text and "| vis2plan | 1/2 | 1.000 | 0.930 | 0.950 | 1/2 |" in text
     assert "| baseline | 0/2 | 0.800 | 0.500 | 2/2 |" not in text and "| baseline | 0/2 | 1.000 | 0.800 | 0.500 | 2/2 |" in text
     assert "| 12 | 1 | 1.000 | 0.930 | 0.970 | 15 / 16 |" in text
+    head = render_results.symbols_headline([r, _seeds_result()])
+    assert "Kitchen, 2 play sets of 6, 12 episodes, seeds 1, the operator fumbling 0.25" in head
+    assert "| vis2plan | 1/2 | 1.000 | 0.930 | 0.950 | 1/2 |" in head and "| 12 | 1 |" not in head

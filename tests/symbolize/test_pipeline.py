@@ -162,8 +162,8 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
 
     asked = symbolize_settings("libero")
     assert asked == {"hold_rule": True, "features": "embedded:support-only", "state_parts": True, "min_view_px": 12,
-                     "robot_min_still": 10}
-    assert symbolize_settings("kitchen") == {}
+                     "robot_min_still": 10, "repeat_keyframe": "stillest"}
+    assert symbolize_settings("kitchen") == {"min_prominence": 0.3, "state_parts": True}
 
     def as_libero(f):
         args = json.loads(f["data"].attrs["env_args"])
@@ -176,15 +176,21 @@ def test_a_worlds_own_settings_fill_in_what_the_command_line_leaves_unset(tiny_p
     assert (taken["hold_rule"], taken["features"], taken["state_parts"], taken["min_view_px"],
             taken["robot_min_still"], taken["world_settings"]) == (True, "embedded:support-only", True, 12, 10, "libero")
     assert "libero play: symbolizing with its world's settings --hold-rule, --features embedded:support-only, " \
-           "--state-parts, --min-view-px 12, --robot-min-still 10" in capsys.readouterr().err
+           "--state-parts, --min-view-px 12, --robot-min-still 10, --repeat-keyframe stillest" in capsys.readouterr().err
     assert main(["symbolize", str(libero), "--out", str(tmp_path / "told"), "--no-hold-rule", "--features", "embedded",
-                 "--no-state-parts", "--min-view-px", "1", "--robot-min-still", "5", *common]) == 0
+                 "--no-state-parts", "--min-view-px", "1", "--robot-min-still", "5", "--repeat-keyframe", "first",
+                 *common]) == 0
     told = RunDir(tmp_path / "told").config()["symbolize"]
-    assert (told["hold_rule"], told["features"], told["robot_min_still"], told["world_settings"]) == \
-        (False, "embedded", 5, "")
+    assert (told["hold_rule"], told["features"], told["robot_min_still"], told["repeat_keyframe"],
+            told["world_settings"]) == (False, "embedded", 5, "first", "")
     assert main(["symbolize", str(tiny_play), "--out", str(tmp_path / "kitchen"), *common]) == 0
     kitchen = RunDir(tmp_path / "kitchen").config()["symbolize"]
-    assert (kitchen["hold_rule"], kitchen["features"], kitchen["world_settings"]) == (False, "embedded", "")
+    assert (kitchen["hold_rule"], kitchen["features"], kitchen["min_prominence"], kitchen["state_parts"],
+            kitchen["world_settings"]) == (False, "embedded", 0.3, True, "kitchen")
+    assert main(["symbolize", str(tiny_play), "--out", str(tmp_path / "kitchen-told"), "--min-prominence", "0.6",
+                 "--no-state-parts", *common]) == 0
+    told = RunDir(tmp_path / "kitchen-told").config()["symbolize"]
+    assert (told["min_prominence"], told["state_parts"], told["world_settings"]) == (0.6, False, "")
 
 
 def test_a_stable_state_seen_again_is_kept_as_first_seen_or_stillest(tmp_path):

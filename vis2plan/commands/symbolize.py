@@ -150,10 +150,6 @@ def run(args) -> int:
     cfg.check()
     with PlayData(args.play, image_key=args.image_key, segmentation_key=args.segmentation_key) as play:
         cfg, taken = with_world_settings(cfg, play, set(given))
-        if taken:
-            print(f"{cfg.world_settings} play: symbolizing with its world's settings "
-                  f"{', '.join(_flag(k, v) for k, v in taken.items())} (give them on the command line to change)",
-                  file=sys.stderr)
         from tqdm import tqdm  # the heavy imports come after the cheap checks
 
         from symbolize import check_inputs, symbol_pictures, symbolize
@@ -162,6 +158,10 @@ def run(args) -> int:
         check_inputs(play, cfg)  # before anything is created or drawn
         run = RunDir(args.out, create=True)
         run.check_symbols_can_change()  # before the features are computed, not after
+        if taken:  # said once the input is known good: a bad input's error stays the only line
+            print(f"{cfg.world_settings} play: symbolizing with its world's settings "
+                  f"{', '.join(_flag(k, v) for k, v in taken.items())} (give them on the command line to change)",
+                  file=sys.stderr)
         with executor_from_args(args) as ex, \
                 tqdm(total=len(play.episodes), unit="ep", desc="features", file=sys.stderr) as bar:
 

@@ -326,6 +326,10 @@ def goal_use_groups(results: list[dict]) -> list[list[dict]]:
     return [sorted(g, key=lambda r: (r.get("policy_seed") is None, r.get("policy_seed"))) for g in groups.values()]
 
 
+def _fumbled(r: dict) -> str:
+    return f", the operator fumbling {r['fumbles']:g} of its sub-skills" if r.get("fumbles") else ""
+
+
 def _symbols_rows(r: dict) -> list[str]:
     """Per method of a symbolize_quality result: the sets meeting every target, the worst figures."""
     objects, rows = r["objects"], r["rows"]
@@ -346,9 +350,8 @@ def symbols_headline(results: list[dict]) -> str:
         if r["benchmark"] != "symbolize_quality":
             continue
         n = len(next(iter(r["rows"].values())))
-        fumbled = f", the operator fumbling {r['fumbles']:g} of its sub-skills" if r.get("fumbles") else ""
         out += [f"*{WORLD_NAMES.get(r.get('world'), r.get('world', '?'))}, {n} play sets of "
-                f"{', '.join(map(str, r['sizes']))} episodes, seeds {', '.join(map(str, r['seeds']))}{fumbled} "
+                f"{', '.join(map(str, r['sizes']))} episodes, seeds {', '.join(map(str, r['seeds']))}{_fumbled(r)} "
                 f"(`{_command(r)}`; each set: [results](docs/results.md)):*", ""] + _symbols_rows(r) + [""]
     return "\n".join(out).rstrip("\n")
 
@@ -358,9 +361,8 @@ def symbols_section(r: dict) -> str:
     figures; then the first method's figures set by set."""
     objects, rows = r["objects"], r["rows"]
     total = len(next(iter(rows.values())))
-    fumbled = f", the operator fumbling {r['fumbles']:g} of its sub-skills" if r.get("fumbles") else ""
     out = [f"## {WORLD_NAMES.get(r.get('world'), r.get('world', '?'))}: symbols against the ground truth, "
-           f"{total} play sets{fumbled}", "",
+           f"{total} play sets{_fumbled(r)}", "",
            f"From {_made(r)}: play seeds {', '.join(map(str, r['seeds']))}, {', '.join(map(str, r['sizes']))} "
            "episodes each. Targets on every set: ARI >= 0.95 per object, keyframe F1 >= 0.9, nodes = the "
            "ground truth's state combinations at rest.", "",

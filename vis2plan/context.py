@@ -218,11 +218,11 @@ class RunContext:
             import torch
 
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        space = ckpt["config"].get("action_space", "position")
-        if workspace_m is not None and space != "position":
-            raise RunError(f"--workspace bounds position targets; this policy predicts {space} chunks")
-        return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views, carry_m=carry_m,
-                      workspace=None if workspace_m is None else self.workspace(workspace_m))
+        try:
+            return Policy(ckpt, views=DEFAULT_VIEWS if views is None else views, carry_m=carry_m,
+                          workspace=None if workspace_m is None else self.workspace(workspace_m))
+        except ValueError as e:  # settings the policy refuses (a bound on a delta policy): one line
+            raise RunError(str(e)) from None
 
     def closed_loop(self, method: str, controller: str, planner: str, quiet: bool = True,
                     retry_after: int | None = None, views: int | None = None, timeout: float | None = None,

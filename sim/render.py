@@ -46,16 +46,22 @@ def _close_all() -> None:
 
 
 class CameraRenderer:
-    """Renders ``camera`` of ``model`` at ``size`` x ``size``."""
+    """Renders ``camera`` of ``model`` at ``size`` x ``size`` (or ``(width, height)``).
 
-    def __init__(self, model: mujoco.MjModel, camera: str, size: int, geom_instance: np.ndarray,
+    ``frustum``, if set, is ``near -> (centre, half width, bottom, top)``: the projection of a
+    calibrated camera's intrinsics (:mod:`track.robot`), in place of the model camera's ``fovy``."""
+
+    frustum = None
+
+    def __init__(self, model: mujoco.MjModel, camera: str, size: int | tuple[int, int], geom_instance: np.ndarray,
                  hidden_groups: tuple[int, ...] = (), site_instance: np.ndarray | None = None):
-        if size > model.vis.global_.offwidth or size > model.vis.global_.offheight:
-            raise ValueError(f"image size {size} exceeds the model's offscreen buffer "
+        W, H = (size, size) if isinstance(size, int) else size
+        if W > model.vis.global_.offwidth or H > model.vis.global_.offheight:
+            raise ValueError(f"image size {W}x{H} exceeds the model's offscreen buffer "
                              f"({model.vis.global_.offwidth}x{model.vis.global_.offheight})")
         self.model = model
         self.size = size
-        self._gl = _gl_context_class()(size, size)
+        self._gl = _gl_context_class()(W, H)
         global _AT_EXIT
         if not _AT_EXIT:  # after the first context: atexit runs it before mujoco's eglTerminate
             atexit.register(_close_all)
@@ -71,9 +77,9 @@ class CameraRenderer:
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._camera = self._cam.fixedcamid = model.camera(camera).id
-        self._rect = mujoco.MjrRect(0, 0, size, size)
-        self._rgb = np.empty((size, size, 3), np.uint8)
-        self._ids = np.empty((size, size, 3), np.uint8)
+        self._rect = mujoco.MjrRect(0, 0, W, H)
+        self._rgb = np.empty((H, W, 3), np.uint8)
+        self._ids = np.empty((H, W, 3), np.uint8)
         self._geom_instance = geom_instance  # geom id -> instance id
         self._site_instance = site_instance  # site id -> instance id (a site drawn as part of an object)
         self._scene_lut = np.zeros(self._scene.maxgeom + 1, np.int16)
@@ -83,17 +89,23 @@ class CameraRenderer:
         self._gl.make_current()
 
     def render(self, data: mujoco.MjData, segmentation: bool = True,
-               camera: int | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+               camera: int | None = None, rgb: bool = True) -> tuple[np.ndarray | None, np.ndarray | None]:
         """``(rgb (H, W, 3) uint8, segmentation (H, W) int16)`` of the current ``data``
-        (segmentation None when not asked for: one pass instead of two), seen by this renderer's
-        camera or by another fixed camera id (one GL context for several cameras)."""
+        (segmentation None when not asked for, rgb None with ``rgb=False``: one pass instead of
+        two), seen by this renderer's camera or by another fixed camera id (one GL context for
+        several cameras)."""
         self._make_current()
         self._cam.fixedcamid = self._camera if camera is None else camera
         scn = self._scene
         mujoco.mjv_updateScene(self.model, data, self._opt, None, self._cam,
                                mujoco.mjtCatBit.mjCAT_ALL, scn)
-        mujoco.mjr_render(self._rect, scn, self._ctx)
-        mujoco.mjr_readPixels(self._rgb, None, self._rect, self._ctx)
+        if self.frustum is not None:
+            for eye in scn.camera:
+                eye.frustum_center, eye.frustum_width, eye.frustum_bottom, eye.frustum_top = \
+                    self.frustum(eye.frustum_near)
+        if rgb:
+            mujoco.mjr_render(self._rect, scn, self._ctx)
+            mujoco.mjr_readPixels(self._rgb, None, self._rect, self._ctx)
         if not segmentation:
             return self._rgb[::-1].copy(), None
         scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
@@ -117,7 +129,7 @@ class CameraRenderer:
             seg = lut[ids[:, :, 0]]
         else:
             seg = lut[ids[:, :, 0].astype(np.int32) | (ids[:, :, 1].astype(np.int32) << 8)]
-        return self._rgb[::-1].copy(), seg
+        return (self._rgb[::-1].copy() if rgb else None), seg
 
     def close(self) -> None:
         """Free the GL resources, with this renderer's own context current: freeing them under

@@ -48,6 +48,7 @@ class MarkedFrame:
     labels: np.ndarray
     objects: list[str]
     robot: bool
+    robot_box: tuple[int, int, int, int] | None = None  # the robot's mark's box (x0, y0, x1, y1), if marked
 
 
 def _number_list(v, n: int | None, what: str, where: str) -> list[float]:
@@ -82,8 +83,9 @@ def grabcut(image: np.ndarray, init: np.ndarray, rect: tuple[int, int, int, int]
 
 
 def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarray | None = None,
-                seed: int = 0) -> np.ndarray:
-    """The mask one mark gives on ``image`` (H, W, 3)."""
+                seed: int = 0, exclude: np.ndarray | None = None) -> np.ndarray:
+    """The mask one mark gives on ``image`` (H, W, 3); ``exclude``: pixels known not to be it
+    (the rendered robot), which GrabCut takes as surely background."""
     H, W = image.shape[:2]
     if not isinstance(mark, dict) or len(set(mark) & MARK_KEYS) != 1:
         raise MarksError(f"{where}: give exactly one of box, points or label")
@@ -108,9 +110,14 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
         x0, y0, x1, y1 = int(x0), int(y0), int(np.ceil(x1)), int(np.ceil(y1))
         init = np.full((H, W), cv2.GC_BGD, np.uint8)
         init[y0:y1, x0:x1] = cv2.GC_PR_FGD
+        if exclude is not None:
+            init[exclude] = cv2.GC_BGD
         if (x1 - x0) < 3 or (y1 - y0) < 3 or x0 == 0 and y0 == 0 and x1 == W and y1 == H:
             return init != cv2.GC_BGD
-        m = grabcut(image, init, (x0, y0, x1 - x0, y1 - y0), seed)
+        if exclude is not None and (init == cv2.GC_PR_FGD).any():
+            m = grabcut(image, init, None, seed)
+        else:
+            m = grabcut(image, init, (x0, y0, x1 - x0, y1 - y0), seed)
         return m if m.any() else init != cv2.GC_BGD
     pts = mark["points"]
     if not isinstance(pts, list) or not pts:
@@ -124,15 +131,20 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
     pad = max(6, int(0.5 * max(np.ptp(xi), np.ptp(yi))))
     init = np.full((H, W), cv2.GC_BGD, np.uint8)
     init[max(0, yi.min() - pad):yi.max() + pad + 1, max(0, xi.min() - pad):xi.max() + pad + 1] = cv2.GC_PR_FGD
+    if exclude is not None:
+        init[exclude] = cv2.GC_BGD
     for x, y in zip(xi, yi):
         cv2.circle(init, (int(x), int(y)), 1, int(cv2.GC_FGD), -1)
     return grabcut(image, init, None, seed)
 
 
 def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int, int], episodes: list[str],
-               seed: int = 0) -> list[MarkedFrame]:
+               seed: int = 0, robot_mask_of=None) -> list[MarkedFrame]:
     """The marked frames of the JSON file ``path`` for ``objects``; ``image_of(episode, frame)``
-    reads a frame of the dataset, ``shape`` its (H, W), ``episodes`` its episode names."""
+    reads a frame of the dataset, ``shape`` its (H, W), ``episodes`` its episode names.
+    ``robot_mask_of(episode, frame)``: the robot's rendered mask there (:mod:`track.robot`), if
+    known: then the robot is its pixels (its own mark, if any, only checks the calibration) and no
+    object's mark takes them."""
     path = Path(path)
     if not path.is_file():
         raise MarksError(f"marks file {path} does not exist")
@@ -202,16 +214,30 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
             raise MarksError(f"{where}: a mark for {short(str(extra[0]))}, which --objects does not name "
                              f"({', '.join(objects)})")
         labels = np.zeros((H, W), np.int8)
+        rendered = robot_mask_of(ep, t) if robot_mask_of is not None else None
         for k, o in enumerate(objects):
-            m = object_mask(image, marks[o], f"{where}: {o}", label_image, seed)
+            m = object_mask(image, marks[o], f"{where}: {o}", label_image, seed, exclude=rendered)
             labels[m & (labels == 0)] = k + 1
-        robot = ROBOT in f
-        if robot:
+        robot = ROBOT in f or rendered is not None
+        robot_box = None
+        if ROBOT in f:
             m = object_mask(image, f[ROBOT], f"{where}: robot", label_image, seed)
-            labels[m & (labels == 0)] = len(objects) + 1
+            box = f[ROBOT].get("box") if isinstance(f[ROBOT], dict) else None
+            ys, xs = np.nonzero(m)
+            robot_box = (tuple(int(np.ceil(v)) if i > 1 else int(v) for i, v in enumerate(box)) if box is not None
+                         else (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1))
+            if rendered is None:
+                labels[m & (labels == 0)] = len(objects) + 1
+        if rendered is not None:
+            from track.robot import check_against_box
+
+            if robot_box is not None:
+                check_against_box(rendered, robot_box, where)
+            labels[labels == len(objects) + 1] = 0
+            labels[rendered] = len(objects) + 1
         # an object's pixels go to the first mark that covers them: a box as large as the scene
         # leaves the later ones (or the background) nothing to track from
-        for k, o in enumerate([*objects, *([ROBOT] if robot else [])]):
+        for k, o in enumerate([*objects, *([ROBOT] if robot and rendered is None else [])]):
             if not (labels == k + 1).any():
                 raise MarksError(f"{where}: {o} keeps no pixel of its own: the marks before it cover it "
                                  "(a mark outlines one object or boxes it, not the scene)")
@@ -220,5 +246,5 @@ def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int,
                              "(a mark outlines one object or boxes it, not the scene)")
         if i > 0 and robot != out[0].robot:
             raise MarksError(f"{where}: mark the robot on every frame or on none")
-        out.append(MarkedFrame(ep, t, labels, list(objects), robot))
+        out.append(MarkedFrame(ep, t, labels, list(objects), robot, robot_box))
     return out

@@ -19,6 +19,12 @@ hand or another object) and its look there. Per frame:
 5. once an object the hand moved has come to rest and the hand has left it, GrabCut cuts it out
    afresh around where it is (what it lost or took while carried is mended from the image itself).
 
+With the robot's model and the camera's calibration (:mod:`track.robot`) the robot is a layer that
+needs no estimating: its exact mask, rendered from the proprioception, is given for every frame.
+Its pixels are the robot's and never an object's; an object's pixels under it are known to be
+hidden, not lost; a pixel is never given to the hand by its colour; and an object the hand touches
+moves by the hand's known motion in the image (its projected position), not by template matching.
+
 A new episode of a fixed scene starts near the marked layout: each class is found by template
 matching of its marked look near its marked place (:meth:`Propagator.start`). Numpy and OpenCV
 only; about 8 ms a frame at 128 x 128 on one core.
@@ -168,12 +174,16 @@ class _State:
     frame: int = 0
     since_moved: list = None  # per object: frames since it last moved
     pending: list = None  # per object: moved since it was last cut out at rest
+    hand: np.ndarray | None = None  # the hand's (x, y) in the image, when the robot is rendered
+    carry: list = None  # per object: the hand's motion (dy, dx) not yet applied to it (sub-pixel)
 
     def __post_init__(self):
         if self.since_moved is None:
             self.since_moved = [0] * len(self.extent)
         if self.pending is None:
             self.pending = [False] * len(self.extent)
+        if self.carry is None:
+            self.carry = [np.zeros(2) for _ in self.extent]
 
 
 class Propagator:
@@ -257,9 +267,10 @@ class Propagator:
         return self._best_shift(prev, cur, mask, fine, 1e-3 * np.abs(fine).sum(1))
 
     # ------------------------------------------------------------------ start of an episode
-    def start(self, image: np.ndarray, labels: np.ndarray | None = None) -> _State:
+    def start(self, image: np.ndarray, labels: np.ndarray | None = None, robot=None) -> _State:
         """The tracker's state at an episode's first frame: ``labels`` if the frame is marked, else
-        each class found near its marked place by its marked appearance."""
+        each class found near its marked place by its marked appearance. ``robot``: the frame's
+        rendered robot ``(mask, hand xy)``, if known."""
         image = np.ascontiguousarray(image)
         extent, look = [None], [None]
         if labels is None:
@@ -269,7 +280,7 @@ class Propagator:
             shifts = np.stack([dy.ravel(), dx.ravel()], 1)
             cost = 1e-3 * np.abs(shifts).sum(1)
             # the robot last: the objects it hides are found first, the hand paints over them
-            for c in list(range(1, self.K + 1)) + ([self.K + 1] if self.robot else []):
+            for c in list(range(1, self.K + 1)) + ([self.K + 1] if self.robot and robot is None else []):
                 m = self.marked_labels == c
                 if not m.any():
                     continue
@@ -285,12 +296,20 @@ class Propagator:
             for c in range(1, self.K + 1):
                 extent.append(labels == c)
                 look.append(image.copy())
+        hand = None
+        if robot is not None:
+            mask, hand = robot
+            labels = labels.copy()
+            labels[labels == self.K + 1] = BG
+            labels[mask] = self.K + 1
+            hand = np.asarray(hand, np.float64)
         known = labels == BG
-        return _State(labels, image, image.copy(), known, extent, look)
+        return _State(labels, image, image.copy(), known, extent, look, hand=hand)
 
     # ------------------------------------------------------------------ one frame
-    def step(self, st: _State, image: np.ndarray) -> np.ndarray:
-        """The labels of ``image``, the frame after the state's; the state is updated."""
+    def step(self, st: _State, image: np.ndarray, robot=None) -> np.ndarray:
+        """The labels of ``image``, the frame after the state's; the state is updated. ``robot``:
+        the frame's rendered robot ``(mask, hand xy)`` (then the robot is not estimated)."""
         cfg = self.cfg
         image = np.ascontiguousarray(image)
         prev, L = st.image, st.labels
@@ -303,7 +322,16 @@ class Propagator:
         score = np.full((self.n_classes, H, W), np.inf, np.float32)
         moved = np.zeros(self.n_classes, bool)
         robot_now = None
-        if R is not None:
+        given = robot is not None
+        if given:  # the robot rendered from its model: exact, nothing to estimate
+            robot_now, hand_xy = robot
+            hand_xy = np.asarray(hand_xy, np.float64)
+            motion = (hand_xy - st.hand)[::-1] if st.hand is not None else np.zeros(2)  # (dy, dx)
+            st.hand = hand_xy
+            m = L == R
+            moved[R] = bool(np.abs(motion).max() > 0.05) or bool((m != robot_now).any())
+            near_hand = _dilate(m | robot_now, cfg.touch)
+        elif R is not None:
             m = L == R
             dy = dx = 0
             if m.any() and changed.any():
@@ -319,11 +347,18 @@ class Propagator:
                 continue
             seen = L == c
             dy = dx = 0
+            touching = R is not None and moved[R] and near_hand[E].any()
+            if given:  # the hand's known motion since the object last moved with it (sub-pixel)
+                total = st.carry[c] + motion if touching else np.zeros(2)
             if R is None:
                 candidates, cost = self._shifts, self._shift_cost
-            elif moved[R] and near_hand[E].any() and seen.sum() >= cfg.min_seen * E.sum():
+            elif touching and seen.sum() >= cfg.min_seen * E.sum() and not (given and (np.round(total) == 0).all()):
                 # an object moves only with the hand touching it, and as the hand does
-                candidates, cost = np.array([hand]), np.zeros(1)
+                if given:  # carried by the hand's known motion (a whole pixel at least), give or take one
+                    candidates = self._fine + np.round(total).astype(int)
+                    cost = 1e-3 * np.abs(candidates - total).sum(1)
+                else:
+                    candidates, cost = np.array([hand]), np.zeros(1)
             else:
                 candidates = None
             if candidates is not None and changed[_dilate(E, cfg.search)].any():
@@ -334,6 +369,13 @@ class Propagator:
                     stay = self._best_shift(A, image, seen, self._zero, self._zero_cost)[2]
                     if stay - sc < cfg.move_margin:
                         dy = dx = 0
+            if given:
+                # moved: what is left of the hand's motion is kept; not moved while the hand moved
+                # clearly: not carried (the hand reaching past it); else the motion adds up
+                if dy or dx:
+                    st.carry[c] = total - (dy, dx)
+                else:
+                    st.carry[c] = total if np.abs(total).max() <= 1.5 else np.zeros(2)
             if dy or dx:
                 moved[c] = True
                 E = st.extent[c] = _shift(E, dy, dx, False)
@@ -347,7 +389,10 @@ class Propagator:
         # a class's colours count too: a decade less likely than the likeliest class costs
         # ``colour_weight`` (the hand's pixels do not become the pan's because both moved alike)
         logp = self.colours.logp[:, colour]  # (classes, H, W)
-        score[1:] += cfg.colour_weight * (logp.max(0) - logp[1:])
+        # with the robot given, a colour the fingers have counts against no object: the hand's
+        # pixels are known, and grey fingers are no reason to doubt a grey pan
+        likeliest = logp[:R].max(0) if given else logp.max(0)
+        score[1:] += cfg.colour_weight * (likeliest - logp[1:])
         best = score.argmin(0)
         best_score = np.take_along_axis(score, best[None], 0)[0]
         new = np.where(best_score < 1, best, -1).astype(np.int8)
@@ -363,22 +408,36 @@ class Propagator:
             allowed = np.zeros_like(p, bool)
             allowed[BG] = True
             holds = np.zeros(len(ys), bool)  # the previous label's class still covers the pixel
-            if R is not None:
+            if R is not None and not given:
                 allowed[R] = True  # what changed unexplained is most often the hand
                 holds |= (prev_lab == R) & robot_now[ys, xs]
+            inside = np.zeros(len(ys), np.int8)  # uncovered inside an object's outline: likely it
             for c in range(1, K + 1):
                 E = st.extent[c]
                 allowed[c] = _dilate(E, cfg.reach)[ys, xs]
                 holds |= (prev_lab == c) & E[ys, xs]
+                if given and E.any():
+                    # a pixel the hand or a carried object uncovers within an object's convex outline
+                    # (the burner under a pan lifted off the stove) may be that object's, seen now
+                    hull = np.zeros(E.shape, np.uint8)
+                    cv2.fillConvexPoly(hull, cv2.convexHull(np.argwhere(E)[:, ::-1].astype(np.int32)), 1)
+                    there = hull[ys, xs].astype(bool) & (prev_lab != BG) & (prev_lab != c)
+                    allowed[c] |= there
+                    inside[there & (inside == 0)] = c
             holds |= prev_lab == BG
             p = np.where(allowed, p, 0)
             p[prev_lab[holds], np.nonzero(holds)[0]] *= cfg.stickiness
-            fallback = np.where(holds, prev_lab, BG)
+            fallback = np.where(holds, prev_lab, np.where(inside > 0, inside, BG))
             new[ys, xs] = np.where(p.max(0) < 1e-6, fallback, p.argmax(0))
-        new = self._clean(new)
+        if given:  # the robot's pixels are its own, and no other pixel is the robot's
+            new[(new == R) & ~robot_now] = BG
+            new[robot_now] = R
+        new = self._clean(new, robot_now if given else None)
         st.frame += 1
         if st.frame % cfg.refind_every == 0:
             new = self._refind(st, image, new)
+            if given:
+                new[robot_now] = R
         # layers: an object's extent is where it is seen and where something stands in front of
         # it; only an object moved lately loses the pixels that show background (the pan slid into
         # the shelf): a resting one keeps its extent, to be seen there again
@@ -400,7 +459,7 @@ class Propagator:
                     st.pending[c] = True
                 elif st.pending[c] and st.since_moved[c] >= cfg.settle:
                     if not (hand & _dilate(st.extent[c], cfg.settle_cut + 2)).any():
-                        new = self._cut(st, image, new, c)
+                        new = self._cut(st, image, new, c, robot_now if given else None)
                         st.pending[c] = False
         # the background memory learns what it sees where nothing else is, where it had not seen
         # the background before or sees it as it was (a hand just as grey as the wall behind it,
@@ -411,17 +470,19 @@ class Propagator:
         st.labels, st.image = new, image
         return new
 
-    def track(self, images: np.ndarray, t0: int = 0, labels: np.ndarray | None = None) -> np.ndarray:
+    def track(self, images: np.ndarray, t0: int = 0, labels: np.ndarray | None = None, robot=None) -> np.ndarray:
         """(T, H, W) int8 labels of ``images`` (T, H, W, 3), followed forward and backward from
-        frame ``t0``, whose labels are ``labels`` (None: laid out by :meth:`start`)."""
+        frame ``t0``, whose labels are ``labels`` (None: laid out by :meth:`start`). ``robot``:
+        the rendered robot of every frame, ``(masks (T, H, W) bool, hand (T, 2) xy)``, or None."""
         out = np.zeros(images.shape[:3], np.int8)
+        at = (lambda t: None) if robot is None else (lambda t: (robot[0][t], robot[1][t]))
         for k, order in enumerate((range(t0 + 1, len(images)), range(t0 - 1, -1, -1))):
             if k and not order:
                 break
-            st = self.start(images[t0], labels)
+            st = self.start(images[t0], labels, at(t0))
             out[t0] = st.labels
             for t in order:
-                out[t] = self.step(st, images[t])
+                out[t] = self.step(st, images[t], at(t))
         return out
 
     def _refind(self, st: _State, image: np.ndarray, new: np.ndarray) -> np.ndarray:
@@ -473,7 +534,7 @@ class Propagator:
             st.extent[c] = E
         return new
 
-    def _cut(self, st: _State, image: np.ndarray, new: np.ndarray, c: int) -> np.ndarray:
+    def _cut(self, st: _State, image: np.ndarray, new: np.ndarray, c: int, robot: np.ndarray | None = None) -> np.ndarray:
         """Object ``c``, come to rest, cut out afresh by GrabCut within ``settle_cut`` pixels of
         where it is: its seen pixels (eroded) surely its, its extent probably, the band around
         probably not, the hand surely not. Pixels it gives up go to another object whose extent
@@ -508,21 +569,23 @@ class Propagator:
             new[lost] = give
         st.extent[c] = fg
         st.look[c][fg] = image[fg]
-        return self._clean(new)
+        return self._clean(new, robot)
 
-    def _clean(self, labels: np.ndarray) -> np.ndarray:
+    def _clean(self, labels: np.ndarray, robot: np.ndarray | None = None) -> np.ndarray:
         """Each class keeps its main pieces: a piece under ``min_piece`` of its largest is given
         to the background (strays grown by colour next to the hand, a resting object the hand's
-        label took for a while: the hand is one piece)."""
-        for c in range(1, self.n_classes):
-            m = (labels == c).astype(np.uint8)
+        label took for a while: the hand is one piece). A rendered ``robot`` mask is left as it is,
+        and an object's pieces it separates (the hand lying across the stove) are one piece."""
+        for c in range(1, self.n_classes - int(robot is not None)):
+            own = labels == c
+            m = (own | robot if robot is not None else own).astype(np.uint8)
             n, comp, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
             if n <= 2:
                 continue
-            areas = stats[1:, cv2.CC_STAT_AREA]
+            areas = np.bincount(comp[own], minlength=n)[1:] if robot is not None else stats[1:, cv2.CC_STAT_AREA]
             small = np.nonzero(areas < self.cfg.min_piece * areas.max())[0] + 1
             if len(small):
-                labels[np.isin(comp, small)] = BG
+                labels[np.isin(comp, small) & own] = BG
         return labels
 
 
@@ -532,6 +595,7 @@ class PropagateMethod:
     laid out as the dataset's marked frame shows."""
 
     name = "propagate"
+    takes_robot = True  # a rendered robot (--robot-model) is a layer it need not estimate
 
     def __init__(self, arg: str | None, marks: list, marked_images: list[np.ndarray], settings: dict | None = None,
                  seed: int = 0):
@@ -548,9 +612,11 @@ class PropagateMethod:
     def describe(self) -> dict:
         return {"settings": self.cfg.to_dict()}
 
-    def track_episode(self, images: np.ndarray, marked=None) -> np.ndarray:
-        """(T, H, W) int8 labels of the episode's frames ``images`` (T, H, W, 3)."""
+    def track_episode(self, images: np.ndarray, marked=None, robot=None) -> np.ndarray:
+        """(T, H, W) int8 labels of the episode's frames ``images`` (T, H, W, 3); ``robot``: its
+        rendered robot ``(masks, hand xy)`` (:class:`track.robot.RobotRenderer`), or None."""
         if marked is None:
-            return self.dataset_mark.track(images)
+            return self.dataset_mark.track(images, robot=robot)
         mark, image = self.marks[marked.episode]
-        return Propagator(image, mark.labels, self.n_objects, self.robot, self.cfg).track(images, mark.frame, mark.labels)
+        return Propagator(image, mark.labels, self.n_objects, self.robot, self.cfg).track(images, mark.frame,
+                                                                                           mark.labels, robot)

@@ -51,11 +51,19 @@ class TrackConfig:
     workers: int = 2
     seed: int = 0
     settings: dict = field(default_factory=dict)  # the method's own settings, by name
+    #: the robot's model (MJCF or URDF) and the camera's calibration file (:mod:`track.robot`):
+    #: the robot's mask is then rendered from the proprioception, not estimated ("": marks only)
+    robot_model: str = ""
+    camera: str = ""
+    proprio: list[str] = field(default_factory=list)  # the proprioception keys ([]: the model's default)
 
     def to_dict(self) -> dict:
-        return {"objects": list(self.objects), "marks": str(self.marks), "method": self.method,
-                "image_key": self.image_key, "segmentation_key": self.segmentation_key, "seed": self.seed,
-                "settings": dict(self.settings)}
+        out = {"objects": list(self.objects), "marks": str(self.marks), "method": self.method,
+               "image_key": self.image_key, "segmentation_key": self.segmentation_key, "seed": self.seed,
+               "settings": dict(self.settings)}
+        if self.robot_model or self.camera:
+            out.update(robot_model=str(self.robot_model), camera=str(self.camera), proprio=list(self.proprio))
+        return out
 
 
 def split_method(spec: str) -> tuple[str, str | None]:
@@ -81,9 +89,12 @@ def make_method(spec: str, marks: list[MarkedFrame], marked_images: list[np.ndar
     return cls(arg, marks, marked_images, settings=settings, seed=seed, objects=objects)
 
 
-def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path | None, marks: list[MarkedFrame]) -> str:
+def _digest(play: PlayData, cfg: TrackConfig, marks_path: Path | None, marks: list[MarkedFrame], robot=None) -> str:
     st = os.stat(play.path)
     blob = {"data": [str(Path(play.path).resolve()), st.st_size, st.st_mtime_ns], **cfg.to_dict()}
+    if robot is not None:  # the files' contents decide the masks, not their names
+        blob["robot"] = [hashlib.sha1(Path(f).read_bytes()).hexdigest() for f in (robot.model, robot.camera)]
+        blob["proprio"] = list(robot.proprio)
     if marks_path is not None:
         blob["marks_sha"] = hashlib.sha1(marks_path.read_bytes()).hexdigest()
         # the masks the marks made (from their label images too): only files the marks name count,
@@ -98,21 +109,28 @@ _W: dict = {}
 
 
 def _init(path: str, image_key: str, spec: str, marks: list[MarkedFrame], images: list[np.ndarray],
-          settings: dict, seed: int, objects: list[str]) -> None:
+          settings: dict, seed: int, objects: list[str], robot=None) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import cv2
 
     cv2.setNumThreads(1)
     _W.update(play=PlayData(path, image_key=image_key),
               method=make_method(spec, marks, images, settings, seed, objects),
-              marks={m.episode: m for m in marks})
+              marks={m.episode: m for m in marks}, robot=robot,
+              renderer=robot.renderer() if robot is not None else None)
     if "torch" in sys.modules:  # a model's method: one thread per worker process
         sys.modules["torch"].set_num_threads(1)
 
 
+def _episode(method, play: PlayData, ep: str, mark, robot, renderer) -> np.ndarray:
+    """One episode's labels, with its robot rendered from its proprioception if the robot is known."""
+    if renderer is None:
+        return method.track_episode(play.images(ep), mark)
+    return method.track_episode(play.images(ep), mark, robot=renderer.render(robot.proprioception(play, ep)))
+
+
 def _work(ep: str) -> tuple[str, np.ndarray]:
-    play = _W["play"]
-    return ep, _W["method"].track_episode(play.images(ep), _W["marks"].get(ep))
+    return ep, _episode(_W["method"], _W["play"], ep, _W["marks"].get(ep), _W["robot"], _W["renderer"])
 
 
 class TrackJob:
@@ -157,13 +175,34 @@ class TrackJob:
             needs_marks = getattr(method_class(cfg.method), "needs_marks", True)
             if needs_marks and not cfg.marks:
                 raise TrackError(f"--method {self.name} needs --marks (each object marked once on one frame)")
+            self.robot, self._renderer, robot_mask_of = None, None, None
+            if bool(cfg.robot_model) != bool(cfg.camera):
+                raise TrackError("--robot-model and --camera go together: the robot is rendered from its model "
+                                 "through the calibrated camera")
+            if cfg.robot_model:
+                from track.robot import robot_source
+
+                if not getattr(method_class(cfg.method), "takes_robot", False):
+                    raise TrackError(f"--method {self.name} does not take a rendered robot (--robot-model); "
+                                     "use propagate")
+                self.robot = robot_source(play, cfg.robot_model, cfg.camera, cfg.proprio)
+                self._renderer = self.robot.renderer()
+
+                def robot_mask_of(ep, t):
+                    return self._renderer.render(self.robot.proprioception(play, ep)[t:t + 1])[0][0]
             marks_path = Path(cfg.marks) if cfg.marks else None
-            self.marks = (load_marks(marks_path, cfg.objects, image_of, first.shape[:2], play.episodes, cfg.seed)
-                          if marks_path is not None else [])
+            try:
+                self.marks = (load_marks(marks_path, cfg.objects, image_of, first.shape[:2], play.episodes, cfg.seed,
+                                         robot_mask_of)
+                              if marks_path is not None else [])
+            finally:  # worker processes open their own (a GL context is not shared)
+                if self._renderer is not None:
+                    self._renderer.close()
+                    self._renderer = None
             self.images = [play.image(m.episode, m.frame) for m in self.marks]
             self.episodes = list(play.episodes)
             self.frames = {ep: play.num_samples(ep) for ep in play.episodes}
-            self.parts = out.parent / f".{out.name}.parts" / _digest(play, cfg, marks_path, self.marks)
+            self.parts = out.parent / f".{out.name}.parts" / _digest(play, cfg, marks_path, self.marks, self.robot)
         # bad settings or a bad checkpoint fail here, before any work
         self.method = make_method(cfg.method, self.marks, self.images, cfg.settings, cfg.seed, cfg.objects)
 
@@ -197,15 +236,22 @@ class TrackJob:
 
         by_ep = {m.episode: m for m in self.marks}
         if executor.runs_here(len(todo)) or not getattr(self.method, "parallel", True):
-            with PlayData(self.play_path, image_key=cfg.image_key) as play:
-                for ep in todo:
-                    keep(ep, self.method.track_episode(play.images(ep), by_ep.get(ep)))
+            renderer = self.robot.renderer() if self.robot is not None and todo else None
+            try:
+                with PlayData(self.play_path, image_key=cfg.image_key) as play:
+                    for ep in todo:
+                        keep(ep, _episode(self.method, play, ep, by_ep.get(ep), self.robot, renderer))
+            finally:
+                if renderer is not None:
+                    renderer.close()
         else:
             initargs = (str(self.play_path.resolve()), cfg.image_key, cfg.method, self.marks, self.images,
-                        cfg.settings, cfg.seed, cfg.objects)
+                        cfg.settings, cfg.seed, cfg.objects, self.robot)
             for ep, labels in executor.map(_work, todo, _init, initargs):
                 keep(ep, labels)
         info = {"name": self.name, **getattr(self.method, "describe", lambda: {})()}
+        if self.robot is not None:
+            info["robot"] = self.robot.to_dict()
         robot = self.marks[0].robot if self.marks else bool(getattr(self.method, "robot_query", ""))
         _assemble(self.play_path, self.out, parts, cfg, self.marks, robot, info)
         shutil.rmtree(parts.parent, ignore_errors=True)

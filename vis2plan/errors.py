@@ -16,7 +16,8 @@ _USER_ERRORS = (
     ("vis2plan.rundir", "RunError"), ("pddl_out.goal", "GoalError"), ("pddl_out.encoding", "EncodeError"),
     ("planners.request", "PlannerError"), ("planners.solver", "PlanFileError"),
     ("grounding.visual_plan", "GroundingError"), ("sim.libero.scene", "LiberoUnavailable"),
-    ("track.marks", "MarksError"), ("track.run", "TrackError"), ("executor", "ExecutorError"),
+    ("track.marks", "MarksError"), ("track.run", "TrackError"), ("track.robot", "RobotModelError"), ("sim.world", "UnknownWorld"),
+    ("executor", "ExecutorError"),
 )
 _BUILTIN = (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError, FileExistsError)
 

@@ -35,6 +35,20 @@ class KitchenWorld(KitchenEnv):
         super().__init__(image_size=image_size, render=render)
         self._scratch: KitchenEnv | None = None
 
+    def robot_files(self, out) -> tuple:
+        """``out/robot.xml`` (the floating gripper alone) and ``out/camera.json`` (the agentview
+        camera's calibration): what ``vis2plan track --robot-model --camera`` needs to render the
+        hand from the play's proprioception. The right finger's joint is written negated, as the
+        play records it (``robot0_gripper_qpos``, robosuite's convention)."""
+        from sim.robot_files import robot_mjcf, write_robot_files
+        from track.robot import camera_of_model
+
+        m = self.model
+        hand = [g for g in range(m.ngeom) if self._geom_instance[g] == SEGMENTATION_IDS["gripper"]
+                and m.geom_group[g] <= 2 and m.geom_rgba[g][3] > 0]
+        xml = robot_mjcf(m, self.data, hand, "vis2plan_kitchen_gripper", flip_joints=("finger_right_joint",))
+        return write_robot_files(out, xml, camera_of_model(m, self.data, "agentview", self.image_size, self.image_size))
+
     def play_operator(self, config=None):
         """The scripted, curious teleoperator that records play in this world."""
         from sim.kitchen.operator import PlayOperator

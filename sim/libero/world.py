@@ -254,6 +254,28 @@ class LiberoWorld:
         rgb, seg, _ = self._cameras.render(self.env.sim.model._model, self.env.sim.data._data, eye=False)
         return rgb, seg
 
+    def robot_files(self, out) -> tuple:
+        """``out/robot.xml`` (the Panda, its mount and its gripper alone, with the meshes the
+        cameras draw) and ``out/camera.json`` (the agentview camera's calibration): what
+        ``vis2plan track --robot-model --camera`` needs to render the robot from the play's joint
+        positions (``robot0_joint_pos``, ``robot0_gripper_qpos``)."""
+        from sim.libero.decimate import COLLISION_GROUP, HIDDEN_GROUP
+        from sim.robot_files import robot_mjcf, write_robot_files
+        from track.robot import camera_of_model
+
+        if self._cameras is None:
+            raise RuntimeError("this LiberoWorld was created with render=False")
+        cams = self._cameras
+        self.render()  # the cameras' copy in the physics' pose: the robot's base where LIBERO put it
+        lut, groups, m = self._geom_instances(), cams._groups, cams.model
+        drawn = [g for g in range(m.ngeom) if groups[g] not in (COLLISION_GROUP, HIDDEN_GROUP) and m.geom_rgba[g][3] > 0]
+        robot = [g for g in drawn if lut[g] == scene.SEGMENTATION_IDS["robot"]]
+        # the robot's mount stands below the table top: the table hides its foot in every pose
+        table = [g for g in drawn if lut[g] == scene.SEGMENTATION_IDS["table"]]
+        xml = robot_mjcf(m, cams.data, robot, "vis2plan_libero_panda", occluders=table)
+        return write_robot_files(out, xml, camera_of_model(m, cams.data, scene.AGENTVIEW, self.image_size,
+                                                           self.image_size))
+
     def eef_pos(self) -> np.ndarray:
         """The gripper's position (proprioception)."""
         return np.array(self.env.sim.data.site_xpos[self.env.robots[0].eef_site_id], np.float64)

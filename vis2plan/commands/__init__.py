@@ -2,10 +2,10 @@
 ``run(args)``, which imports what the command needs and calls the library."""
 
 #: the commands, in the order ``vis2plan --help`` lists them
-COMMANDS = ("play", "import", "track", "symbolize", "graph", "export", "solve", "compare", "train", "plan", "eval", "demo", "report")
+COMMANDS = ("play", "import", "world-files", "track", "symbolize", "graph", "export", "solve", "compare", "train", "plan", "eval", "demo", "report")
 
 #: a command whose module is not named as the command (``import`` is a Python keyword)
-_MODULES = {"import": "import_data"}
+_MODULES = {"import": "import_data", "world-files": "world_files"}
 
 
 def module_name(name: str) -> str:

@@ -52,6 +52,18 @@ def add_parser(sub) -> None:
                         "the fields of track.propagate.PropagateConfig; owlv2 takes those and robot=QUERY "
                         "(default 'robot gripper'; empty: no robot) and min_score=S; sam2 takes device=cpu|cuda and "
                         "threshold=LOGIT")
+    p.add_argument("--robot-model", default="", metavar="FILE",
+                   help="the robot's model (MJCF or URDF, as MuJoCo loads it): its mask is then rendered for "
+                        "every frame from the dataset's proprioception through --camera, exact, and the tracker "
+                        "never has to tell the hand from an object (propagate only; `vis2plan world-files` "
+                        "writes both files for the kitchen and LIBERO; docs/tracking.md)")
+    p.add_argument("--camera", default="", metavar="FILE",
+                   help="the camera's calibration, JSON or YAML: width, height, fx, fy, cx, cy (or K), position "
+                        "and rotation (world from camera, OpenCV axes: x right, y down, z forward) or quaternion")
+    p.add_argument("--proprio", type=name_list, default=[], metavar="KEY,...",
+                   help="the dataset keys whose values, side by side, are the robot model's joint positions "
+                        "(default: obs/robot0_eef_pos,obs/robot0_eef_quat,obs/robot0_gripper_qpos for a model whose "
+                        "first joint is free, a floating gripper; else obs/robot0_joint_pos,obs/robot0_gripper_qpos)")
     p.add_argument("--image-key", default=IMAGE, help=f"the RGB stream to track (default {IMAGE})")
     p.add_argument("--segmentation-key", default=SEGMENTATION,
                    help=f"where the masks go in the copy (default {SEGMENTATION}, where symbolize looks)")
@@ -67,7 +79,8 @@ def run(args) -> int:
 
     cfg = TrackConfig(objects=args.objects, marks=args.marks, method=args.method, image_key=args.image_key,
                       segmentation_key=args.segmentation_key, workers=workers_of(args), seed=args.seed,
-                      settings=dict(args.settings))
+                      settings=dict(args.settings), robot_model=args.robot_model, camera=args.camera,
+                      proprio=list(args.proprio))
     job = TrackJob(args.play, args.out, cfg)  # every check first: a bad input is one line, no bar
     total, n_eps = job.total, len(job.episodes)
     t0 = time.perf_counter()

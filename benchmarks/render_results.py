@@ -376,10 +376,53 @@ def symbols_section(r: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def _track_rows(r: dict) -> list[str]:
+    """Per play seed of a track_quality result: the simulator's masks, then each row's tracked masks."""
+    objects = r["objects"]
+    out = ["| play seed | masks from | frames/s | " + " | ".join(f"IoU at rest {o}" for o in objects) + " | "
+           + " | ".join(f"ARI {o}" for o in objects) + " | kf F1 | nodes | every target |",
+           "|---:|---|---:|" + "---:|" * (2 * len(objects) + 2) + "---|"]
+    for seed, x in r["seeds"].items():
+        sim = x["simulator"]
+        out.append(f"| {seed} | the simulator | |" + " |" * len(objects) + " "
+                   + " | ".join(f"{sim['ari'][o]:.3f}" for o in objects) + f" | {sim['f1']:.3f} | {sim['nodes']} | |")
+        for name, row in x["rows"].items():
+            t = row["symbols"]
+            out.append(f"| {seed} | {r['rows'][name]} | {row['fps']:.0f} | "
+                       + " | ".join(f"{row['iou'][o]['rest']:.3f}" for o in objects) + " | "
+                       + " | ".join(f"{t['ari'][o]:.3f}" for o in objects)
+                       + f" | {t['f1']:.3f} | {t['nodes']} | {'yes' if row['meets'] else 'no'} |")
+    return out
+
+
+def _track_title(r: dict) -> str:
+    return (f"{WORLD_NAMES.get(r.get('world'), r.get('world', '?'))}: masks tracked from RGB, {r['episodes']} episodes "
+            f"of play seeds {', '.join(r['seeds'])}")
+
+
+def track_section(r: dict) -> str:
+    """A track_quality.py result: per play seed, the symbols from the simulator's masks and, per row
+    (marks only, the robot's model), the tracked masks' IoU at rest, symbols and speed."""
+    return "\n".join([f"## {_track_title(r)}", "", f"From {_made(r)}, {r['workers']} workers. Targets: IoU at rest "
+                      ">= 0.8 per object; ARI within 0.03 per object and keyframe F1 within 0.05 of the symbols from "
+                      "the simulator's masks, the same node count; >= 150 frames/s.", ""] + _track_rows(r)) + "\n"
+
+
+def track_headline(results: list[dict]) -> str:
+    """docs/tracking.md's tables: every track_quality result."""
+    out = []
+    for r in results:
+        if r["benchmark"] == "track_quality":
+            out += [f"*{_track_title(r)} (`{_command(r)}`):*", ""] + _track_rows(r) + [""]
+    return "\n".join(out).rstrip("\n")
+
+
 RENDER = {"policy_seeds": seeds_section, "policy_ab": ab_section, "policy_skills": None, "success": success_section,
-          "replay_ceiling": replay_section, "policy_goal_use": None, "symbolize_quality": symbols_section}
+          "replay_ceiling": replay_section, "policy_goal_use": None, "symbolize_quality": symbols_section,
+          "track_quality": track_section}
 SKILLS_BEGIN, SKILLS_END = "<!-- skills:begin (benchmarks/render_results.py) -->", "<!-- skills:end -->"
 SYMBOLS_BEGIN, SYMBOLS_END = "<!-- symbols:begin (benchmarks/render_results.py) -->", "<!-- symbols:end -->"
+TRACK_BEGIN, TRACK_END = "<!-- track:begin (benchmarks/render_results.py) -->", "<!-- track:end -->"
 
 
 def results_page(results: list[dict]) -> str:
@@ -443,14 +486,17 @@ def main(argv: list[str] | None = None) -> int:
     root = Path(args.root)
     results = load(Path(args.results))
     page = results_page(results)
-    readme_path, page_path = root / "README.md", root / "docs" / "results.md"
+    readme_path, page_path, tracking_path = root / "README.md", root / "docs" / "results.md", root / "docs" / "tracking.md"
     readme = with_headline(readme_path.read_text(), headline(results))
     if skills_groups(results):
         readme = with_headline(readme, skills_headline(results), SKILLS_BEGIN, SKILLS_END)
     if SYMBOLS_BEGIN in readme:
         readme = with_headline(readme, symbols_headline(results), SYMBOLS_BEGIN, SYMBOLS_END)
-    stale = [p.relative_to(root).as_posix() for p, text in ((page_path, page), (readme_path, readme))
-             if not p.exists() or p.read_text() != text]
+    docs = [(page_path, page), (readme_path, readme)]
+    if tracking_path.exists() and TRACK_BEGIN in tracking_path.read_text():
+        docs.append((tracking_path, with_headline(tracking_path.read_text(), track_headline(results), TRACK_BEGIN,
+                                                  TRACK_END)))
+    stale = [p.relative_to(root).as_posix() for p, text in docs if not p.exists() or p.read_text() != text]
     if args.check:
         if stale:
             print(f"out of date with {args.results}: {', '.join(stale)} (python benchmarks/render_results.py)",
@@ -458,7 +504,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         return 0
     page_path.parent.mkdir(exist_ok=True)
-    for p, text in ((page_path, page), (readme_path, readme)):
+    for p, text in docs:
         if p.relative_to(root).as_posix() in stale:
             p.write_text(text)
             print(f"wrote {p}")

@@ -130,8 +130,8 @@ def main() -> None:
         sys.exit(f"track_quality: unknown row {bad[0]!r}; rows are {', '.join(ROWS)}")
     os.makedirs(args.data, exist_ok=True)
     model = robot_files(args.world, args.data) if "robot" in rows_asked else None
-    record = {"world": args.world, "episodes": args.episodes, "workers": args.workers, "method": args.method,
-              "rows": {r: ROWS[r] for r in rows_asked}, "seeds": {}}
+    figures = {"world": args.world, "objects": OBJECTS, "episodes": args.episodes, "workers": args.workers,
+               "method": args.method, "rows": {r: ROWS[r] for r in rows_asked}, "seeds": {}}
     for seed in seeds:
         path = play_set(args.data, args.episodes, seed, 0.0, args.workers, args.world)
         base = os.path.join(args.data, f"{args.world}_e{args.episodes}_s{seed}")
@@ -157,11 +157,13 @@ def main() -> None:
                     iou = ious(play, tracked)
                     trk = _evaluate_tracked(tracked, play, cfg, os.path.join(tmp, f"cache_{row}"), evaluate)
                 out_rows[row] = {"track_s": dt, "fps": frames / dt, "iou": iou, "symbols": trk}
-        record["seeds"][str(seed)] = {"frames": frames, "simulator": sim, "rows": out_rows}
+        figures["seeds"][str(seed)] = {"frames": frames, "simulator": sim,
+                                       "rows": {k: {**v, "meets": meets(sim, v)} for k, v in out_rows.items()}}
         _print_seed(args, seed, frames, sim, out_rows)
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(record, f, indent=1, default=float)
+        from common import record, write_json
+
+        write_json(args.json, json.loads(json.dumps(record(benchmark="track_quality", **figures), default=float)))
         print(f"wrote {args.json}")
 
 

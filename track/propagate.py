@@ -352,7 +352,9 @@ class Propagator:
                 total = st.carry[c] + motion if touching else np.zeros(2)
             if R is None:
                 candidates, cost = self._shifts, self._shift_cost
-            elif touching and seen.sum() >= cfg.min_seen * E.sum() and not (given and (np.round(total) == 0).all()):
+            elif touching and seen.sum() >= cfg.min_seen * (E & ~robot_now if given else E).sum() \
+                    and not (given and (np.round(total) == 0).all()):
+                # (of what the hand, when known, leaves in sight: fingers round a bowl hide most of it)
                 # an object moves only with the hand touching it, and as the hand does
                 if given:  # carried by the hand's known motion (a whole pixel at least), give or take one
                     candidates = self._fine + np.round(total).astype(int)
@@ -425,6 +427,15 @@ class Propagator:
                     allowed[c] |= there
                     inside[there & (inside == 0)] = c
             holds |= prev_lab == BG
+            if given:
+                # with the robot known, nothing but the hand and the objects tracked can stand in front
+                # of a resting object: where its extent lies and the background was never seen, a new
+                # colour is the object's own (a burner lighting up), not the background
+                resting = np.zeros(len(ys), bool)
+                for c in range(1, K + 1):
+                    if st.since_moved[c] > cfg.settle:
+                        resting |= st.extent[c][ys, xs]
+                allowed[BG] &= st.known[ys, xs] | ~resting
             p = np.where(allowed, p, 0)
             p[prev_lab[holds], np.nonzero(holds)[0]] *= cfg.stickiness
             fallback = np.where(holds, prev_lab, np.where(inside > 0, inside, BG))
@@ -432,10 +443,10 @@ class Propagator:
         if given:  # the robot's pixels are its own, and no other pixel is the robot's
             new[(new == R) & ~robot_now] = BG
             new[robot_now] = R
-        new = self._clean(new, robot_now if given else None)
+        new = self._clean(new, robot_now if given else None, st.extent)
         st.frame += 1
         if st.frame % cfg.refind_every == 0:
-            new = self._refind(st, image, new)
+            new = self._refind(st, image, new, robot_now if given else None)
             if given:
                 new[robot_now] = R
         # layers: an object's extent is where it is seen and where something stands in front of
@@ -452,6 +463,12 @@ class Propagator:
                 st.extent[c] = seen | (st.extent[c] & (new != BG))
             else:
                 st.extent[c] |= seen
+            if given and st.since_moved[c] == cfg.settle and st.pending[c]:
+                # an object set down on another lies in front of it: what it covers is no longer
+                # the other's to claim (the pan on the stove), until it leaves again
+                for o in range(1, K + 1):
+                    if o != c:
+                        st.extent[o] &= ~st.extent[c]
         if cfg.settle_cut:
             hand = (new == R) if R is not None else np.zeros_like(new, bool)
             for c in range(1, K + 1):
@@ -485,7 +502,7 @@ class Propagator:
                 out[t] = self.step(st, images[t], at(t))
         return out
 
-    def _refind(self, st: _State, image: np.ndarray, new: np.ndarray) -> np.ndarray:
+    def _refind(self, st: _State, image: np.ndarray, new: np.ndarray, robot: np.ndarray | None = None) -> np.ndarray:
         """Each object not fully seen is looked for by its marked look, near its extent and near
         the hand; where that look fits more of it than is tracked, the object is put there (an
         object set down after being carried looks as it did when marked)."""
@@ -521,9 +538,20 @@ class Propagator:
             if best is None:
                 continue
             fits, inside, T, py, px = best
+            h, w = inside.shape
+            if robot is not None:
+                # the hand's pixels are known: the look need fit only where the hand does not hide
+                # it, and where it fits well it adds the pixels it fits to what is tracked
+                visible = int((inside & ~robot[py:py + h, px:px + w]).sum())
+                if fits.sum() >= max(cfg.refind_fit * visible, 1) and fits.sum() < seen + cfg.refind_gain * visible:
+                    ok = np.zeros_like(new, bool)
+                    ok[py:py + h, px:px + w] = fits
+                    ok &= ~robot & ((new == BG) | (new == c))
+                    new[ok] = c
+                    st.extent[c][py:py + h, px:px + w] |= inside
+                    continue
             if fits.sum() < max(cfg.refind_fit * area, seen + cfg.refind_gain * area):
                 continue
-            h, w = inside.shape
             E = np.zeros_like(new, bool)
             E[py:py + h, px:px + w] = inside
             st.look[c][py:py + h, px:px + w][inside] = T[inside]
@@ -569,16 +597,17 @@ class Propagator:
             new[lost] = give
         st.extent[c] = fg
         st.look[c][fg] = image[fg]
-        return self._clean(new, robot)
+        return self._clean(new, robot, st.extent)
 
-    def _clean(self, labels: np.ndarray, robot: np.ndarray | None = None) -> np.ndarray:
+    def _clean(self, labels: np.ndarray, robot: np.ndarray | None = None, extent: list | None = None) -> np.ndarray:
         """Each class keeps its main pieces: a piece under ``min_piece`` of its largest is given
         to the background (strays grown by colour next to the hand, a resting object the hand's
         label took for a while: the hand is one piece). A rendered ``robot`` mask is left as it is,
-        and an object's pieces it separates (the hand lying across the stove) are one piece."""
+        and an object's pieces it separates where the object's ``extent`` runs on under it (the hand
+        lying across the stove) are one piece."""
         for c in range(1, self.n_classes - int(robot is not None)):
             own = labels == c
-            m = (own | robot if robot is not None else own).astype(np.uint8)
+            m = (own | (robot & extent[c]) if robot is not None else own).astype(np.uint8)
             n, comp, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
             if n <= 2:
                 continue

@@ -184,3 +184,29 @@ def test_the_symbols_table_counts_the_sets_meeting_every_target():
     head = render_results.symbols_headline([r, _seeds_result()])
     assert "Kitchen, 2 play sets of 6, 12 episodes, seeds 1, the operator fumbling 0.25" in head
     assert "| vis2plan | 1/2 | 1.000 | 0.930 | 0.950 | 1/2 |" in head and "| 12 | 1 |" not in head
+
+
+def test_the_track_table_shows_the_simulator_and_each_row_per_seed(tmp_path):
+    def row(iou_pan, ari_stove, meets):
+        return {"fps": 212.4, "iou": {"bowl": {"rest": 0.91}, "pan": {"rest": iou_pan}},
+                "symbols": {"ari": {"bowl": 1.0, "pan": ari_stove}, "f1": 0.97, "nodes": 16}, "meets": meets}
+    r = {"benchmark": "track_quality", "command": ["python", "benchmarks/track_quality.py", "--seeds", "7"],
+         "commit": "abc", "machine": {"cpus": 2}, "world": "kitchen", "objects": ["bowl", "pan"], "episodes": 20,
+         "workers": 2, "rows": {"marks": "marks only", "robot": "robot model"},
+         "seeds": {"7": {"frames": 100, "simulator": {"ari": {"bowl": 1.0, "pan": 1.0}, "f1": 0.99, "nodes": 16},
+                         "rows": {"marks": row(0.7, 0.9, False), "robot": row(0.86, 0.99, True)}}}}
+    text = render_results.track_section(r)
+    assert "## Kitchen: masks tracked from RGB, 20 episodes of play seeds 7" in text
+    assert "| 7 | the simulator | | | | 1.000 | 1.000 | 0.990 | 16 | |" in text
+    assert "| 7 | marks only | 212 | 0.910 | 0.700 | 1.000 | 0.900 | 0.970 | 16 | no |" in text
+    assert "| 7 | robot model | 212 | 0.910 | 0.860 | 1.000 | 0.990 | 0.970 | 16 | yes |" in text
+    # docs/tracking.md gets the same table between its markers
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "t.json").write_text(json.dumps(r))
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text(f"# x\n\n{render_results.BEGIN}\n{render_results.END}\n")
+    (tmp_path / "docs" / "tracking.md").write_text(f"a\n{render_results.TRACK_BEGIN}\nold\n{render_results.TRACK_END}\nb\n")
+    assert render_results.main(["--results", str(tmp_path / "results"), "--root", str(tmp_path)]) == 0
+    tracking = (tmp_path / "docs" / "tracking.md").read_text()
+    assert "| 7 | robot model | 212 |" in tracking and "old" not in tracking and tracking.endswith("b\n")
+    assert render_results.main(["--results", str(tmp_path / "results"), "--root", str(tmp_path), "--check"]) == 0

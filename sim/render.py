@@ -89,11 +89,12 @@ class CameraRenderer:
         self._gl.make_current()
 
     def render(self, data: mujoco.MjData, segmentation: bool = True,
-               camera: int | None = None, rgb: bool = True) -> tuple[np.ndarray | None, np.ndarray | None]:
+               camera: int | None = None, rgb: bool = True, depth: bool = False):
         """``(rgb (H, W, 3) uint8, segmentation (H, W) int16)`` of the current ``data``
         (segmentation None when not asked for, rgb None with ``rgb=False``: one pass instead of
         two), seen by this renderer's camera or by another fixed camera id (one GL context for
-        several cameras)."""
+        several cameras). ``depth=True`` (with the segmentation) adds a third item: each pixel's
+        depth along the camera's axis (H, W) float32, read from the segmentation pass."""
         self._make_current()
         self._cam.fixedcamid = self._camera if camera is None else camera
         scn = self._scene
@@ -111,7 +112,8 @@ class CameraRenderer:
         scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         mujoco.mjr_render(self._rect, scn, self._ctx)
-        mujoco.mjr_readPixels(self._ids, None, self._rect, self._ctx)
+        zbuf = np.empty(self._ids.shape[:2], np.float32) if depth else None
+        mujoco.mjr_readPixels(self._ids, zbuf, self._rect, self._ctx)
         scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
         scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
         # id color = scene geom index + 1 (0 = background); fewer than 255 geoms fit in the red byte
@@ -129,7 +131,11 @@ class CameraRenderer:
             seg = lut[ids[:, :, 0]]
         else:
             seg = lut[ids[:, :, 0].astype(np.int32) | (ids[:, :, 1].astype(np.int32) << 8)]
-        return (self._rgb[::-1].copy() if rgb else None), seg
+        out = (self._rgb[::-1].copy() if rgb else None), seg
+        if depth:  # OpenGL's depth buffer (0..1, non-linear) to distance along the camera's axis
+            near, far = scn.camera[0].frustum_near, scn.camera[0].frustum_far
+            out += (near / (1.0 - zbuf[::-1] * (1.0 - near / far)),)
+        return out
 
     def close(self) -> None:
         """Free the GL resources, with this renderer's own context current: freeing them under

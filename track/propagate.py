@@ -298,7 +298,7 @@ class Propagator:
                 look.append(image.copy())
         hand = None
         if robot is not None:
-            mask, hand = robot
+            mask, hand = robot[:2]
             labels = labels.copy()
             labels[labels == self.K + 1] = BG
             labels[mask] = self.K + 1
@@ -324,7 +324,8 @@ class Propagator:
         robot_now = None
         given = robot is not None
         if given:  # the robot rendered from its model: exact, nothing to estimate
-            robot_now, hand_xy = robot
+            robot_now, hand_xy = robot[:2]
+            behind = robot[2] if len(robot) > 2 else None
             hand_xy = np.asarray(hand_xy, np.float64)
             motion = (hand_xy - st.hand)[::-1] if st.hand is not None else np.zeros(2)  # (dy, dx)
             st.hand = hand_xy
@@ -348,13 +349,16 @@ class Propagator:
             seen = L == c
             dy = dx = 0
             touching = R is not None and moved[R] and near_hand[E].any()
+            if given and moved[R] and st.since_moved[c] < cfg.settle and not (0 <= hand_xy[0] < W and 0 <= hand_xy[1] < H):
+                touching = True  # carried on by a hand gone out of the picture (what shows of the arm is far)
             if given:  # the hand's known motion since the object last moved with it (sub-pixel)
                 total = st.carry[c] + motion if touching else np.zeros(2)
             if R is None:
                 candidates, cost = self._shifts, self._shift_cost
-            elif touching and seen.sum() >= cfg.min_seen * (E & ~robot_now if given else E).sum() \
+            elif touching and seen.any() and seen.sum() >= cfg.min_seen * (E & ~robot_now if given else E).sum() \
                     and not (given and (np.round(total) == 0).all()):
                 # (of what the hand, when known, leaves in sight: fingers round a bowl hide most of it)
+                # (an object wholly hidden shows nothing to fit a move to: it stays)
                 # an object moves only with the hand touching it, and as the hand does
                 if given:  # carried by the hand's known motion (a whole pixel at least), give or take one
                     candidates = self._fine + np.round(total).astype(int)
@@ -388,6 +392,13 @@ class Propagator:
         # within its extent an object that looks as it did is seen, whatever else fits too: the
         # hand's template, shifted, also fits the pixels of an object it carries
         score[1:K + 1] *= cfg.object_bias
+        if given:
+            # an object moving where the background is known and seen as remembered gets no bias:
+            # the pan slid into the dark shelf is hidden by it, though the shelf is as dark as the pan
+            for c in range(1, K + 1):
+                if moved[c] or st.since_moved[c] < cfg.settle:
+                    bare = st.known & (memory_error < cfg.memory_match)
+                    score[c][bare] /= cfg.object_bias
         # a class's colours count too: a decade less likely than the likeliest class costs
         # ``colour_weight`` (the hand's pixels do not become the pan's because both moved alike)
         logp = self.colours.logp[:, colour]  # (classes, H, W)
@@ -441,14 +452,25 @@ class Propagator:
             fallback = np.where(holds, prev_lab, np.where(inside > 0, inside, BG))
             new[ys, xs] = np.where(p.max(0) < 1e-6, fallback, p.argmax(0))
         if given:  # the robot's pixels are its own, and no other pixel is the robot's
+            front = robot_now
+            if behind is not None:
+                # but where the robot lies well behind its hand (the arm's base), an object moving
+                # with the hand whose look fits there, in a colour more its own than the robot's,
+                # stands in front of it (the dark pan held up; not the white bowl on the white base)
+                carried = np.array([False] + [bool(moved[c] or st.since_moved[c] < cfg.settle) for c in range(1, K + 1)]
+                                   + [False] * (self.n_classes - K - 1))
+                cls = np.maximum(new, 0)
+                own = np.take_along_axis(logp, cls[None].astype(np.intp), 0)[0] > logp[R]
+                fits = np.take_along_axis(score, cls[None].astype(np.intp), 0)[0] < 1  # not grown by colour
+                front = robot_now & ~(behind & carried[cls] & (new >= 1) & own & fits)
             new[(new == R) & ~robot_now] = BG
-            new[robot_now] = R
-        new = self._clean(new, robot_now if given else None, st.extent)
+            new[front] = R
+        new = self._clean(new, front if given else None, st.extent)
         st.frame += 1
         if st.frame % cfg.refind_every == 0:
             new = self._refind(st, image, new, robot_now if given else None)
             if given:
-                new[robot_now] = R
+                new[front] = R
         # layers: an object's extent is where it is seen and where something stands in front of
         # it; only an object moved lately loses the pixels that show background (the pan slid into
         # the shelf): a resting one keeps its extent, to be seen there again
@@ -465,10 +487,11 @@ class Propagator:
                 st.extent[c] |= seen
             if given and st.since_moved[c] == cfg.settle and st.pending[c]:
                 # an object set down on another lies in front of it: what it covers is no longer
-                # the other's to claim (the pan on the stove), until it leaves again
+                # the other's to claim (the pan on the stove), until it leaves again; but where the
+                # other still looks as it did, it shows (the stove's knob beside the dark pan)
                 for o in range(1, K + 1):
                     if o != c:
-                        st.extent[o] &= ~st.extent[c]
+                        st.extent[o] &= ~(st.extent[c] & (_error(image, st.look[o]) >= cfg.match))
         if cfg.settle_cut:
             hand = (new == R) if R is not None else np.zeros_like(new, bool)
             for c in range(1, K + 1):
@@ -482,6 +505,11 @@ class Propagator:
         # the background before or sees it as it was (a hand just as grey as the wall behind it,
         # taken for background for a frame, does not become the memory of the wall)
         bg = (new == BG) & (~st.known | (memory_error < cfg.memory_match))
+        if given:  # nothing but the hand and the objects stands in front of a resting object: its
+            # extent is not learnt as background where that was never seen (a piece cut off for a frame)
+            for c in range(1, K + 1):
+                if st.since_moved[c] > cfg.settle:
+                    bg &= st.known | ~st.extent[c]
         st.memory[bg] = image[bg]
         st.known |= bg
         st.labels, st.image = new, image
@@ -490,9 +518,9 @@ class Propagator:
     def track(self, images: np.ndarray, t0: int = 0, labels: np.ndarray | None = None, robot=None) -> np.ndarray:
         """(T, H, W) int8 labels of ``images`` (T, H, W, 3), followed forward and backward from
         frame ``t0``, whose labels are ``labels`` (None: laid out by :meth:`start`). ``robot``:
-        the rendered robot of every frame, ``(masks (T, H, W) bool, hand (T, 2) xy)``, or None."""
+        the rendered robot of every frame, ``(masks (T, H, W) bool, hand (T, 2) xy[, behind (T, H, W) bool])``, or None."""
         out = np.zeros(images.shape[:3], np.int8)
-        at = (lambda t: None) if robot is None else (lambda t: (robot[0][t], robot[1][t]))
+        at = (lambda t: None) if robot is None else (lambda t: tuple(r[t] for r in robot))
         for k, order in enumerate((range(t0 + 1, len(images)), range(t0 - 1, -1, -1))):
             if k and not order:
                 break
@@ -509,6 +537,9 @@ class Propagator:
         cfg = self.cfg
         H, W = new.shape
         R = self.K + 1 if self.robot else None
+        # with the robot given, the look fits nothing the background memory explains as well: the
+        # dark pan's look fits the dark shelf it was pushed under, and the wall behind
+        bare = st.known & (_error(image, st.memory) < cfg.memory_match) if robot is not None else None
         for c in range(1, self.K + 1):
             if self._templates[c] is None:
                 continue
@@ -533,6 +564,8 @@ class Propagator:
                 py, px = sy0 + by, sx0 + bx
                 inside = M[..., 0] > 0
                 fits = (_error(image[py:py + h, px:px + w], T) < cfg.refind_match) & inside
+                if bare is not None:
+                    fits &= ~bare[py:py + h, px:px + w]
                 if best is None or fits.sum() > best[0].sum():
                     best = (fits, inside, T, py, px)
             if best is None:
@@ -543,7 +576,9 @@ class Propagator:
                 # the hand's pixels are known: the look need fit only where the hand does not hide
                 # it, and where it fits well it adds the pixels it fits to what is tracked
                 visible = int((inside & ~robot[py:py + h, px:px + w]).sum())
-                if fits.sum() >= max(cfg.refind_fit * visible, 1) and fits.sum() < seen + cfg.refind_gain * visible:
+                # (where it is now: a look found elsewhere adds no second copy to its extent)
+                here = (st.extent[c][py:py + h, px:px + w] & inside).sum() >= 0.5 * inside.sum()
+                if here and fits.sum() >= max(cfg.refind_fit * visible, 1) and fits.sum() < seen + cfg.refind_gain * visible:
                     ok = np.zeros_like(new, bool)
                     ok[py:py + h, px:px + w] = fits
                     ok &= ~robot & ((new == BG) | (new == c))
@@ -643,7 +678,7 @@ class PropagateMethod:
 
     def track_episode(self, images: np.ndarray, marked=None, robot=None) -> np.ndarray:
         """(T, H, W) int8 labels of the episode's frames ``images`` (T, H, W, 3); ``robot``: its
-        rendered robot ``(masks, hand xy)`` (:class:`track.robot.RobotRenderer`), or None."""
+        rendered robot ``(masks, hand xy[, behind])`` (:class:`track.robot.RobotRenderer`), or None."""
         if marked is None:
             return self.dataset_mark.track(images, robot=robot)
         mark, image = self.marks[marked.episode]

@@ -227,6 +227,11 @@ class RobotModel:
         return FLOATING_PROPRIO if self.floating else ARM_PROPRIO
 
 
+#: metres: the robot's pixels this much farther from the camera than its hand are behind anything it
+#: holds (a pan held by its handle reaches about 0.2 m from the fingers, the Panda's base lies 0.5 m back)
+BEHIND_HAND = 0.25
+
+
 class RobotRenderer:
     """Renders the robot alone through ``camera``: per frame its mask (bool, H x W) and where its
     hand is in the image (x, y). One GL context per renderer (one per worker process)."""
@@ -264,16 +269,25 @@ class RobotRenderer:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
 
-    def render(self, proprio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(masks (T, H, W) bool, hand (T, 2) float)`` for proprioception ``proprio`` (T, nq)."""
+    def render(self, proprio: np.ndarray, behind: bool = False):
+        """``(masks (T, H, W) bool, hand (T, 2) float)`` for proprioception ``proprio`` (T, nq).
+        ``behind=True`` adds ``(T, H, W) bool``: the robot's pixels more than :data:`BEHIND_HAND`
+        farther from the camera than its hand (the arm's base), which an object the hand holds
+        may hide."""
         proprio = np.asarray(proprio, np.float64)
         masks = np.zeros((len(proprio), self.camera.height, self.camera.width), bool)
+        far = np.zeros_like(masks) if behind else None
         hand = np.zeros((len(proprio), 3))
         for t, q in enumerate(proprio):
             self.pose(q)
-            masks[t] = self._renderer.render(self.data, rgb=False)[1] > 0
+            _, seg, *z = self._renderer.render(self.data, rgb=False, depth=behind)
+            masks[t] = seg > 0
             hand[t] = self.data.xpos[self._hand]
-        return masks, self.camera.project(hand)
+            if behind:
+                hand_z = (hand[t] - np.asarray(self.camera.position)) @ self.camera.R[:, 2]
+                far[t] = masks[t] & (z[0] > hand_z + BEHIND_HAND)
+        xy = self.camera.project(hand)
+        return (masks, xy, far) if behind else (masks, xy)
 
     def close(self) -> None:
         self._renderer.close()

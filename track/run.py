@@ -126,7 +126,7 @@ def _episode(method, play: PlayData, ep: str, mark, robot, renderer) -> np.ndarr
     """One episode's labels, with its robot rendered from its proprioception if the robot is known."""
     if renderer is None:
         return method.track_episode(play.images(ep), mark)
-    return method.track_episode(play.images(ep), mark, robot=renderer.render(robot.proprioception(play, ep)))
+    return method.track_episode(play.images(ep), mark, robot=renderer.render(robot.proprioception(play, ep), behind=True))
 
 
 def _work(ep: str) -> tuple[str, np.ndarray]:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sim.playdata import PlayData, rgb_only_copy
-from track.robot import RobotModel, RobotRenderer, load_camera, robot_source
+from track.robot import BEHIND_HAND, RobotModel, RobotRenderer, load_camera, robot_source
 from vis2plan.cli import main
 
 OBJECTS = ["bowl", "pan", "stove"]
@@ -71,6 +71,14 @@ def test_camera_file_json_and_yaml_and_its_forms_agree(tmp_path, kitchen_files):
     masks, hand = r.render(q)
     ys, xs = np.nonzero(masks[0])
     assert xs.min() <= hand[0, 0] <= xs.max() and ys.min() <= hand[0, 1] <= ys.max()
+    # the depth read with the mask is the distance along the camera's axis: the gripper's pixels lie
+    # within its size (0.15 m) of its hand's, so none of a floating gripper is behind its hand
+    _, seg, depth = r._renderer.render(r.data, rgb=False, depth=True)
+    hand_z = (r.data.xpos[r._hand] - np.asarray(other.position)) @ other.R[:, 2]
+    assert np.abs(depth[seg > 0] - hand_z).max() < 0.15 < BEHIND_HAND, (depth[seg > 0].min(), hand_z)
+    assert (depth[seg == 0] > hand_z + 1).all()  # the empty scene: the far plane
+    again, _, behind = r.render(q, behind=True)
+    assert (again == masks).all() and not behind.any()
     r.close()
 
 

@@ -32,8 +32,14 @@ def test_rendered_robot_is_the_simulators_robot_mask(libero_play, libero_files):
         renderer = src.renderer()
         rid = play.segmentation_ids["robot"]
         for ep in play.episodes:
-            masks, _ = renderer.render(src.proprioception(play, ep))
+            masks, _, behind = renderer.render(src.proprioception(play, ep), behind=True)
             seg = play.segmentation(ep) == rid
+            # the Panda's base and shoulder lie well behind its hand; the fingers never do
+            assert not (behind & ~masks).any() and behind.any()
+            fingers = renderer.render(src.proprioception(play, ep)[:1])[1][0]
+            x, y = np.round(fingers).astype(int)
+            if 0 <= x < 128 and 0 <= y < 128 and masks[0, y, x]:
+                assert not behind[0, y, x]
             # over the episode, and in most frames (the robot alone is drawn where an object it
             # reaches behind, the shelf's top board, hides it from the camera)
             assert (masks & seg).sum() / (masks | seg).sum() >= 0.95

@@ -392,13 +392,15 @@ class Propagator:
         # within its extent an object that looks as it did is seen, whatever else fits too: the
         # hand's template, shifted, also fits the pixels of an object it carries
         score[1:K + 1] *= cfg.object_bias
+        # the classes moving lately (the robot and the background never count)
+        moving = np.zeros(self.n_classes, bool)
+        moving[1:K + 1] = moved[1:K + 1] | (np.asarray(st.since_moved[1:K + 1]) < cfg.settle)
+        bare = st.known & (memory_error < cfg.memory_match)  # the background, seen as remembered
         if given:
             # an object moving where the background is known and seen as remembered gets no bias:
             # the pan slid into the dark shelf is hidden by it, though the shelf is as dark as the pan
-            for c in range(1, K + 1):
-                if moved[c] or st.since_moved[c] < cfg.settle:
-                    bare = st.known & (memory_error < cfg.memory_match)
-                    score[c][bare] /= cfg.object_bias
+            for c in np.nonzero(moving)[0]:
+                score[c][bare] /= cfg.object_bias
         # a class's colours count too: a decade less likely than the likeliest class costs
         # ``colour_weight`` (the hand's pixels do not become the pan's because both moved alike)
         logp = self.colours.logp[:, colour]  # (classes, H, W)
@@ -457,18 +459,16 @@ class Propagator:
                 # but where the robot lies well behind its hand (the arm's base), an object moving
                 # with the hand whose look fits there, in a colour more its own than the robot's,
                 # stands in front of it (the dark pan held up; not the white bowl on the white base)
-                carried = np.array([False] + [bool(moved[c] or st.since_moved[c] < cfg.settle) for c in range(1, K + 1)]
-                                   + [False] * (self.n_classes - K - 1))
-                cls = np.maximum(new, 0)
-                own = np.take_along_axis(logp, cls[None].astype(np.intp), 0)[0] > logp[R]
-                fits = np.take_along_axis(score, cls[None].astype(np.intp), 0)[0] < 1  # not grown by colour
-                front = robot_now & ~(behind & carried[cls] & (new >= 1) & own & fits)
+                cls = np.maximum(new, 0).astype(np.intp)[None]
+                own = np.take_along_axis(logp, cls, 0)[0] > logp[R]
+                fits = np.take_along_axis(score, cls, 0)[0] < 1  # not grown to it by colour
+                front = robot_now & ~(behind & moving[cls[0]] & own & fits)
             new[(new == R) & ~robot_now] = BG
             new[front] = R
         new = self._clean(new, front if given else None, st.extent)
         st.frame += 1
         if st.frame % cfg.refind_every == 0:
-            new = self._refind(st, image, new, robot_now if given else None)
+            new = self._refind(st, image, new, robot_now if given else None, bare)
             if given:
                 new[front] = R
         # layers: an object's extent is where it is seen and where something stands in front of
@@ -530,16 +530,18 @@ class Propagator:
                 out[t] = self.step(st, images[t], at(t))
         return out
 
-    def _refind(self, st: _State, image: np.ndarray, new: np.ndarray, robot: np.ndarray | None = None) -> np.ndarray:
+    def _refind(self, st: _State, image: np.ndarray, new: np.ndarray, robot: np.ndarray | None = None,
+                bare: np.ndarray | None = None) -> np.ndarray:
         """Each object not fully seen is looked for by its marked look, near its extent and near
         the hand; where that look fits more of it than is tracked, the object is put there (an
         object set down after being carried looks as it did when marked)."""
         cfg = self.cfg
         H, W = new.shape
         R = self.K + 1 if self.robot else None
-        # with the robot given, the look fits nothing the background memory explains as well: the
-        # dark pan's look fits the dark shelf it was pushed under, and the wall behind
-        bare = st.known & (_error(image, st.memory) < cfg.memory_match) if robot is not None else None
+        # with the robot given, the look fits nothing the background memory explains as well
+        # (``bare``: the background seen as remembered): the dark pan's look fits the dark shelf it
+        # was pushed under, and the wall behind
+        bare = bare if robot is not None else None
         for c in range(1, self.K + 1):
             if self._templates[c] is None:
                 continue

@@ -278,14 +278,14 @@ class RobotRenderer:
         masks = np.zeros((len(proprio), self.camera.height, self.camera.width), bool)
         far = np.zeros_like(masks) if behind else None
         hand = np.zeros((len(proprio), 3))
+        eye, axis = np.asarray(self.camera.position), self.camera.R[:, 2]
         for t, q in enumerate(proprio):
             self.pose(q)
             _, seg, *z = self._renderer.render(self.data, rgb=False, depth=behind)
             masks[t] = seg > 0
             hand[t] = self.data.xpos[self._hand]
             if behind:
-                hand_z = (hand[t] - np.asarray(self.camera.position)) @ self.camera.R[:, 2]
-                far[t] = masks[t] & (z[0] > hand_z + BEHIND_HAND)
+                far[t] = masks[t] & (z[0] > (hand[t] - eye) @ axis + BEHIND_HAND)
         xy = self.camera.project(hand)
         return (masks, xy, far) if behind else (masks, xy)
 

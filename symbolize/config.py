@@ -88,7 +88,8 @@ class SymbolizeConfig:
     #: below this best silhouette an object is taken to have one state only
     min_silhouette: float = 0.25
     #: two states' mean features must be at least this far apart (Euclidean, in normalized units:
-    #: every feature block has unit variance over the dataset); closer clusters are one state
+    #: every feature block has unit variance over the dataset; an object's parts, where it has
+    #: them, are one more block); closer clusters are one state
     min_separation: float = 1.0
     #: agglomerative-clustering linkage (cosine distance)
     linkage: str = "average"

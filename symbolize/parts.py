@@ -15,8 +15,8 @@ On a :data:`PART_GRID` x :data:`PART_GRID` grid over the object's box,
 * :func:`unlink_unseen` drops the links whose two views did not both show a quarter of the part
   cells (the comparison could not have seen a change), so that the two keyframes are clustered
   apart;
-* :func:`part_descriptors` describes keyframe views by their part cells (how much of each cell the
-  object fills, how bright it is there), hidden cells left out: the clustering
+* :func:`part_descriptors` describes keyframe views by their part cells (how bright the object
+  is in each), hidden cells left out: the clustering
   (:func:`symbolize.states.cluster_object`) compares two views on the cells both show;
 * :func:`shows_parts` tells the views that show some of every object's parts: a keyframe whose view
   shows none of them cannot tell that object's state and is dropped.
@@ -115,14 +115,17 @@ def unlink_unseen(views: "list[RestViews]", parts: dict[str, np.ndarray], min_se
 
 
 def part_descriptors(images: np.ndarray, masks: np.ndarray, covered: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """(N, 2 x cells) descriptors of N views of one object (images (N, H, W, 3), its masks and
-    what covers it (N, H, W) bool): per part cell, the share of the cell's uncovered pixels that
-    the object fills (a knob's outline) and its mean brightness there (0..1, a burner's glow); NaN
-    where the cell is mostly covered, and for every cell of a view whose box is more than
-    :data:`BOX_TOLERANCE` off the object's median box over the ``N`` views."""
-    out = np.full((len(images), 2, int(cells.sum())), np.nan)
+    """(N, cells) descriptors of N views of one object (images (N, H, W, 3), its masks and what
+    covers it (N, H, W) bool): per part cell, the object's mean brightness there (0..1: a burner's
+    glow, a knob turned); NaN where the cell is mostly covered, and for every cell of a view whose
+    box is more than :data:`BOX_TOLERANCE` off the object's median box over the ``N`` views.
+
+    The share of a cell the object fills is no part of it: on a tracked mask, an outline a pixel
+    off (a bowl's rim left to the stove under it, the dark pan's pixels given to the dark burner)
+    moves it more than the state does."""
+    out = np.full((len(images), int(cells.sum())), np.nan)
     if not len(images):  # an episode without keyframes
-        return out.reshape(0, out.shape[1] * out.shape[2])
+        return out
     boxes = [_box(m) if m.any() else None for m in masks]
     sizes = np.array([b[2:] for b in boxes if b is not None], float)
     typical = np.median(sizes, 0) if len(sizes) else None
@@ -141,11 +144,10 @@ def part_descriptors(images: np.ndarray, masks: np.ndarray, covered: np.ndarray,
         np.add.at(brightness, (ys * PART_GRID // h, xs * PART_GRID // w), grey)
         brightness = np.divide(brightness, own, out=np.zeros_like(brightness), where=own > 0)
         hidden = _cell_counts(c & ~m, box)
-        fill = own / np.maximum(area - hidden, 1)  # of the cell's uncovered pixels
-        desc = np.stack([fill, brightness])[:, cells]
-        desc[:, (hidden > 0.5 * area)[cells]] = np.nan  # cells mostly covered
+        desc = brightness[cells]
+        desc[(hidden > 0.5 * area)[cells]] = np.nan  # cells mostly covered
         out[i] = desc
-    return out.reshape(len(images), -1)
+    return out
 
 
 def shows_parts(described: dict[str, np.ndarray], n: int) -> np.ndarray:

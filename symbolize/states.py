@@ -4,6 +4,7 @@ KNN classifier that labels every frame."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,7 +41,8 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | Non
     ``parts`` (N, P) describes the object's parts (:func:`symbolize.parts.part_descriptors`, NaN
     where hidden): two keyframes are then as far apart as the mean of their features' distance
     and their parts' distance on what both show (a stove on with a pan hiding its burner is near
-    a stove on by its knob alone).
+    a stove on by its knob alone), and states must lie ``min_separation`` apart on features and
+    parts together.
     """
     n = len(X)
     scores: dict[int, float] = {}
@@ -51,7 +53,7 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | Non
         found: dict[int, np.ndarray] = {}
         for k in range(2, min(cfg.max_states, n_groups - 1) + 1):
             labels = AgglomerativeClustering(n_clusters=k, metric="precomputed", linkage=cfg.linkage).fit_predict(D)
-            if len(np.unique(labels)) < 2 or _min_separation(X, labels) < cfg.min_separation:
+            if len(np.unique(labels)) < 2 or _min_separation(X, labels, parts) < cfg.min_separation:
                 continue  # clusters this close are one state seen with noise, not two states
             scores[k] = float(silhouette_score(D, labels, metric="precomputed"))
             found[k] = labels
@@ -105,9 +107,19 @@ def _shared_cosine_distances(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return np.clip(1.0 - cos, 0.0, 2.0), defined
 
 
-def _min_separation(X: np.ndarray, labels: np.ndarray) -> float:
-    """Smallest Euclidean distance between two cluster centroids."""
-    C = np.stack([X[labels == k].mean(0) for k in np.unique(labels)])
+def _min_separation(X: np.ndarray, labels: np.ndarray, parts: np.ndarray | None = None) -> float:
+    """Smallest Euclidean distance between two cluster centroids; ``parts`` (NaN where hidden)
+    count as one more feature block of unit variance (a stove's state shows by its parts more
+    than by its features at large), a centroid over the views showing each cell."""
+    if parts is not None and (~np.isnan(parts)).any():
+        with warnings.catch_warnings(), np.errstate(all="ignore"):  # a column no row shows
+            warnings.simplefilter("ignore", RuntimeWarning)
+            spread = np.sqrt(np.nansum(np.nanvar(parts, 0)))
+            B = (parts - np.nanmean(parts, 0)) / (spread if spread > 1e-12 else 1.0)
+        X = np.concatenate([X, B], 1)
+    with warnings.catch_warnings():  # a cell no view of a cluster shows: no difference there
+        warnings.simplefilter("ignore", RuntimeWarning)
+        C = np.nan_to_num(np.stack([np.nanmean(X[labels == k], 0) for k in np.unique(labels)]))
     d = np.linalg.norm(C[:, None] - C[None], axis=-1)
     return float(d[np.triu_indices(len(C), 1)].min())
 

@@ -63,6 +63,9 @@ class PropagateConfig:
     colour_weight: float = 1.0  # score per decade a class's colour is less likely than the likeliest's
     settle: int = 10  # frames after its last move an object's extent may still shrink
     touch: int = 3  # pixels within which the hand touches an object (only then can it move)
+    #: with the robot rendered, pixels within which its exact mask may carry an object (the pan
+    #: held by the end of a handle the tracker lost); the move must still fit clearly better
+    hand_reach: int = 10
     move_margin: float = 2.0  # how much better (mean colour error) a shift must fit than staying
     min_piece: float = 0.15  # an object's piece under this fraction of its largest piece is dropped
     search: int = 8  # pixels a class may move between frames
@@ -86,7 +89,7 @@ class PropagateConfig:
         for name in ("search", "samples", "refind_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, not {getattr(self, name)}")
-        for name in ("change", "match", "memory_match", "refind_match", "refind_turn", "reach", "touch", "settle",
+        for name in ("change", "match", "memory_match", "refind_match", "refind_turn", "reach", "touch", "hand_reach", "settle",
                      "start_search", "settle_cut"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative, not {getattr(self, name)}")
@@ -331,7 +334,7 @@ class Propagator:
             st.hand = hand_xy
             m = L == R
             moved[R] = bool(np.abs(motion).max() > 0.05) or bool((m != robot_now).any())
-            near_hand = _dilate(m | robot_now, cfg.touch)
+            near_hand = _dilate(m | robot_now, cfg.hand_reach)
         elif R is not None:
             m = L == R
             dy = dx = 0
@@ -488,10 +491,11 @@ class Propagator:
             if given and st.since_moved[c] == cfg.settle and st.pending[c]:
                 # an object set down on another lies in front of it: what it covers is no longer
                 # the other's to claim (the pan on the stove), until it leaves again; but where the
-                # other still looks as it did, it shows (the stove's knob beside the dark pan)
+                # other still looks as it did, it shows (the stove's knob beside the dark pan), and
+                # where the hand stands in front, nothing tells (the knob under the arm)
                 for o in range(1, K + 1):
                     if o != c:
-                        st.extent[o] &= ~(st.extent[c] & (_error(image, st.look[o]) >= cfg.match))
+                        st.extent[o] &= ~(st.extent[c] & (_error(image, st.look[o]) >= cfg.match) & ~robot_now)
         if cfg.settle_cut:
             hand = (new == R) if R is not None else np.zeros_like(new, bool)
             for c in range(1, K + 1):
@@ -620,6 +624,17 @@ class Propagator:
         init[sure[y0:y1, x0:x1]] = cv2.GC_FGD
         if self.robot:
             init[(new == self.K + 1)[y0:y1, x0:x1]] = cv2.GC_BGD
+        if robot is not None:
+            # another object at rest, seen beyond this one's outline where it was and as it was, is
+            # none of this one's (the stove's dark knob behind the dark pan just set down on it;
+            # inside the outline the pan's own dark pixels may still look like the burner under it)
+            outline = np.zeros(seen.shape, np.uint8)
+            if seen.any():
+                cv2.fillConvexPoly(outline, cv2.convexHull(np.argwhere(seen)[:, ::-1].astype(np.int32)), 1)
+            for o in range(1, self.K + 1):
+                if o != c and st.since_moved[o] > cfg.settle:
+                    shown = (new == o) & ~outline.astype(bool) & (_error(image, st.look[o]) < cfg.match)
+                    init[shown[y0:y1, x0:x1]] = cv2.GC_BGD
         if not (init == cv2.GC_FGD).any() or not ((init == cv2.GC_BGD) | (init == cv2.GC_PR_BGD)).any():
             return new
         fg = np.zeros_like(seen)

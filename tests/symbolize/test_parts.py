@@ -125,3 +125,18 @@ def test_only_an_object_that_changes_in_place_has_parts(small_play):
         return {tuple(sorted(n.state.items())) for n in sy.graph.nodes}
 
     assert states(s) == states(off)
+
+
+def test_two_states_apart_by_their_parts_alone_are_two():
+    """Features that barely differ (a stove's tracked mask, its look at large) and parts that
+    clearly do (its burner lit or not): the states must lie apart on both together, not on the
+    features alone."""
+    rng = np.random.default_rng(4)
+    on = np.repeat([False, True], 12)
+    X = 1.0 + rng.normal(0, 0.05, (len(on), 3))
+    P = np.where(on[:, None], 0.8, 0.2) + rng.normal(0, 0.02, (len(on), 6))
+    P[::5, :3] = np.nan  # some cells hidden in some views
+    cfg = SymbolizeConfig()
+    assert cluster_object(X, cfg).states == ["s0"]
+    c = cluster_object(X, cfg, parts=P)
+    assert len(c.states) == 2 and (c.labels == c.labels[0]).sum() == 12 and len(set(c.labels[on])) == 1

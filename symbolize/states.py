@@ -51,9 +51,10 @@ def cluster_object(X: np.ndarray, cfg: SymbolizeConfig, groups: np.ndarray | Non
         D = _group_distances(X, groups, parts)
         n_groups = n if groups is None else len(np.unique(groups))
         found: dict[int, np.ndarray] = {}
+        apart = _with_parts(X, parts)  # what two states must lie apart on
         for k in range(2, min(cfg.max_states, n_groups - 1) + 1):
             labels = AgglomerativeClustering(n_clusters=k, metric="precomputed", linkage=cfg.linkage).fit_predict(D)
-            if len(np.unique(labels)) < 2 or _min_separation(X, labels, parts) < cfg.min_separation:
+            if len(np.unique(labels)) < 2 or _min_separation(apart, labels) < cfg.min_separation:
                 continue  # clusters this close are one state seen with noise, not two states
             scores[k] = float(silhouette_score(D, labels, metric="precomputed"))
             found[k] = labels
@@ -107,17 +108,22 @@ def _shared_cosine_distances(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return np.clip(1.0 - cos, 0.0, 2.0), defined
 
 
-def _min_separation(X: np.ndarray, labels: np.ndarray, parts: np.ndarray | None = None) -> float:
-    """Smallest Euclidean distance between two cluster centroids; ``parts`` (NaN where hidden)
-    count as one more feature block of unit variance (a stove's state shows by its parts more
-    than by its features at large), a centroid over the views showing each cell."""
-    if parts is not None and (~np.isnan(parts)).any():
-        with warnings.catch_warnings(), np.errstate(all="ignore"):  # a column no row shows
-            warnings.simplefilter("ignore", RuntimeWarning)
-            spread = np.sqrt(np.nansum(np.nanvar(parts, 0)))
-            B = (parts - np.nanmean(parts, 0)) / (spread if spread > 1e-12 else 1.0)
-        X = np.concatenate([X, B], 1)
-    with warnings.catch_warnings():  # a cell no view of a cluster shows: no difference there
+def _with_parts(X: np.ndarray, parts: np.ndarray | None) -> np.ndarray:
+    """``X`` with ``parts`` (NaN where hidden) beside it as one more feature block of unit variance
+    (a stove's state shows by its parts more than by its features at large)."""
+    if parts is None or np.isnan(parts).all():
+        return X
+    with warnings.catch_warnings():  # a column no row shows
+        warnings.simplefilter("ignore", RuntimeWarning)
+        spread = np.sqrt(np.nansum(np.nanvar(parts, 0)))
+        B = (parts - np.nanmean(parts, 0)) / (spread if spread > 1e-12 else 1.0)
+    return np.concatenate([X, B], 1)
+
+
+def _min_separation(X: np.ndarray, labels: np.ndarray) -> float:
+    """Smallest Euclidean distance between two cluster centroids, each over the rows that show a
+    column (NaN: hidden)."""
+    with warnings.catch_warnings():  # a column no row of a cluster shows: no difference there
         warnings.simplefilter("ignore", RuntimeWarning)
         C = np.nan_to_num(np.stack([np.nanmean(X[labels == k], 0) for k in np.unique(labels)]))
     d = np.linalg.norm(C[:, None] - C[None], axis=-1)

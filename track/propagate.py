@@ -123,6 +123,13 @@ def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
     return cv2.dilate(mask.astype(np.uint8), k).astype(bool)
 
 
+def _outline(mask: np.ndarray) -> np.ndarray:
+    """The convex outline of a non-empty ``mask`` (bool)."""
+    hull = np.zeros(mask.shape, np.uint8)
+    cv2.fillConvexPoly(hull, cv2.convexHull(np.argwhere(mask)[:, ::-1].astype(np.int32)), 1)
+    return hull.astype(bool)
+
+
 def _shift(a: np.ndarray, dy: int, dx: int, fill=0) -> np.ndarray:
     """``a`` moved by (dy, dx): out[y + dy, x + dx] = a[y, x]; always a new array (a state's look
     is written into as it tracks, and must never be the marked frame itself)."""
@@ -398,8 +405,9 @@ class Propagator:
         # the classes moving lately (the robot and the background never count)
         moving = np.zeros(self.n_classes, bool)
         moving[1:K + 1] = moved[1:K + 1] | (np.asarray(st.since_moved[1:K + 1]) < cfg.settle)
-        bare = st.known & (memory_error < cfg.memory_match)  # the background, seen as remembered
+        bare = None
         if given:
+            bare = st.known & (memory_error < cfg.memory_match)  # the background, seen as remembered
             # an object moving where the background is known and seen as remembered gets no bias:
             # the pan slid into the dark shelf is hidden by it, though the shelf is as dark as the pan
             for c in np.nonzero(moving)[0]:
@@ -437,9 +445,7 @@ class Propagator:
                 if given and E.any():
                     # a pixel the hand or a carried object uncovers within an object's convex outline
                     # (the burner under a pan lifted off the stove) may be that object's, seen now
-                    hull = np.zeros(E.shape, np.uint8)
-                    cv2.fillConvexPoly(hull, cv2.convexHull(np.argwhere(E)[:, ::-1].astype(np.int32)), 1)
-                    there = hull[ys, xs].astype(bool) & (prev_lab != BG) & (prev_lab != c)
+                    there = _outline(E)[ys, xs] & (prev_lab != BG) & (prev_lab != c)
                     allowed[c] |= there
                     inside[there & (inside == 0)] = c
             holds |= prev_lab == BG
@@ -545,7 +551,6 @@ class Propagator:
         # with the robot given, the look fits nothing the background memory explains as well
         # (``bare``: the background seen as remembered): the dark pan's look fits the dark shelf it
         # was pushed under, and the wall behind
-        bare = bare if robot is not None else None
         for c in range(1, self.K + 1):
             if self._templates[c] is None:
                 continue
@@ -628,13 +633,12 @@ class Propagator:
             # another object at rest, seen beyond this one's outline where it was and as it was, is
             # none of this one's (the stove's dark knob behind the dark pan just set down on it;
             # inside the outline the pan's own dark pixels may still look like the burner under it)
-            outline = np.zeros(seen.shape, np.uint8)
-            if seen.any():
-                cv2.fillConvexPoly(outline, cv2.convexHull(np.argwhere(seen)[:, ::-1].astype(np.int32)), 1)
+            win = (slice(y0, y1), slice(x0, x1))
+            beyond = ~_outline(seen)[win] if seen.any() else np.ones(init.shape, bool)
             for o in range(1, self.K + 1):
                 if o != c and st.since_moved[o] > cfg.settle:
-                    shown = (new == o) & ~outline.astype(bool) & (_error(image, st.look[o]) < cfg.match)
-                    init[shown[y0:y1, x0:x1]] = cv2.GC_BGD
+                    shown = (new[win] == o) & beyond & (_error(image[win], st.look[o][win]) < cfg.match)
+                    init[shown] = cv2.GC_BGD
         if not (init == cv2.GC_FGD).any() or not ((init == cv2.GC_BGD) | (init == cv2.GC_PR_BGD)).any():
             return new
         fg = np.zeros_like(seen)

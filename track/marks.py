@@ -64,22 +64,32 @@ def _number_list(v, n: int | None, what: str, where: str) -> list[float]:
     return out
 
 
-def grabcut(image: np.ndarray, init: np.ndarray, rect: tuple[int, int, int, int] | None, seed: int,
-            iters: int = 5) -> np.ndarray:
-    """GrabCut of RGB ``image`` from the ``cv2.GC_*`` seeds ``init`` (or the box ``rect``): the
-    foreground mask. Where GrabCut cannot run (one colour only), what ``init`` marks as foreground."""
+def grabcut(image: np.ndarray, init: np.ndarray, seed: int, iters: int = 5) -> np.ndarray:
+    """GrabCut of RGB ``image`` from the ``cv2.GC_*`` seeds ``init``: the foreground mask. Where
+    GrabCut cannot run (one colour only), what ``init`` marks as foreground."""
     cv2.setRNGSeed(seed)
     bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
     mask = init.copy()
     bgr = np.ascontiguousarray(image[..., ::-1])
     try:
-        if rect is not None:
-            cv2.grabCut(bgr, mask, rect, bgd, fgd, iters, cv2.GC_INIT_WITH_RECT)
-        else:
-            cv2.grabCut(bgr, mask, None, bgd, fgd, iters, cv2.GC_INIT_WITH_MASK)
+        cv2.grabCut(bgr, mask, None, bgd, fgd, iters, cv2.GC_INIT_WITH_MASK)
     except cv2.error:  # a degenerate box (all one colour): the box itself
         return (init == cv2.GC_FGD) | (init == cv2.GC_PR_FGD)
     return (mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)
+
+
+def _local_grabcut(image: np.ndarray, init: np.ndarray, box: tuple[int, int, int, int], seed: int) -> np.ndarray:
+    """GrabCut of ``init``'s seeds on a window around ``box`` (x0, y0, x1, y1), grown by a quarter of
+    its longer side (4 px at least): the background's colours are learnt from what surrounds the
+    object, not from the whole scene (whose grey stove took the grey rim of LIBERO's small white
+    bowl from a box drawn tight around it)."""
+    H, W = init.shape
+    x0, y0, x1, y1 = box
+    g = max(4, int(np.ceil(0.25 * max(x1 - x0, y1 - y0))))
+    win = (slice(max(0, y0 - g), min(H, y1 + g)), slice(max(0, x0 - g), min(W, x1 + g)))
+    out = np.zeros((H, W), bool)
+    out[win] = grabcut(image[win], init[win], seed)
+    return out
 
 
 def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarray | None = None,
@@ -114,10 +124,9 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
             init[exclude] = cv2.GC_BGD
         if (x1 - x0) < 3 or (y1 - y0) < 3 or x0 == 0 and y0 == 0 and x1 == W and y1 == H:
             return init != cv2.GC_BGD
-        if exclude is not None and (init == cv2.GC_PR_FGD).any():
-            m = grabcut(image, init, None, seed)
-        else:
-            m = grabcut(image, init, (x0, y0, x1 - x0, y1 - y0), seed)
+        if not (init == cv2.GC_PR_FGD).any():  # the robot covers the whole box
+            return init != cv2.GC_BGD
+        m = _local_grabcut(image, init, (x0, y0, x1, y1), seed)
         return m if m.any() else init != cv2.GC_BGD
     pts = mark["points"]
     if not isinstance(pts, list) or not pts:
@@ -135,7 +144,8 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
         init[exclude] = cv2.GC_BGD
     for x, y in zip(xi, yi):
         cv2.circle(init, (int(x), int(y)), 1, int(cv2.GC_FGD), -1)
-    return grabcut(image, init, None, seed)
+    return _local_grabcut(image, init, (max(0, xi.min() - pad), max(0, yi.min() - pad), xi.max() + pad + 1,
+                                        yi.max() + pad + 1), seed)
 
 
 def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int, int], episodes: list[str],

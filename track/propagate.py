@@ -24,6 +24,8 @@ needs no estimating: its exact mask, rendered from the proprioception, is given 
 Its pixels are the robot's and never an object's; an object's pixels under it are known to be
 hidden, not lost; a pixel is never given to the hand by its colour; and an object the hand touches
 moves by the hand's known motion in the image (its projected position), not by template matching.
+Every object at rest is then cut out afresh by GrabCut once nothing is near it (laid out at an
+episode's start, or passed over by another moving object), not only one the hand set down.
 
 A new episode of a fixed scene starts near the marked layout: each class is found by template
 matching of its marked look near its marked place (:meth:`Propagator.start`). Numpy and OpenCV
@@ -283,6 +285,7 @@ class Propagator:
         rendered robot ``(mask, hand xy)``, if known."""
         image = np.ascontiguousarray(image)
         extent, look = [None], [None]
+        unmarked = labels is None and robot is not None
         if labels is None:
             labels = np.zeros(image.shape[:2], np.int8)
             s = self.cfg.start_search
@@ -314,7 +317,11 @@ class Propagator:
             labels[mask] = self.K + 1
             hand = np.asarray(hand, np.float64)
         known = labels == BG
-        return _State(labels, image, image.copy(), known, extent, look, hand=hand)
+        st = _State(labels, image, image.copy(), known, extent, look, hand=hand)
+        if unmarked:  # laid out at rest, from the marked look: cut out afresh once the hand is away
+            st.pending = [False] + ["again"] * self.K
+            st.since_moved = [self.cfg.settle] * (self.K + 1)
+        return st
 
     # ------------------------------------------------------------------ one frame
     def step(self, st: _State, image: np.ndarray, robot=None) -> np.ndarray:
@@ -491,7 +498,9 @@ class Propagator:
             else:
                 st.since_moved[c] += 1
             if st.since_moved[c] <= cfg.settle:
-                st.extent[c] = seen | (st.extent[c] & (new != BG))
+                # (with the robot given, only where the background shows as remembered: the grey rim
+                # of a white bowl carried over the table, not taken for the object, is still its)
+                st.extent[c] = seen | (st.extent[c] & ((new != BG) if bare is None else ~((new == BG) & bare)))
             else:
                 st.extent[c] |= seen
             if given and st.since_moved[c] == cfg.settle and st.pending[c]:
@@ -504,11 +513,25 @@ class Propagator:
                         st.extent[o] &= ~(st.extent[c] & (_error(image, st.look[o]) >= cfg.match) & ~robot_now)
         if cfg.settle_cut:
             hand = (new == R) if R is not None else np.zeros_like(new, bool)
+            # with the robot given, a resting object another moving object passed over is cut out
+            # afresh once it is seen again (the white bowl's grey rim, lost under the dark pan carried
+            # across it, is not seen as the look it had again), once neither is near it
+            passing = np.isin(new, np.nonzero(moving)[0]) if given else None
             for c in range(1, K + 1):
                 if moved[c]:
                     st.pending[c] = True
+                elif given and st.since_moved[c] > cfg.settle and (passing & (new != c) & st.extent[c]).any():
+                    st.pending[c] = "again"
                 elif st.pending[c] and st.since_moved[c] >= cfg.settle:
-                    if not (hand & _dilate(st.extent[c], cfg.settle_cut + 2)).any():
+                    near = _dilate(st.extent[c], cfg.settle_cut + 2)
+                    # (cut again only with nothing set down since lying by it: not the stove with the
+                    # pan just set down on it, whose pixels the stove's cut would take)
+                    over = st.pending[c] == "again" and any(
+                        cfg.settle <= st.since_moved[o] < st.since_moved[c] and (st.extent[o] & near).any()
+                        for o in range(1, K + 1) if o != c)
+                    if over:
+                        st.pending[c] = False
+                    elif not (hand & near).any() and not (given and (passing & (new != c) & near).any()):
                         new = self._cut(st, image, new, c, robot_now if given else None)
                         st.pending[c] = False
         # the background memory learns what it sees where nothing else is, where it had not seen
@@ -616,7 +639,8 @@ class Propagator:
         cfg = self.cfg
         H, W = new.shape
         seen = new == c
-        core = st.extent[c] | seen
+        # (with the robot given, a pixel wider: GrabCut gives back a rim it takes for the band around)
+        core = _dilate(st.extent[c] | seen, int(robot is not None))
         if not core.any():
             return new
         region = _dilate(core, cfg.settle_cut)
@@ -635,14 +659,16 @@ class Propagator:
             # inside the outline the pan's own dark pixels may still look like the burner under it)
             win = (slice(y0, y1), slice(x0, x1))
             beyond = ~_outline(seen)[win] if seen.any() else np.ones(init.shape, bool)
+            # one set down after this one lies on it where they meet, and is none of it anywhere (the
+            # bowl on the stove, when the stove is cut out afresh)
             for o in range(1, self.K + 1):
                 if o != c and st.since_moved[o] > cfg.settle:
-                    shown = (new[win] == o) & beyond & (_error(image[win], st.look[o][win]) < cfg.match)
-                    init[shown] = cv2.GC_BGD
+                    shown = (new[win] == o) & (_error(image[win], st.look[o][win]) < cfg.match)
+                    init[shown if st.since_moved[o] < st.since_moved[c] else shown & beyond] = cv2.GC_BGD
         if not (init == cv2.GC_FGD).any() or not ((init == cv2.GC_BGD) | (init == cv2.GC_PR_BGD)).any():
             return new
         fg = np.zeros_like(seen)
-        fg[y0:y1, x0:x1] = grabcut(image[y0:y1, x0:x1], init, None, seed=0, iters=3)
+        fg[y0:y1, x0:x1] = grabcut(image[y0:y1, x0:x1], init, seed=0, iters=3)
         lost = seen & ~fg
         new[fg] = c
         if lost.any():

@@ -35,6 +35,24 @@ def test_box_and_points_become_the_object():
     assert iou(object_mask(img, {"points": [[45, 41], [47, 44]]}, "t"), square) >= 0.9
 
 
+def test_a_box_drawn_tight_round_a_small_object_keeps_its_rim():
+    """GrabCut learns the background's colours around the box, not over the whole scene: LIBERO's
+    small white bowl kept 74 of its 98 pixels, its grey rim taken for the grey stove elsewhere."""
+    img = np.full((H, W, 3), (181, 175, 160), np.uint8)
+    img = np.clip(img.astype(int) + np.random.default_rng(0).integers(-3, 4, (H, W, 1)), 0, 255).astype(np.uint8)
+    yy, xx = np.mgrid[0:H, 0:W]
+    stove = (yy >= 30) & (xx >= 30)
+    img[stove] = (150, 150, 152)
+    img[stove & ((yy + xx) % 7 == 0)] = (60, 60, 62)
+    bowl = ((yy - 12) / 5.0) ** 2 + ((xx - 14) / 6.0) ** 2 <= 1
+    img[bowl] = (150, 150, 152)  # the rim: the stove's grey above, darker below
+    img[bowl & (yy > 13)] = (60, 60, 62)
+    img[((yy - 12) / 3.6) ** 2 + ((xx - 14) / 4.6) ** 2 <= 1] = (232, 232, 236)
+    ys, xs = np.nonzero(bowl)
+    box = [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
+    assert iou(object_mask(img, {"box": box}, "t"), bowl) >= 0.95  # the whole image's GrabCut: 0.74
+
+
 def test_label_image_is_taken_as_it_is(tmp_path):
     img, disc, square = picture()
     lab = np.zeros((H, W), np.uint8)

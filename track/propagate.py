@@ -185,7 +185,9 @@ class _State:
     look: list  # per object: (H, W, 3) its appearance within its extent, as last seen
     frame: int = 0
     since_moved: list = None  # per object: frames since it last moved
-    pending: list = None  # per object: moved since it was last cut out at rest
+    #: per object: to be cut out afresh at rest: True (moved since its last cut), "again" (not
+    #: moved, but laid out at the start or passed over, robot given), False
+    pending: list = None
     hand: np.ndarray | None = None  # the hand's (x, y) in the image, when the robot is rendered
     carry: list = None  # per object: the hand's motion (dy, dx) not yet applied to it (sub-pixel)
 

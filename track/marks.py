@@ -138,14 +138,14 @@ def object_mask(image: np.ndarray, mark: dict, where: str, label_image: np.ndarr
     xi, yi = xy[:, 0].astype(int), xy[:, 1].astype(int)
     # the object is around its points: probably within a box the points span, grown by half
     pad = max(6, int(0.5 * max(np.ptp(xi), np.ptp(yi))))
+    box = (max(0, xi.min() - pad), max(0, yi.min() - pad), xi.max() + pad + 1, yi.max() + pad + 1)
     init = np.full((H, W), cv2.GC_BGD, np.uint8)
-    init[max(0, yi.min() - pad):yi.max() + pad + 1, max(0, xi.min() - pad):xi.max() + pad + 1] = cv2.GC_PR_FGD
+    init[box[1]:box[3], box[0]:box[2]] = cv2.GC_PR_FGD
     if exclude is not None:
         init[exclude] = cv2.GC_BGD
     for x, y in zip(xi, yi):
         cv2.circle(init, (int(x), int(y)), 1, int(cv2.GC_FGD), -1)
-    return _local_grabcut(image, init, (max(0, xi.min() - pad), max(0, yi.min() - pad), xi.max() + pad + 1,
-                                        yi.max() + pad + 1), seed)
+    return _local_grabcut(image, init, box, seed)
 
 
 def load_marks(path: str | Path, objects: list[str], image_of, shape: tuple[int, int], episodes: list[str],

@@ -518,11 +518,13 @@ class Propagator:
             # with the robot given, a resting object another moving object passed over is cut out
             # afresh once it is seen again (the white bowl's grey rim, lost under the dark pan carried
             # across it, is not seen as the look it had again), once neither is near it
-            passing = np.isin(new, np.nonzero(moving)[0]) if given else None
+            # (none while nothing moves: most frames)
+            passing = np.isin(new, np.nonzero(moving)[0]) if given and moving.any() else None
             for c in range(1, K + 1):
+                other = None if passing is None else passing & (new != c)  # another moving object
                 if moved[c]:
                     st.pending[c] = True
-                elif given and st.since_moved[c] > cfg.settle and (passing & (new != c) & st.extent[c]).any():
+                elif other is not None and st.since_moved[c] > cfg.settle and (other & st.extent[c]).any():
                     st.pending[c] = "again"
                 elif st.pending[c] and st.since_moved[c] >= cfg.settle:
                     near = _dilate(st.extent[c], cfg.settle_cut + 2)
@@ -533,7 +535,7 @@ class Propagator:
                         for o in range(1, K + 1) if o != c)
                     if over:
                         st.pending[c] = False
-                    elif not (hand & near).any() and not (given and (passing & (new != c) & near).any()):
+                    elif not (hand & near).any() and not (other is not None and (other & near).any()):
                         new = self._cut(st, image, new, c, robot_now if given else None)
                         st.pending[c] = False
         # the background memory learns what it sees where nothing else is, where it had not seen
